@@ -1,0 +1,87 @@
+//! Boundary conditions: the W_bc term of eq. (1).
+//!
+//! A condition does any of:
+//! * **prescribe** DOFs (fixed or ramped values, e.g. a clamp, an imposed displacement, an end
+//!   rotation applied by rotating the directors). The *set* of prescribed DOFs must not depend
+//!   on the load state — the solver eliminates them from the system once — only their values;
+//! * apply **loads** f_ext(q, λ), possibly configuration-dependent (an end moment acts through
+//!   director forces that follow the section). It then also adds −∂f_ext/∂q to the tangent and
+//!   says whether that load stiffness is symmetric (the solver picks LU when it is not).
+//!
+//! Later conditions (rigid bodies at the ends of yarns, columns and layers, averaged and
+//! periodic conditions, eqs. 7–8) add DOFs and linear constraints; see docs/architecture.md for
+//! how they extend this contract without changing the solver's shape.
+
+use crate::error::Result;
+use crate::model::Model;
+use crate::registry::PluginObject;
+
+/// Where the run is: stage index and name, and the load factor λ ∈ [0, 1] within the stage.
+#[derive(Debug, Clone, Copy)]
+pub struct LoadState<'a> {
+    pub stage: usize,
+    pub stage_name: &'a str,
+    pub lambda: f64,
+}
+
+impl LoadState<'_> {
+    /// Amplitude of a condition that ramps during stage `during` (the first stage when `None`):
+    /// 0 before it, λ during it, 1 after it.
+    pub fn ramp(&self, during: Option<&str>, stages: &[String]) -> f64 {
+        let idx = match during {
+            None => 0,
+            Some(name) => stages.iter().position(|s| s == name).unwrap_or(0),
+        };
+        use std::cmp::Ordering::*;
+        match self.stage.cmp(&idx) {
+            Less => 0.0,
+            Equal => self.lambda,
+            Greater => 1.0,
+        }
+    }
+}
+
+/// Receives tangent contributions K_ij += v in global DOF numbering (prescribed DOFs ignored).
+pub trait TangentSink {
+    fn add(&mut self, i: usize, j: usize, v: f64);
+}
+
+/// What a condition sees: the model and the names of the load case's stages.
+pub struct BcContext<'a> {
+    pub model: &'a Model,
+    pub stages: &'a [String],
+}
+
+pub trait BoundaryCondition: PluginObject {
+    /// Name used by probes (`Reaction(condition: "clamp")`).
+    fn label(&self) -> Option<&str> {
+        None
+    }
+    /// Checks names, indices and compatibility with the model; called once before solving.
+    fn check(&self, _cx: &BcContext) -> Result<()> {
+        Ok(())
+    }
+    /// Appends `(dof, value)` for every DOF this condition prescribes, valued at `ls`.
+    fn prescribed(&self, _cx: &BcContext, _ls: &LoadState, _out: &mut Vec<(usize, f64)>) {}
+    /// Adds the external forces at configuration `q` to `f_ext`, and, if `tangent` is given,
+    /// −∂f_ext/∂q to the tangent.
+    fn loads(
+        &self,
+        _cx: &BcContext,
+        _ls: &LoadState,
+        _q: &[f64],
+        _f_ext: &mut [f64],
+        _tangent: Option<&mut dyn TangentSink>,
+    ) {
+    }
+    /// Whether the load stiffness added by [`BoundaryCondition::loads`] is symmetric.
+    fn symmetric(&self) -> bool {
+        true
+    }
+    /// Pairs of nodes whose DOFs the load stiffness couples (beyond those of one node).
+    fn couplings(&self, _cx: &BcContext) -> Vec<[usize; 2]> {
+        Vec::new()
+    }
+}
+
+crate::plugin_kind!(BoundaryCondition, "boundary condition", "conditions");

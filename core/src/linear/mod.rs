@@ -1,0 +1,211 @@
+//! Linear solvers for the Newton system K Δq = −r, swappable by name in the scenario
+//! (`solver: Newton(linear: Auto)`).
+//!
+//! The assembler keeps one sparsity pattern ([`CscMatrix`], both triangles stored) for as long
+//! as the couplings hold; a solver is told when the pattern is new ([`SystemSolver::analyse`]:
+//! ordering and symbolic factorisation, done once) and then only refactorises numerically each
+//! iteration ([`SystemSolver::factorize`]). Direct solvers are the first implementations; the
+//! paper's scale will need iterative or block solvers behind the same trait (docs/PERFORMANCE.md).
+
+mod auto;
+mod ldlt;
+mod lu;
+
+pub use auto::Auto;
+pub use ldlt::SparseLdlt;
+pub use lu::SparseLu;
+
+use crate::registry::PluginObject;
+
+/// A square sparse matrix in compressed sparse columns, rows sorted within each column.
+#[derive(Debug, Clone, Default)]
+pub struct CscMatrix {
+    pub n: usize,
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    pub values: Vec<f64>,
+}
+
+impl CscMatrix {
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+    /// Index into `values` of entry (i, j), if it is in the pattern.
+    pub fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        let (a, b) = (self.col_ptr[j], self.col_ptr[j + 1]);
+        self.row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
+    }
+    /// y = A x.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..self.n {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                y[self.row_idx[k]] += self.values[k] * x[j];
+            }
+        }
+    }
+    /// Largest |A_ij − A_ji| relative to the largest |A_ij|.
+    pub fn asymmetry(&self) -> f64 {
+        let mut max = 0.0f64;
+        let mut diff = 0.0f64;
+        for j in 0..self.n {
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let i = self.row_idx[k];
+                max = max.max(self.values[k].abs());
+                let t = self.slot(j, i).map(|s| self.values[s]).unwrap_or(0.0);
+                diff = diff.max((self.values[k] - t).abs());
+            }
+        }
+        if max > 0.0 { diff / max } else { 0.0 }
+    }
+}
+
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum LinearError {
+    #[error("matrix is singular or not factorisable (pivot {index}): {what}")]
+    Singular { index: usize, what: String },
+    #[error("symbolic analysis failed: {0}")]
+    Analysis(String),
+    #[error("not enough memory for the factorisation: {0}")]
+    OutOfMemory(String),
+}
+
+/// Figures of the last factorisation, for the summary and the benchmarks.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct LinearStats {
+    pub method: String,
+    pub analyses: usize,
+    pub factorizations: usize,
+    pub factor_nnz: usize,
+}
+
+/// A solver instance bound to one run (holds the symbolic analysis and the factors).
+pub trait SystemSolver: Send {
+    /// New sparsity pattern: symbolic analysis. `symmetric` says whether the values will be
+    /// symmetric (solvers for symmetric systems read one triangle).
+    fn analyse(&mut self, a: &CscMatrix, symmetric: bool) -> Result<(), LinearError>;
+    /// Numeric factorisation with the analysed pattern.
+    fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearError>;
+    /// Solves in place with the last factorisation.
+    fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError>;
+    fn stats(&self) -> LinearStats;
+}
+
+/// The plugin: parameters of a linear solver, which instantiates [`SystemSolver`]s.
+pub trait LinearSolver: PluginObject {
+    fn instantiate(&self) -> Box<dyn SystemSolver>;
+}
+
+crate::plugin_kind!(LinearSolver, "linear solver", "linear");
+
+/// Fill-reducing ordering for the direct solvers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Ordering {
+    /// Approximate minimum degree.
+    #[default]
+    Amd,
+    /// The model's own numbering (filament by filament, node by node): banded per filament.
+    Natural,
+}
+
+fn faer_par() -> faer::Par {
+    let n = rayon::current_num_threads();
+    if n > 1 { faer::Par::rayon(n) } else { faer::Par::Seq }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1D Laplacian with one non-symmetric coupling, dense reference by hand-rolled Gauss.
+    fn system(n: usize, skew: f64) -> CscMatrix {
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        let mut values = Vec::new();
+        for j in 0..n {
+            for i in j.saturating_sub(1)..(j + 2).min(n) {
+                row_idx.push(i);
+                values.push(if i == j { 2.5 } else if i < j { -1.0 + skew } else { -1.0 });
+            }
+            col_ptr.push(row_idx.len());
+        }
+        CscMatrix { n, col_ptr, row_idx, values }
+    }
+
+    fn dense_solve(a: &CscMatrix, b: &[f64]) -> Vec<f64> {
+        let n = a.n;
+        let mut m = vec![vec![0.0; n + 1]; n];
+        for j in 0..n {
+            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
+                m[a.row_idx[k]][j] = a.values[k];
+            }
+        }
+        for (i, row) in m.iter_mut().enumerate() {
+            row[n] = b[i];
+        }
+        for c in 0..n {
+            let p = (c..n).max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs())).unwrap();
+            m.swap(c, p);
+            for r in c + 1..n {
+                let f = m[r][c] / m[c][c];
+                for k in c..=n {
+                    m[r][k] -= f * m[c][k];
+                }
+            }
+        }
+        let mut x = vec![0.0; n];
+        for r in (0..n).rev() {
+            let s: f64 = (r + 1..n).map(|k| m[r][k] * x[k]).sum();
+            x[r] = (m[r][n] - s) / m[r][r];
+        }
+        x
+    }
+
+    fn check(solver: &mut dyn SystemSolver, a: &CscMatrix, symmetric: bool) {
+        let b: Vec<f64> = (0..a.n).map(|i| (i as f64 * 0.7).sin() + 1.0).collect();
+        let reference = dense_solve(a, &b);
+        solver.analyse(a, symmetric).unwrap();
+        for _ in 0..2 {
+            solver.factorize(a).unwrap();
+            let mut x = b.clone();
+            solver.solve(&mut x).unwrap();
+            for (u, v) in x.iter().zip(&reference) {
+                assert!((u - v).abs() < 1e-12 * (1.0 + v.abs()), "{u} vs {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn ldlt_matches_dense_gauss_on_symmetric_system() {
+        let a = system(40, 0.0);
+        check(&mut *SparseLdlt::default().instantiate(), &a, true);
+    }
+
+    #[test]
+    fn lu_matches_dense_gauss_on_nonsymmetric_system() {
+        let a = system(40, 0.3);
+        assert!(a.asymmetry() > 0.1);
+        check(&mut *SparseLu::default().instantiate(), &a, false);
+    }
+
+    #[test]
+    fn auto_switches_to_lu_for_nonsymmetric_systems() {
+        let a = system(30, 0.3);
+        let mut s = Auto.instantiate();
+        check(&mut *s, &a, false);
+        assert!(s.stats().method.contains("LU"));
+        let a = system(30, 0.0);
+        let mut s = Auto.instantiate();
+        check(&mut *s, &a, true);
+        assert!(s.stats().method.contains("LDL"));
+    }
+
+    #[test]
+    fn singular_matrix_is_reported() {
+        let mut a = system(10, 0.0);
+        a.values.iter_mut().for_each(|v| *v = 0.0);
+        let mut s = SparseLdlt::default().instantiate();
+        s.analyse(&a, true).unwrap();
+        assert!(s.factorize(&a).is_err());
+    }
+}

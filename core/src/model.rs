@@ -1,0 +1,186 @@
+//! The discrete model: filaments, their nodes and degrees of freedom, and their element sets.
+//!
+//! Node `n` of the model owns DOFs `n*p .. (n+1)*p`, `p` = [`DofLayout::per_node`], set by the
+//! beam model (9 for the director beam: centroid, d₁, d₂). Nodes are numbered filament by
+//! filament, so that a filament's DOFs are one contiguous range: assembly runs filaments in
+//! parallel on disjoint slices and stays deterministic.
+
+use crate::beam::ElementSet;
+use crate::error::{Error, Result};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// What the DOFs of a node mean, as declared by the beam model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DofLayout {
+    pub per_node: usize,
+    /// Offset of the centroid position (3 components).
+    pub position: usize,
+    /// Offsets of the directors (3 components each); empty for models without directors.
+    pub directors: Vec<usize>,
+}
+
+/// Cross-section of a filament or macro-filament.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Section {
+    /// Radius of the (macro-)filament [length]: r_M = √N_f · r_f for a macro-filament (eq. 3).
+    pub radius: f64,
+    /// Number N_f of real filaments in the bundle; 1 for a solid filament. Bending and torsion
+    /// use I* = N_f · I_f = I_M / N_f (eq. 4); axial stiffness stays that of the full section.
+    pub bundle: f64,
+}
+
+/// A filament as a topology produces it: reference nodes and orthonormal directors.
+#[derive(Debug, Clone)]
+pub struct FilamentSpec {
+    pub name: String,
+    /// Reference centroid positions, one per node, in order along the filament.
+    pub nodes: Vec<Vector3<f64>>,
+    /// Reference directors (D₁, D₂) at each node: unit, orthogonal, normal to the centreline.
+    pub directors: Vec<[Vector3<f64>; 2]>,
+    pub section: Section,
+    /// Place in the hierarchy, outermost first, e.g. `["weft", "column 3", "yarn 12"]`.
+    pub path: Vec<String>,
+}
+
+impl FilamentSpec {
+    /// A straight filament from `a` to `b` with `elements` elements; `d1_hint` is projected
+    /// normal to the axis to give D₁ (the axis most orthogonal to the filament if it is `None`).
+    pub fn straight(
+        name: impl Into<String>,
+        a: Vector3<f64>,
+        b: Vector3<f64>,
+        elements: usize,
+        section: Section,
+        d1_hint: Option<Vector3<f64>>,
+    ) -> Result<Self> {
+        let name = name.into();
+        let axis = b - a;
+        if axis.norm() <= 0.0 || elements == 0 {
+            return Err(Error::model(format!(
+                "filament '{name}': needs a positive length and at least one element"
+            )));
+        }
+        let t = axis.normalize();
+        let (d1, d2) = frame_normal_to(t, d1_hint);
+        let nodes = (0..=elements).map(|i| a + axis * (i as f64 / elements as f64)).collect();
+        Ok(Self {
+            name,
+            nodes,
+            directors: vec![[d1, d2]; elements + 1],
+            section,
+            path: Vec::new(),
+        })
+    }
+}
+
+/// An orthonormal pair (D₁, D₂) normal to the unit vector `t`, with D₁ ∥ the normal part of
+/// `hint` (or of the coordinate axis least aligned with `t`). D₁ × D₂ = t.
+pub fn frame_normal_to(t: Vector3<f64>, hint: Option<Vector3<f64>>) -> (Vector3<f64>, Vector3<f64>) {
+    let pick = |h: Vector3<f64>| {
+        let p = h - t * t.dot(&h);
+        (p.norm() > 1e-8 * h.norm().max(1e-300)).then(|| p.normalize())
+    };
+    let d1 = hint.and_then(pick).unwrap_or_else(|| {
+        let i = t.iamin();
+        let mut e = Vector3::zeros();
+        e[i] = 1.0;
+        pick(e).expect("a coordinate axis is never parallel to t after iamin")
+    });
+    let d2 = t.cross(&d1);
+    (d1, d2)
+}
+
+/// Where on a filament: its first node, its last node, or a node index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NodeAt {
+    Start,
+    End,
+    Node(usize),
+}
+
+/// A node named in a scenario: `(filament: "beam", at: End)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeRef {
+    pub filament: String,
+    pub at: NodeAt,
+}
+
+/// A filament of the model.
+#[derive(Debug, Clone)]
+pub struct Filament {
+    pub name: String,
+    pub first_node: usize,
+    pub n_nodes: usize,
+    pub section: Section,
+    pub path: Vec<String>,
+}
+
+pub struct Model {
+    pub layout: DofLayout,
+    pub filaments: Vec<Filament>,
+    /// Reference DOF values (the configuration Ω₀), `n_nodes * per_node`.
+    pub reference: Vec<f64>,
+    /// One element set per filament, same order.
+    pub elements: Vec<Box<dyn ElementSet>>,
+}
+
+impl Model {
+    pub fn n_nodes(&self) -> usize {
+        self.reference.len() / self.layout.per_node
+    }
+    pub fn n_dofs(&self) -> usize {
+        self.reference.len()
+    }
+    pub fn filament(&self, name: &str) -> Result<(usize, &Filament)> {
+        self.filaments.iter().enumerate().find(|(_, f)| f.name == name).ok_or_else(|| {
+            let known: Vec<&str> = self.filaments.iter().take(20).map(|f| f.name.as_str()).collect();
+            Error::model(format!("no filament named '{name}' (known: {})", known.join(", ")))
+        })
+    }
+    /// Global node index of a named node.
+    pub fn node(&self, r: &NodeRef) -> Result<usize> {
+        let (_, f) = self.filament(&r.filament)?;
+        let local = match r.at {
+            NodeAt::Start => 0,
+            NodeAt::End => f.n_nodes - 1,
+            NodeAt::Node(i) if i < f.n_nodes => i,
+            NodeAt::Node(i) => {
+                return Err(Error::model(format!(
+                    "filament '{}' has {} nodes, node {i} does not exist",
+                    f.name, f.n_nodes
+                )))
+            }
+        };
+        Ok(f.first_node + local)
+    }
+    /// Global index of DOF `k` of node `n`.
+    pub fn dof(&self, n: usize, k: usize) -> usize {
+        n * self.layout.per_node + k
+    }
+    /// The centroid of node `n` in the DOF vector `q`.
+    pub fn position(&self, q: &[f64], n: usize) -> Vector3<f64> {
+        let o = self.dof(n, self.layout.position);
+        Vector3::new(q[o], q[o + 1], q[o + 2])
+    }
+    /// Director `i` (0-based) of node `n` in `q`, if the model has directors.
+    pub fn director(&self, q: &[f64], n: usize, i: usize) -> Option<Vector3<f64>> {
+        let off = *self.layout.directors.get(i)?;
+        let o = self.dof(n, off);
+        Some(Vector3::new(q[o], q[o + 1], q[o + 2]))
+    }
+    /// DOF range of filament `f`.
+    pub fn dof_range(&self, f: usize) -> std::ops::Range<usize> {
+        let fil = &self.filaments[f];
+        let p = self.layout.per_node;
+        fil.first_node * p..(fil.first_node + fil.n_nodes) * p
+    }
+    /// Requires directors in the layout (for conditions acting on the section).
+    pub fn require_directors(&self, who: &str) -> Result<()> {
+        if self.layout.directors.len() < 2 {
+            return Err(Error::model(format!("{who} needs a beam model with two directors per node")));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,57 @@
+//! Outputs: writers attached to a run (ParaView series now; cross-section pictures later), and
+//! the atomic file writing every output uses (write to a temporary file, then rename), so that
+//! an interrupted run never leaves a half-written file.
+
+mod vtk;
+
+pub use vtk::ParaView;
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::registry::PluginObject;
+use crate::solver::StepRecord;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// A converged state handed to the writers.
+pub struct Frame<'a> {
+    pub model: &'a Model,
+    pub record: &'a StepRecord,
+    pub q: &'a [f64],
+    pub reactions: &'a [f64],
+    /// Whether this is the last frame of the run (writers flush everything).
+    pub last: bool,
+}
+
+/// A writer bound to an output directory.
+pub trait OutputWriter {
+    fn write(&mut self, frame: &Frame) -> Result<()>;
+    /// Called once at the end (also after a failure or an interruption).
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
+    }
+    /// Files written so far, relative to the output directory.
+    fn files(&self) -> Vec<PathBuf> {
+        Vec::new()
+    }
+}
+
+/// The plugin: an output's parameters.
+pub trait Output: PluginObject {
+    fn open(&self, dir: &Path, model: &Model) -> Result<Box<dyn OutputWriter>>;
+}
+
+crate::plugin_kind!(Output, "output", "outputs");
+
+/// Writes `bytes` to `path` atomically (temporary file in the same directory, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
+    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

@@ -1,0 +1,197 @@
+//! ParaView time series: one `.vtu` per output step (filaments as poly-lines with point fields
+//! radius, displacement, directors d₁ d₂, and the beam model's per-element fields as cell data
+//! on the segments), tied together by a `.pvd` collection rewritten after each step.
+//! In ParaView: open the `.pvd`, then *Tube* (vary radius by the `radius` array, "absolute")
+//! shows the filaments at their real size.
+
+use super::{write_atomic, Frame, Output, OutputWriter};
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::registry::{ParamError, Validate};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use vtkio::model::*;
+
+fn one() -> usize {
+    1
+}
+fn default_name() -> String {
+    "filaments".into()
+}
+
+/// ParaView series (`.pvd` + one `.vtu` per written step) of the filaments.
+#[derive(Debug, Clone, Serialize, Deserialize, crate::Params)]
+#[serde(deny_unknown_fields)]
+pub struct ParaView {
+    /// Write every n-th converged step (the last step is always written).
+    #[serde(default = "one")]
+    pub every: usize,
+    /// Base name of the files.
+    #[serde(default = "default_name")]
+    pub name: String,
+}
+
+impl Default for ParaView {
+    fn default() -> Self {
+        Self { every: 1, name: default_name() }
+    }
+}
+
+impl Validate for ParaView {
+    fn validate(&self) -> Result<(), ParamError> {
+        if self.every == 0 {
+            return Err(ParamError::new("every", "must be at least 1"));
+        }
+        if self.name.is_empty() || self.name.contains('/') {
+            return Err(ParamError::new("name", "must be a plain, non-empty file name"));
+        }
+        Ok(())
+    }
+}
+crate::register_plugin!(crate::output::Output, ParaView);
+
+impl Output for ParaView {
+    fn open(&self, dir: &Path, _model: &Model) -> Result<Box<dyn OutputWriter>> {
+        std::fs::create_dir_all(dir.join(&self.name)).map_err(|e| Error::io(dir.join(&self.name), e))?;
+        Ok(Box::new(PvdWriter { params: self.clone(), dir: dir.to_path_buf(), written: Vec::new(), last_step: 0 }))
+    }
+}
+
+struct PvdWriter {
+    params: ParaView,
+    dir: PathBuf,
+    written: Vec<(f64, PathBuf)>,
+    last_step: usize,
+}
+
+impl OutputWriter for PvdWriter {
+    fn write(&mut self, frame: &Frame) -> Result<()> {
+        let step = frame.record.step;
+        if step % self.params.every != 0 && !frame.last || step == self.last_step && step != 0 {
+            return Ok(());
+        }
+        self.last_step = step;
+        let rel = PathBuf::from(&self.params.name).join(format!("{}_{:06}.vtu", self.params.name, step));
+        let vtk = to_vtk(frame);
+        let mut bytes = Vec::new();
+        vtk.write_xml(&mut bytes).map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
+        write_atomic(&self.dir.join(&rel), &bytes)?;
+        // "time" of the series: cumulative load (stage index + λ), monotone across stages.
+        let time = frame.record.stage as f64 + frame.record.lambda;
+        self.written.push((time, rel));
+        self.write_pvd()
+    }
+    fn files(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = self.written.iter().map(|w| w.1.clone()).collect();
+        v.push(PathBuf::from(format!("{}.pvd", self.params.name)));
+        v
+    }
+}
+
+impl PvdWriter {
+    fn write_pvd(&self) -> Result<()> {
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+        );
+        for (t, f) in &self.written {
+            s.push_str(&format!(
+                "    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
+                f.display()
+            ));
+        }
+        s.push_str("  </Collection>\n</VTKFile>\n");
+        write_atomic(&self.dir.join(format!("{}.pvd", self.params.name)), s.as_bytes())
+    }
+}
+
+fn vectors(name: &str, data: Vec<f64>) -> Attribute {
+    Attribute::DataArray(DataArray { name: name.into(), elem: ElementType::Vectors, data: IOBuffer::F64(data) })
+}
+fn scalars(name: &str, data: Vec<f64>) -> Attribute {
+    Attribute::DataArray(DataArray {
+        name: name.into(),
+        elem: ElementType::Scalars { num_comp: 1, lookup_table: None },
+        data: IOBuffer::F64(data),
+    })
+}
+
+fn to_vtk(frame: &Frame) -> Vtk {
+    let m = frame.model;
+    let q = frame.q;
+    let nn = m.n_nodes();
+    let mut points = Vec::with_capacity(3 * nn);
+    let mut disp = Vec::with_capacity(3 * nn);
+    let mut reaction = Vec::with_capacity(3 * nn);
+    let mut radius = Vec::with_capacity(nn);
+    let mut filament_id = Vec::with_capacity(nn);
+    let mut dirs: Vec<Vec<f64>> = vec![Vec::with_capacity(3 * nn); m.layout.directors.len()];
+    for (fi, f) in m.filaments.iter().enumerate() {
+        for n in f.first_node..f.first_node + f.n_nodes {
+            let x = m.position(q, n);
+            let x0 = m.position(&m.reference, n);
+            let rf = m.position(frame.reactions, n);
+            points.extend_from_slice(x.as_slice());
+            disp.extend_from_slice((x - x0).as_slice());
+            reaction.extend_from_slice(rf.as_slice());
+            radius.push(f.section.radius);
+            filament_id.push(fi as f64);
+            for (i, d) in dirs.iter_mut().enumerate() {
+                d.extend_from_slice(m.director(q, n, i).unwrap().as_slice());
+            }
+        }
+    }
+    // One poly-line cell per element segment, so per-element fields are cell data.
+    let mut connectivity = Vec::new();
+    let mut offsets = Vec::new();
+    let mut types = Vec::new();
+    let names = m.elements.first().map(|s| s.field_names()).unwrap_or_default();
+    let mut cell_fields: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let mut cell_filament = Vec::new();
+    let p = m.layout.per_node;
+    let mut vals = Vec::new();
+    for (fi, f) in m.filaments.iter().enumerate() {
+        let set = &m.elements[fi];
+        let npe = set.nodes_per_element();
+        let mut qe = vec![0.0; npe * p];
+        for e in 0..set.len() {
+            let nodes = set.nodes(e);
+            for (a, &n) in nodes.iter().enumerate() {
+                let g = (f.first_node + n) * p;
+                qe[a * p..(a + 1) * p].copy_from_slice(&q[g..g + p]);
+                connectivity.push((f.first_node + n) as u64);
+            }
+            offsets.push(connectivity.len() as u64);
+            types.push(CellType::PolyLine);
+            vals.clear();
+            set.fields(e, &qe, &mut vals);
+            for (k, v) in vals.iter().enumerate().take(names.len()) {
+                cell_fields[k].push(*v);
+            }
+            cell_filament.push(fi as f64);
+        }
+    }
+    let mut point = vec![
+        scalars("radius", radius),
+        vectors("displacement", disp),
+        vectors("reaction", reaction),
+        scalars("filament", filament_id),
+    ];
+    for (i, d) in dirs.into_iter().enumerate() {
+        point.push(vectors(&format!("d{}", i + 1), d));
+    }
+    let mut cell = vec![scalars("filament", cell_filament)];
+    for (name, v) in names.iter().zip(cell_fields) {
+        cell.push(scalars(name, v));
+    }
+    Vtk {
+        version: Version::new((1, 0)),
+        title: format!("tela step {} ({} λ={})", frame.record.step, frame.record.stage_name, frame.record.lambda),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: IOBuffer::F64(points),
+            cells: Cells { cell_verts: VertexNumbers::XML { connectivity, offsets }, types },
+            data: Attributes { point, cell },
+        }),
+    }
+}

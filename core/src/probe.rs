@@ -1,0 +1,28 @@
+//! Probes: named quantities sampled at every converged step into `history.csv` (one column
+//! each) and the last values into `summary.json`.
+
+use crate::error::Result;
+use crate::model::Model;
+use crate::registry::PluginObject;
+
+/// What a probe can read at a converged step.
+pub struct ProbeContext<'a> {
+    pub model: &'a Model,
+    /// Current DOF values.
+    pub q: &'a [f64],
+    /// Reaction forces: internal minus external force at every prescribed DOF (zero elsewhere).
+    pub reactions: &'a [f64],
+    /// Prescribed DOFs of each condition, with the condition's label.
+    pub condition_dofs: &'a [(Option<String>, Vec<usize>)],
+    /// Total strain energy.
+    pub energy: f64,
+}
+
+pub trait Probe: PluginObject {
+    /// Column headers (checked against the model: unknown filaments fail here, before solving).
+    fn columns(&self, model: &Model, condition_labels: &[Option<String>]) -> Result<Vec<String>>;
+    /// Appends one value per column.
+    fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>);
+}
+
+crate::plugin_kind!(Probe, "probe", "probes");

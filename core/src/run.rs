@@ -1,0 +1,309 @@
+//! A run: scenario → model → solve → outputs (`summary.json`, `history.csv`, the scenario's
+//! writers, and `state.bin`, the last converged DOF vector), with progress and interruption.
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::output::{write_atomic, Frame, OutputWriter};
+use crate::probe::ProbeContext;
+use crate::scenario::{load, Loaded};
+use crate::solver::{self, IterationInfoRef, Monitor, StepRecord};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Clone, Default)]
+pub struct RunOptions {
+    /// Progress bar and Newton log on stderr.
+    pub progress: bool,
+    /// Set to `true` (e.g. by a Ctrl-C handler) to stop after the current iteration.
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// `converged`, `failed` or `interrupted`.
+    pub status: String,
+    /// Why the run stopped, when it did not converge.
+    pub message: Option<String>,
+    pub title: String,
+    pub scenario: String,
+    pub scenario_sha256: String,
+    pub tela_version: String,
+    pub units: crate::scenario::Units,
+    pub filaments: usize,
+    pub nodes: usize,
+    pub dofs: usize,
+    pub free_dofs: usize,
+    pub matrix_nnz: usize,
+    pub steps: usize,
+    pub newton_iterations: usize,
+    pub cutbacks: usize,
+    pub final_stage: Option<String>,
+    pub final_load_factor: Option<f64>,
+    pub final_residual: Option<f64>,
+    pub strain_energy: Option<f64>,
+    pub wall_time_s: f64,
+    pub threads: usize,
+    pub linear_solver: crate::linear::LinearStats,
+    pub timings_s: solver::Timings,
+    /// Last value of every probe column.
+    pub probes: serde_json::Map<String, serde_json::Value>,
+    pub files: Vec<PathBuf>,
+}
+
+/// Everything a caller (the CLI, a test) may want back.
+pub struct RunResult {
+    pub summary: Summary,
+    pub model: Model,
+    /// Last converged DOF vector.
+    pub q: Vec<f64>,
+    pub records: Vec<StepRecord>,
+    /// Probe columns and one row per converged step.
+    pub probe_columns: Vec<String>,
+    pub probe_rows: Vec<Vec<f64>>,
+}
+
+impl RunResult {
+    /// The history of one probe column.
+    pub fn probe(&self, column: &str) -> Option<Vec<f64>> {
+        let i = self.probe_columns.iter().position(|c| c == column)?;
+        Some(self.probe_rows.iter().map(|r| r[i]).collect())
+    }
+    pub fn converged(&self) -> bool {
+        self.summary.status == "converged"
+    }
+}
+
+/// Loads and runs a scenario file, writing into `out`.
+pub fn run_file(path: &Path, out: &Path, opts: &RunOptions) -> Result<RunResult> {
+    let loaded = load(path)?;
+    run(loaded, out, opts)
+}
+
+struct RunMonitor<'a> {
+    model: &'a Model,
+    out: &'a Path,
+    writers: Vec<Box<dyn OutputWriter>>,
+    probes: &'a [Box<dyn crate::probe::Probe>],
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    records: Vec<StepRecord>,
+    condition_dofs: Vec<(Option<String>, Vec<usize>)>,
+    last_reactions: Vec<f64>,
+    bar: Option<ProgressBar>,
+    log_plain: bool,
+    interrupt: Option<Arc<AtomicBool>>,
+}
+
+impl RunMonitor<'_> {
+    fn log(&self, line: String) {
+        match &self.bar {
+            Some(b) if !self.log_plain => b.println(line),
+            Some(_) => eprintln!("{line}"),
+            None => {}
+        }
+    }
+
+    fn write_history(&self) -> Result<()> {
+        let mut s = String::from("step,stage,load_factor,iterations,residual,energy");
+        for c in &self.columns {
+            s.push(',');
+            s.push_str(c);
+        }
+        s.push('\n');
+        for (r, row) in self.records.iter().zip(&self.rows) {
+            s.push_str(&format!(
+                "{},{},{:.12e},{},{:.6e},{:.12e}",
+                r.step, r.stage_name, r.lambda, r.iterations, r.residual, r.energy
+            ));
+            for v in row {
+                s.push_str(&format!(",{v:.12e}"));
+            }
+            s.push('\n');
+        }
+        write_atomic(&self.out.join("history.csv"), s.as_bytes())
+    }
+}
+
+impl Monitor for RunMonitor<'_> {
+    fn prepared(&mut self, condition_dofs: &[(Option<String>, Vec<usize>)]) {
+        self.condition_dofs = condition_dofs.to_vec();
+    }
+    fn stage_started(&mut self, index: usize, stage: &crate::load::Stage) {
+        if let Some(b) = &self.bar {
+            b.set_position(0);
+            b.set_prefix(format!("stage {} '{}'", index + 1, stage.name));
+        }
+    }
+    fn iteration(&mut self, info: &IterationInfoRef) {
+        if let Some(b) = &self.bar {
+            b.set_position((info.lambda * 1000.0) as u64);
+            b.set_message(format!(
+                "step {} λ={:.4} it {} |r|={:.2e} (ref {:.2e})",
+                info.step, info.lambda, info.iteration, info.residual, info.reference
+            ));
+        }
+    }
+    fn cutback(&mut self, stage: &str, from: f64, to: f64, reason: &str) {
+        self.log(format!("  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"));
+    }
+    fn converged(&mut self, rec: &StepRecord, q: &[f64], reactions: &[f64]) -> Result<()> {
+        let cx = ProbeContext {
+            model: self.model,
+            q,
+            reactions,
+            condition_dofs: &self.condition_dofs,
+            energy: rec.energy,
+        };
+        let mut row = Vec::with_capacity(self.columns.len());
+        for p in self.probes {
+            p.sample(&cx, &mut row);
+        }
+        self.rows.push(row);
+        self.records.push(rec.clone());
+        self.last_reactions = reactions.to_vec();
+        let frame = Frame { model: self.model, record: rec, q, reactions, last: false };
+        for w in &mut self.writers {
+            w.write(&frame)?;
+        }
+        self.write_history()?;
+        write_state(&self.out.join("state.bin"), rec, q)?;
+        self.log(format!(
+            "step {:>4}  {:<12} λ={:.5}  {:>2} iterations  |r|={:.3e}  energy={:.6e}",
+            rec.step, rec.stage_name, rec.lambda, rec.iterations, rec.residual, rec.energy
+        ));
+        Ok(())
+    }
+    fn interrupted(&self) -> bool {
+        self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+}
+
+/// The last converged state: a small header (magic, step, stage, λ, length) then the DOF
+/// values, little-endian f64. Written atomically at every converged step.
+fn write_state(path: &Path, rec: &StepRecord, q: &[f64]) -> Result<()> {
+    let mut b = Vec::with_capacity(8 * (q.len() + 5));
+    b.extend_from_slice(b"TELASTAT");
+    b.extend_from_slice(&(rec.step as u64).to_le_bytes());
+    b.extend_from_slice(&(rec.stage as u64).to_le_bytes());
+    b.extend_from_slice(&rec.lambda.to_le_bytes());
+    b.extend_from_slice(&(q.len() as u64).to_le_bytes());
+    for v in q {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    write_atomic(path, &b)
+}
+
+/// Runs a loaded scenario.
+pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
+    let start = Instant::now();
+    let Loaded { scenario, path, hash, .. } = loaded;
+    let model = scenario.build().map_err(|e| e.in_file(&path))?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let labels: Vec<Option<String>> = scenario.conditions.iter().map(|c| c.label().map(str::to_string)).collect();
+    let mut columns = Vec::new();
+    for p in &scenario.probes {
+        columns.extend(p.columns(&model, &labels).map_err(|e| e.in_file(&path))?);
+    }
+    let stages = scenario.load.stages();
+    if stages.is_empty() {
+        return Err(Error::Model { file: path.clone(), message: "the load case has no stages".into() });
+    }
+    let mut writers = Vec::new();
+    for o in &scenario.outputs {
+        writers.push(o.open(out, &model)?);
+    }
+    let bar = opts.progress.then(|| {
+        let b = ProgressBar::new(1000);
+        b.set_style(
+            ProgressStyle::with_template("{prefix} [{elapsed_precise}] {bar:30} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let mut monitor = RunMonitor {
+        model: &model,
+        out,
+        writers,
+        probes: &scenario.probes,
+        columns: columns.clone(),
+        rows: Vec::new(),
+        records: Vec::new(),
+        condition_dofs: Vec::new(),
+        last_reactions: vec![0.0; model.n_dofs()],
+        bar,
+        log_plain: !std::io::stderr().is_terminal(),
+        interrupt: opts.interrupt.clone(),
+    };
+    let outcome = solver::solve(&model, &scenario.conditions, &stages, &scenario.solver, &mut monitor)
+        .map_err(|e| e.in_file(&path))?;
+    if let Some(b) = &monitor.bar {
+        b.finish_and_clear();
+    }
+    // The last converged frame is always in the series, whatever `every` says.
+    if let Some(rec) = monitor.records.last().cloned() {
+        let reactions = monitor.last_reactions.clone();
+        let frame = Frame { model: &model, record: &rec, q: &outcome.q, reactions: &reactions, last: true };
+        for w in &mut monitor.writers {
+            w.write(&frame)?;
+        }
+    }
+    let mut files = vec![PathBuf::from("summary.json"), PathBuf::from("history.csv"), PathBuf::from("state.bin")];
+    for w in &mut monitor.writers {
+        w.finish()?;
+        files.extend(w.files());
+    }
+    if monitor.records.is_empty() {
+        monitor.write_history()?;
+    }
+    let (status, message) = match &outcome.status {
+        Ok(()) => ("converged".to_string(), None),
+        Err(e @ Error::Interrupted { .. }) => ("interrupted".to_string(), Some(e.to_string())),
+        Err(e) => ("failed".to_string(), Some(e.to_string())),
+    };
+    let last = monitor.records.last();
+    let mut probes = serde_json::Map::new();
+    if let Some(row) = monitor.rows.last() {
+        for (c, v) in columns.iter().zip(row) {
+            probes.insert(c.clone(), serde_json::json!(v));
+        }
+    }
+    let summary = Summary {
+        status,
+        message,
+        title: scenario.title.clone(),
+        scenario: path.display().to_string(),
+        scenario_sha256: hash,
+        tela_version: crate::VERSION.to_string(),
+        units: scenario.units.clone(),
+        filaments: model.filaments.len(),
+        nodes: model.n_nodes(),
+        dofs: model.n_dofs(),
+        free_dofs: outcome.n_free,
+        matrix_nnz: outcome.nnz,
+        steps: monitor.records.len(),
+        newton_iterations: outcome.iterations,
+        cutbacks: outcome.cutbacks,
+        final_stage: last.map(|r| r.stage_name.clone()),
+        final_load_factor: last.map(|r| r.lambda),
+        final_residual: last.map(|r| r.residual),
+        strain_energy: last.map(|r| r.energy),
+        wall_time_s: start.elapsed().as_secs_f64(),
+        threads: rayon::current_num_threads(),
+        linear_solver: outcome.linear.clone(),
+        timings_s: outcome.timings.clone(),
+        probes,
+        files,
+    };
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Other(e.to_string()))?;
+    write_atomic(&out.join("summary.json"), json.as_bytes())?;
+    let records = std::mem::take(&mut monitor.records);
+    let rows = std::mem::take(&mut monitor.rows);
+    drop(monitor);
+    Ok(RunResult { summary, model, q: outcome.q, records, probe_columns: columns, probe_rows: rows })
+}

@@ -1,0 +1,241 @@
+//! Assembly of the global residual and tangent, in parallel and deterministic.
+//!
+//! Free DOFs are numbered in the model's order (filament by filament), so the columns of one
+//! filament's free DOFs are one contiguous range of the CSC matrix and one contiguous range of
+//! its values: filaments are assembled in parallel on disjoint slices, each sequentially in
+//! element order. The result is bit-identical for any number of threads.
+
+use crate::bc::TangentSink;
+use crate::beam::ElementOutput;
+use crate::linear::CscMatrix;
+use crate::model::Model;
+use rayon::prelude::*;
+
+/// Which DOFs are prescribed, and the numbering of the free ones.
+#[derive(Debug, Clone)]
+pub struct DofMap {
+    /// Free index of each global DOF, `usize::MAX` when prescribed.
+    pub free_of: Vec<usize>,
+    /// Global DOF of each free index.
+    pub free: Vec<usize>,
+}
+
+impl DofMap {
+    pub fn new(n_dofs: usize, prescribed: &[usize]) -> Self {
+        let mut is_fixed = vec![false; n_dofs];
+        for &d in prescribed {
+            is_fixed[d] = true;
+        }
+        let mut free_of = vec![usize::MAX; n_dofs];
+        let mut free = Vec::with_capacity(n_dofs);
+        for d in 0..n_dofs {
+            if !is_fixed[d] {
+                free_of[d] = free.len();
+                free.push(d);
+            }
+        }
+        Self { free_of, free }
+    }
+    pub fn n_free(&self) -> usize {
+        self.free.len()
+    }
+}
+
+/// The tangent's pattern and values over the free DOFs, with what assembly needs to scatter.
+pub struct System {
+    pub dofs: DofMap,
+    pub k: CscMatrix,
+    per_node: usize,
+    /// Values range of each filament's columns.
+    value_ranges: Vec<std::ops::Range<usize>>,
+    /// First free index of each node (or `usize::MAX` if the node has none).
+    node_first_free: Vec<usize>,
+}
+
+impl System {
+    /// Builds the pattern from the elements' node couplings plus `extra` node pairs.
+    pub fn new(model: &Model, dofs: DofMap, extra: &[[usize; 2]]) -> Self {
+        let p = model.layout.per_node;
+        let n_nodes = model.n_nodes();
+        let mut adj: Vec<Vec<usize>> = (0..n_nodes).map(|n| vec![n]).collect();
+        for (f, fil) in model.filaments.iter().enumerate() {
+            let set = &model.elements[f];
+            for e in 0..set.len() {
+                let nodes = set.nodes(e);
+                for &a in &nodes {
+                    for &b in &nodes {
+                        adj[fil.first_node + a].push(fil.first_node + b);
+                    }
+                }
+            }
+        }
+        for &[a, b] in extra {
+            adj[a].push(b);
+            adj[b].push(a);
+        }
+        adj.par_iter_mut().for_each(|v| {
+            v.sort_unstable();
+            v.dedup();
+        });
+        let node_first_free: Vec<usize> = (0..n_nodes)
+            .map(|n| (0..p).map(|k| dofs.free_of[n * p + k]).find(|&i| i != usize::MAX).unwrap_or(usize::MAX))
+            .collect();
+        let nf = dofs.n_free();
+        let mut col_ptr = Vec::with_capacity(nf + 1);
+        col_ptr.push(0);
+        let mut row_idx = Vec::new();
+        for &g in &dofs.free {
+            let node = g / p;
+            for &a in &adj[node] {
+                for k in 0..p {
+                    let i = dofs.free_of[a * p + k];
+                    if i != usize::MAX {
+                        row_idx.push(i);
+                    }
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let value_ranges = model
+            .filaments
+            .iter()
+            .map(|fil| {
+                let first = fil.first_node * p;
+                let last = (fil.first_node + fil.n_nodes) * p;
+                let c0 = dofs.free_of[first..last].iter().copied().find(|&i| i != usize::MAX);
+                let c1 = dofs.free_of[first..last].iter().rev().copied().find(|&i| i != usize::MAX);
+                match (c0, c1) {
+                    (Some(a), Some(b)) => col_ptr[a]..col_ptr[b + 1],
+                    _ => 0..0,
+                }
+            })
+            .collect();
+        let nnz = row_idx.len();
+        let k = CscMatrix { n: nf, col_ptr, row_idx, values: vec![0.0; nnz] };
+        Self { dofs, k, per_node: p, value_ranges, node_first_free }
+    }
+
+    /// Internal forces (all DOFs) and strain energy at `q`; fills the tangent when asked.
+    /// Returns the energy.
+    pub fn assemble(&mut self, model: &Model, q: &[f64], r_int: &mut [f64], want_tangent: bool) -> f64 {
+        let p = self.per_node;
+        r_int.iter_mut().for_each(|v| *v = 0.0);
+        if want_tangent {
+            self.k.values.iter_mut().for_each(|v| *v = 0.0);
+        }
+        // Split the residual and the tangent values into per-filament disjoint slices.
+        let mut r_chunks = Vec::with_capacity(model.filaments.len());
+        let mut rest: &mut [f64] = r_int;
+        let mut offset = 0;
+        for f in 0..model.filaments.len() {
+            let range = model.dof_range(f);
+            let (_, tail) = rest.split_at_mut(range.start - offset);
+            let (mine, tail) = tail.split_at_mut(range.len());
+            r_chunks.push(mine);
+            rest = tail;
+            offset = range.end;
+        }
+        let mut v_chunks = Vec::with_capacity(model.filaments.len());
+        let crate::linear::CscMatrix { col_ptr, row_idx, values, .. } = &mut self.k;
+        let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
+        let mut rest: &mut [f64] = values;
+        let mut offset = 0;
+        for range in &self.value_ranges {
+            if range.is_empty() {
+                v_chunks.push((range.start, &mut [][..]));
+                continue;
+            }
+            let (_, tail) = rest.split_at_mut(range.start - offset);
+            let (mine, tail) = tail.split_at_mut(range.len());
+            v_chunks.push((range.start, mine));
+            rest = tail;
+            offset = range.end;
+        }
+        let slot = |i: usize, j: usize| {
+            let (a, b) = (col_ptr[j], col_ptr[j + 1]);
+            row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
+        };
+        let dofs = &self.dofs;
+        let nff = &self.node_first_free;
+        let energies: Vec<f64> = r_chunks
+            .into_par_iter()
+            .zip(v_chunks.into_par_iter())
+            .enumerate()
+            .map(|(f, (r, (vbase, vals)))| {
+                let fil = &model.filaments[f];
+                let set = &model.elements[f];
+                let npe = set.nodes_per_element();
+                let ne = npe * p;
+                let mut out = ElementOutput::new(ne, want_tangent);
+                let mut qe = vec![0.0; ne];
+                let mut energy = 0.0;
+                let dof0 = fil.first_node * p;
+                for e in 0..set.len() {
+                    let nodes = set.nodes(e);
+                    for (a, &n) in nodes.iter().enumerate() {
+                        let g = dof0 + n * p;
+                        qe[a * p..(a + 1) * p].copy_from_slice(&q[g..g + p]);
+                    }
+                    out.clear();
+                    set.evaluate(e, &qe, &mut out);
+                    energy += out.energy;
+                    for (a, &n) in nodes.iter().enumerate() {
+                        for kk in 0..p {
+                            r[n * p + kk] += out.force[a * p + kk];
+                        }
+                    }
+                    if !want_tangent {
+                        continue;
+                    }
+                    for (b, &nb) in nodes.iter().enumerate() {
+                        for kb in 0..p {
+                            let col = dofs.free_of[dof0 + nb * p + kb];
+                            if col == usize::MAX {
+                                continue;
+                            }
+                            for (a, &na) in nodes.iter().enumerate() {
+                                let ga = fil.first_node + na;
+                                let first = nff[ga];
+                                if first == usize::MAX {
+                                    continue;
+                                }
+                                let start = slot(first, col).expect("node block in pattern");
+                                for ka in 0..p {
+                                    let row = dofs.free_of[ga * p + ka];
+                                    if row == usize::MAX {
+                                        continue;
+                                    }
+                                    let s = start + (row - first) - vbase;
+                                    vals[s] += out.tangent[(b * p + kb) * ne + a * p + ka];
+                                }
+                            }
+                        }
+                    }
+                }
+                energy
+            })
+            .collect();
+        energies.iter().sum()
+    }
+
+    /// A sink adding entries by global DOF (for load stiffness).
+    pub fn sink(&mut self) -> impl TangentSink + '_ {
+        GlobalSink { k: &mut self.k, dofs: &self.dofs }
+    }
+}
+
+struct GlobalSink<'a> {
+    k: &'a mut CscMatrix,
+    dofs: &'a DofMap,
+}
+
+impl TangentSink for GlobalSink<'_> {
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (fi, fj) = (self.dofs.free_of[i], self.dofs.free_of[j]);
+        if fi == usize::MAX || fj == usize::MAX {
+            return;
+        }
+        let s = self.k.slot(fi, fj).expect("load stiffness outside the declared couplings");
+        self.k.values[s] += v;
+    }
+}

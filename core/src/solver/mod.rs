@@ -1,0 +1,100 @@
+//! The implicit static solver: load stages → increments (with cut-back) → Newton–Raphson on
+//! the sparse assembled system.
+
+pub mod assembly;
+mod newton;
+
+pub use newton::{solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, StepRecord, Timings};
+
+use crate::linear::LinearSolver;
+use crate::registry::{positive, ParamError, Validate};
+use serde::{Deserialize, Serialize};
+
+fn default_linear() -> Box<dyn LinearSolver> {
+    Box::new(crate::linear::Auto)
+}
+fn d_force() -> f64 {
+    1e-8
+}
+fn d_energy() -> f64 {
+    1e-14
+}
+fn d_abs() -> f64 {
+    1e-12
+}
+fn d_iter() -> usize {
+    25
+}
+fn d_cut() -> usize {
+    12
+}
+fn d_growth() -> f64 {
+    1.5
+}
+fn d_easy() -> usize {
+    5
+}
+
+/// Newton–Raphson settings (`solver: Newton(...)` in a scenario).
+///
+/// A step has converged when ‖r‖ ≤ `force_tolerance` · max(‖f_ext‖, ‖reactions‖) +
+/// `absolute_force_tolerance` **and** the energy norm of the last correction
+/// |Δqᵀ r| ≤ `energy_tolerance` · |Δq₀ᵀ r₀| (first iteration of the step).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Newton {
+    /// Relative tolerance on the residual force norm.
+    #[serde(default = "d_force")]
+    pub force_tolerance: f64,
+    /// Relative tolerance on the energy norm of the Newton correction.
+    #[serde(default = "d_energy")]
+    pub energy_tolerance: f64,
+    /// Absolute floor of the force criterion [force units].
+    #[serde(default = "d_abs")]
+    pub absolute_force_tolerance: f64,
+    /// Newton iterations per increment before it is cut back.
+    #[serde(default = "d_iter")]
+    pub max_iterations: usize,
+    /// Successive halvings of an increment before the run fails.
+    #[serde(default = "d_cut")]
+    pub max_cutbacks: usize,
+    /// Factor by which the increment grows after an easy step (≥ 1).
+    #[serde(default = "d_growth")]
+    pub growth: f64,
+    /// A step is easy when it converges in at most this many iterations.
+    #[serde(default = "d_easy")]
+    pub easy_iterations: usize,
+    /// The linear solver.
+    #[serde(default = "default_linear")]
+    pub linear: Box<dyn LinearSolver>,
+}
+
+impl Default for Newton {
+    fn default() -> Self {
+        Self {
+            force_tolerance: d_force(),
+            energy_tolerance: d_energy(),
+            absolute_force_tolerance: d_abs(),
+            max_iterations: d_iter(),
+            max_cutbacks: d_cut(),
+            growth: d_growth(),
+            easy_iterations: d_easy(),
+            linear: default_linear(),
+        }
+    }
+}
+
+impl Validate for Newton {
+    fn validate(&self) -> Result<(), ParamError> {
+        positive("force_tolerance", self.force_tolerance)?;
+        positive("energy_tolerance", self.energy_tolerance)?;
+        crate::registry::non_negative("absolute_force_tolerance", self.absolute_force_tolerance)?;
+        if self.max_iterations == 0 {
+            return Err(ParamError::new("max_iterations", "must be at least 1"));
+        }
+        if !(self.growth >= 1.0) {
+            return Err(ParamError::new("growth", format!("must be ≥ 1, got {}", self.growth)));
+        }
+        Ok(())
+    }
+}

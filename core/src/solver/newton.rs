@@ -1,0 +1,361 @@
+//! Load stepping with automatic cut-back, and Newton–Raphson within each increment.
+
+use super::assembly::{DofMap, System};
+use super::Newton;
+use crate::bc::{BcContext, BoundaryCondition, LoadState};
+use crate::error::{Error, Result};
+use crate::linear::LinearStats;
+use crate::load::Stage;
+use crate::model::Model;
+use std::time::Instant;
+
+/// A converged increment.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StepRecord {
+    /// Converged increments so far, counting this one (1-based, across stages).
+    pub step: usize,
+    pub stage: usize,
+    pub stage_name: String,
+    pub lambda: f64,
+    pub iterations: usize,
+    /// Final residual norm ‖r‖ over the free DOFs.
+    pub residual: f64,
+    /// Strain energy.
+    pub energy: f64,
+    /// Cut-backs spent before this increment converged.
+    pub cutbacks: usize,
+}
+
+/// One Newton iteration, for progress displays.
+#[derive(Debug, Clone)]
+pub struct IterationInfo<'a> {
+    pub stage_name: &'a str,
+    pub step: usize,
+    pub lambda: f64,
+    pub iteration: usize,
+    pub residual: f64,
+    pub reference: f64,
+    pub energy_norm: f64,
+}
+
+/// Observers of a solve: progress, outputs, interruption. Every method has a default.
+pub trait Monitor {
+    /// Called once before the first increment with the prescribed DOFs of every condition.
+    fn prepared(&mut self, _condition_dofs: &[(Option<String>, Vec<usize>)]) {}
+    fn stage_started(&mut self, _index: usize, _stage: &Stage) {}
+    fn iteration(&mut self, _info: &IterationInfo) {}
+    fn cutback(&mut self, _stage: &str, _from: f64, _to: f64, _reason: &str) {}
+    /// Called at each converged increment with the state, reactions and DOF map.
+    fn converged(&mut self, _rec: &StepRecord, _q: &[f64], _reactions: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    /// Polled between iterations; `true` stops the solve keeping the last converged state.
+    fn interrupted(&self) -> bool {
+        false
+    }
+}
+
+pub struct SilentMonitor;
+impl Monitor for SilentMonitor {}
+
+/// What a solve produced. `status` is `Ok` when every stage completed.
+pub struct SolveOutcome {
+    pub status: Result<()>,
+    /// The last converged state.
+    pub q: Vec<f64>,
+    pub records: Vec<StepRecord>,
+    pub iterations: usize,
+    pub cutbacks: usize,
+    pub linear: LinearStats,
+    pub n_free: usize,
+    pub nnz: usize,
+    pub timings: Timings,
+    /// Prescribed DOFs of each condition, with its label.
+    pub condition_dofs: Vec<(Option<String>, Vec<usize>)>,
+}
+
+/// Wall time spent per stage of the Newton loop [s].
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Timings {
+    pub assembly: f64,
+    pub factorization: f64,
+    pub solve: f64,
+    pub analysis: f64,
+}
+
+struct Ctx<'a> {
+    model: &'a Model,
+    conditions: &'a [Box<dyn BoundaryCondition>],
+    stage_names: Vec<String>,
+    settings: &'a Newton,
+}
+
+impl Ctx<'_> {
+    fn bcx(&self) -> BcContext<'_> {
+        BcContext { model: self.model, stages: &self.stage_names }
+    }
+    fn prescribe(&self, ls: &LoadState, q: &mut [f64]) {
+        let mut out = Vec::new();
+        for c in self.conditions {
+            c.prescribed(&self.bcx(), ls, &mut out);
+        }
+        for (d, v) in out {
+            q[d] = v;
+        }
+    }
+}
+
+/// Solves the stages in order from the reference configuration.
+pub fn solve(
+    model: &Model,
+    conditions: &[Box<dyn BoundaryCondition>],
+    stages: &[Stage],
+    settings: &Newton,
+    monitor: &mut dyn Monitor,
+) -> Result<SolveOutcome> {
+    let cx = Ctx { model, conditions, stage_names: stages.iter().map(|s| s.name.clone()).collect(), settings };
+    let bcx = cx.bcx();
+    for c in conditions {
+        c.check(&bcx)?;
+    }
+    // The prescribed DOF set, fixed for the whole run.
+    let ls0 = LoadState { stage: 0, stage_name: &cx.stage_names[0], lambda: 0.0 };
+    let mut condition_dofs = Vec::new();
+    let mut owner = vec![usize::MAX; model.n_dofs()];
+    let mut all = Vec::new();
+    for (ci, c) in conditions.iter().enumerate() {
+        let mut out = Vec::new();
+        c.prescribed(&bcx, &ls0, &mut out);
+        let dofs: Vec<usize> = out.iter().map(|x| x.0).collect();
+        for &d in &dofs {
+            if owner[d] != usize::MAX && owner[d] != ci {
+                return Err(Error::model(format!(
+                    "conditions {} and {} both prescribe DOF {} (node {}, component {})",
+                    owner[d] + 1,
+                    ci + 1,
+                    d,
+                    d / model.layout.per_node,
+                    d % model.layout.per_node
+                )));
+            }
+            owner[d] = ci;
+        }
+        all.extend_from_slice(&dofs);
+        condition_dofs.push((c.label().map(str::to_string), dofs));
+    }
+    let dofmap = DofMap::new(model.n_dofs(), &all);
+    let extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
+    let mut system = System::new(model, dofmap, &extra);
+    let symmetric = conditions.iter().all(|c| c.symmetric());
+    let mut timings = Timings::default();
+    let mut linear = settings.linear.instantiate();
+    let t = Instant::now();
+    let n_free = system.dofs.n_free();
+    let nnz = system.k.nnz();
+    let mut outcome = SolveOutcome {
+        status: Ok(()),
+        q: model.reference.clone(),
+        records: Vec::new(),
+        iterations: 0,
+        cutbacks: 0,
+        linear: Default::default(),
+        n_free,
+        nnz,
+        timings: Default::default(),
+        condition_dofs,
+    };
+    if n_free > 0 {
+        linear.analyse(&system.k, symmetric).map_err(|e| Error::Solver {
+            stage: cx.stage_names[0].clone(),
+            step: 0,
+            lambda: 0.0,
+            message: format!("linear solver analysis: {e}"),
+        })?;
+    }
+    timings.analysis += t.elapsed().as_secs_f64();
+
+    monitor.prepared(&outcome.condition_dofs);
+    let n = model.n_dofs();
+    let mut r_int = vec![0.0; n];
+    let mut f_ext = vec![0.0; n];
+    let mut step = 0;
+    'stages: for (si, stage) in stages.iter().enumerate() {
+        monitor.stage_started(si, stage);
+        let mut lambda = 0.0;
+        let mut dl = (1.0 / stage.increments.max(1) as f64).min(stage.max_increment);
+        let mut cut_here = 0;
+        while lambda < 1.0 - 1e-12 {
+            let mut target = (lambda + dl).min(1.0);
+            if 1.0 - target < 1e-9 {
+                target = 1.0;
+            }
+            let ls = LoadState { stage: si, stage_name: &stage.name, lambda: target };
+            let mut q = outcome.q.clone();
+            cx.prescribe(&ls, &mut q);
+            let res = newton(
+                &cx, &ls, step + 1, &mut q, &mut system, &mut *linear, &mut r_int, &mut f_ext,
+                symmetric, monitor, &mut timings,
+            );
+            match res {
+                Ok((iterations, residual, energy)) => {
+                    step += 1;
+                    outcome.iterations += iterations;
+                    lambda = target;
+                    let rec = StepRecord {
+                        step,
+                        stage: si,
+                        stage_name: stage.name.clone(),
+                        lambda,
+                        iterations,
+                        residual,
+                        energy,
+                        cutbacks: cut_here,
+                    };
+                    // Reactions at the converged state: r = f_int − f_ext on prescribed DOFs.
+                    let mut reactions = vec![0.0; n];
+                    for d in 0..n {
+                        if system.dofs.free_of[d] == usize::MAX {
+                            reactions[d] = r_int[d] - f_ext[d];
+                        }
+                    }
+                    outcome.q = q;
+                    monitor.converged(&rec, &outcome.q, &reactions)?;
+                    outcome.records.push(rec);
+                    cut_here = 0;
+                    if iterations <= settings.easy_iterations {
+                        dl = (dl * settings.growth).min(stage.max_increment);
+                    }
+                }
+                Err(StepError::Interrupted) => {
+                    outcome.status = Err(Error::Interrupted { stage: stage.name.clone(), step });
+                    break 'stages;
+                }
+                Err(StepError::Failed(reason)) => {
+                    cut_here += 1;
+                    outcome.cutbacks += 1;
+                    let next = dl / 2.0;
+                    if cut_here > settings.max_cutbacks || next < stage.min_increment {
+                        outcome.status = Err(Error::Solver {
+                            stage: stage.name.clone(),
+                            step: step + 1,
+                            lambda: target,
+                            message: format!(
+                                "{reason}; gave up after {} cut-backs (increment {:.3e}, minimum {:.3e})",
+                                cut_here - 1,
+                                dl,
+                                stage.min_increment
+                            ),
+                        });
+                        break 'stages;
+                    }
+                    monitor.cutback(&stage.name, lambda + dl, lambda + next, &reason);
+                    dl = next;
+                }
+            }
+        }
+    }
+    outcome.linear = linear.stats();
+    outcome.timings = timings;
+    Ok(outcome)
+}
+
+enum StepError {
+    Failed(String),
+    Interrupted,
+}
+
+fn norm(v: impl Iterator<Item = f64>) -> f64 {
+    v.map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Newton–Raphson on one increment. Returns (iterations, residual, energy).
+#[allow(clippy::too_many_arguments)]
+fn newton(
+    cx: &Ctx,
+    ls: &LoadState,
+    step: usize,
+    q: &mut [f64],
+    system: &mut System,
+    linear: &mut dyn crate::linear::SystemSolver,
+    r_int: &mut [f64],
+    f_ext: &mut [f64],
+    _symmetric: bool,
+    monitor: &mut dyn Monitor,
+    timings: &mut Timings,
+) -> std::result::Result<(usize, f64, f64), StepError> {
+    let s = cx.settings;
+    let bcx = cx.bcx();
+    let mut e0 = 0.0;
+    let mut energy_ok = false;
+    let mut first_residual = f64::NAN;
+    let nf = system.dofs.n_free();
+    let mut rhs = vec![0.0; nf];
+    for it in 0..=s.max_iterations {
+        if monitor.interrupted() {
+            return Err(StepError::Interrupted);
+        }
+        let t = Instant::now();
+        let energy = system.assemble(cx.model, q, r_int, true);
+        f_ext.iter_mut().for_each(|v| *v = 0.0);
+        {
+            let mut sink = system.sink();
+            for c in cx.conditions {
+                c.loads(&bcx, ls, q, f_ext, Some(&mut sink));
+            }
+        }
+        timings.assembly += t.elapsed().as_secs_f64();
+        let mut reaction_sq = 0.0;
+        for (d, &fi) in system.dofs.free_of.iter().enumerate() {
+            if fi == usize::MAX {
+                reaction_sq += (r_int[d] - f_ext[d]).powi(2);
+            } else {
+                rhs[fi] = -(r_int[d] - f_ext[d]);
+            }
+        }
+        let residual = norm(rhs.iter().copied());
+        let reference = norm(f_ext.iter().copied()).max(reaction_sq.sqrt());
+        if !residual.is_finite() || !energy.is_finite() {
+            return Err(StepError::Failed(format!("non-finite residual at iteration {it}")));
+        }
+        if it == 0 {
+            first_residual = residual;
+        }
+        let force_ok = residual <= s.force_tolerance * reference + s.absolute_force_tolerance;
+        monitor.iteration(&IterationInfo {
+            stage_name: ls.stage_name,
+            step,
+            lambda: ls.lambda,
+            iteration: it,
+            residual,
+            reference,
+            energy_norm: e0,
+        });
+        if force_ok && (it == 0 || energy_ok) {
+            return Ok((it, residual, energy));
+        }
+        if it == s.max_iterations {
+            break;
+        }
+        if it > 2 && residual > 1e6 * first_residual.max(reference) {
+            return Err(StepError::Failed(format!(
+                "Newton diverged (residual {residual:.3e} at iteration {it}, started at {first_residual:.3e})"
+            )));
+        }
+        let t = Instant::now();
+        linear.factorize(&system.k).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        timings.factorization += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let r_copy = rhs.clone();
+        linear.solve(&mut rhs).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        timings.solve += t.elapsed().as_secs_f64();
+        let e = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum::<f64>().abs();
+        if it == 0 {
+            e0 = e;
+        }
+        energy_ok = e <= s.energy_tolerance * e0 || e == 0.0;
+        for (fi, &d) in system.dofs.free.iter().enumerate() {
+            q[d] += rhs[fi];
+        }
+    }
+    Err(StepError::Failed(format!("no convergence in {} Newton iterations", s.max_iterations)))
+}

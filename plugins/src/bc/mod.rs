@@ -1,0 +1,37 @@
+//! Boundary conditions: clamps, prescribed displacements and rotations, end forces and moments.
+//! Each acts on one node named `(filament: "...", at: Start | End | Node(i))` and ramps with the
+//! load factor of the stage named in `stage` (the first stage by default).
+
+pub mod clamp;
+pub mod displacement;
+pub mod force;
+pub mod moment;
+pub mod rotation;
+
+pub use clamp::Clamp;
+pub use displacement::Displacement;
+pub use force::Force;
+pub use moment::Moment;
+pub use rotation::Rotation;
+
+use tela_core::bc::BcContext;
+use tela_core::prelude::*;
+
+/// Resolves the node and checks the stage name: what every condition checks first.
+pub(crate) fn resolve(cx: &BcContext, who: &str, node: &NodeRef, stage: &Option<String>) -> Result<usize> {
+    let n = cx.model.node(node).map_err(|e| Error::model(format!("{who}: {e}")))?;
+    if let Some(s) = stage {
+        if !cx.stages.iter().any(|x| x == s) {
+            return Err(Error::model(format!(
+                "{who}: no stage named '{s}' (the load case has: {})",
+                cx.stages.join(", ")
+            )));
+        }
+    }
+    Ok(n)
+}
+
+/// Node index without error (after `check` has passed).
+pub(crate) fn node(cx: &BcContext, node: &NodeRef) -> usize {
+    cx.model.node(node).expect("checked before solving")
+}

@@ -1,0 +1,72 @@
+//! Prescribed rotation of an end section, applied through its directors: d_α = R(a·θ n) D_α
+//! with R the rotation of angle a·θ about the unit axis n (Rodrigues), a the ramp amplitude.
+//! The centroid is held at its reference position unless `free_position` is set.
+
+use super::{node, resolve};
+use tela_core::bc::BcContext;
+use tela_core::prelude::*;
+
+/// Rotates a node's section (its directors) by `angle` about `axis`, ramped; holds its
+/// centroid in place unless `free_position: true`.
+#[derive(Debug, Clone, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct Rotation {
+    /// Name for reaction probes.
+    #[serde(default)]
+    pub name: Option<String>,
+    pub node: NodeRef,
+    /// Rotation axis (normalised here), global frame.
+    pub axis: [f64; 3],
+    /// Rotation angle [rad] at the end of the stage.
+    pub angle: f64,
+    /// Leave the centroid free (only the directors are prescribed).
+    #[serde(default)]
+    pub free_position: bool,
+    /// Stage during which it ramps (first stage by default).
+    #[serde(default)]
+    pub stage: Option<String>,
+}
+
+impl Validate for Rotation {
+    fn validate(&self) -> Result<(), ParamError> {
+        let n = Vector3::from(self.axis).norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return Err(ParamError::new("axis", "must be a non-zero vector"));
+        }
+        if !self.angle.is_finite() {
+            return Err(ParamError::new("angle", "must be finite"));
+        }
+        Ok(())
+    }
+}
+register_plugin!(tela_core::bc::BoundaryCondition, Rotation);
+
+impl BoundaryCondition for Rotation {
+    fn label(&self) -> Option<&str> {
+        self.name.as_deref()
+    }
+    fn check(&self, cx: &BcContext) -> Result<()> {
+        resolve(cx, "Rotation", &self.node, &self.stage)?;
+        cx.model.require_directors("Rotation")
+    }
+    fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
+        let m = cx.model;
+        let n = node(cx, &self.node);
+        let a = ls.ramp(self.stage.as_deref(), cx.stages);
+        let axis = Vector3::from(self.axis).normalize();
+        let r = nalgebra::Rotation3::from_scaled_axis(axis * (a * self.angle));
+        if !self.free_position {
+            for c in 0..3 {
+                let d = m.dof(n, m.layout.position + c);
+                out.push((d, m.reference[d]));
+            }
+        }
+        for i in 0..2 {
+            let d0 = m.director(&m.reference, n, i).expect("checked");
+            let d = r * d0;
+            for c in 0..3 {
+                out.push((m.dof(n, m.layout.directors[i] + c), d[c]));
+            }
+        }
+    }
+}

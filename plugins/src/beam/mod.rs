@@ -1,0 +1,3 @@
+//! Beam models.
+pub mod enhanced_director;
+pub use enhanced_director::EnhancedDirectorBeam;

@@ -1,0 +1,3 @@
+//! Load cases.
+pub mod ramp;
+pub use ramp::Ramp;

@@ -1,0 +1,9 @@
+//! Probes: node position, displacement and rotation, reaction on a condition, strain energy.
+
+pub mod energy;
+pub mod node;
+pub mod reaction;
+
+pub use energy::Energy;
+pub use node::{NodeDisplacement, NodePosition, NodeRotation};
+pub use reaction::Reaction;

@@ -1,0 +1,3 @@
+//! Topologies.
+pub mod explicit;
+pub use explicit::Explicit;

@@ -1,0 +1,137 @@
+//! `tela bench`: the timings behind docs/PERFORMANCE.md.
+
+use clap::Subcommand;
+use serde::Serialize;
+use std::time::Instant;
+use tela::core::solver::assembly::{DofMap, System};
+
+#[derive(Subcommand, Clone)]
+pub enum Which {
+    /// One Newton iteration (assembly + symbolic analysis + factorisation + solve) on straight
+    /// clamped filaments laid on a square grid, loaded by a transverse end force.
+    Newton {
+        /// Numbers of filaments.
+        #[arg(long, value_delimiter = ',', default_value = "64,400,1600")]
+        filaments: Vec<usize>,
+        /// Elements per filament.
+        #[arg(long, default_value_t = 80)]
+        elements: usize,
+    },
+}
+
+#[derive(Serialize)]
+struct NewtonBench {
+    filaments: usize,
+    elements_per_filament: usize,
+    threads: usize,
+    dofs: usize,
+    nnz: usize,
+    factor_nnz: usize,
+    pattern_s: f64,
+    assembly_s: f64,
+    analysis_s: f64,
+    factorization_s: f64,
+    solve_s: f64,
+    iteration_s: f64,
+    peak_rss_mb: f64,
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+/// The scenario of the benchmark: `n` filaments of length 10 mm on a square grid of pitch
+/// 0.5 mm, radius 0.1095 mm (the paper's macro-filament), clamped at one end.
+pub fn grid_scenario(n: usize, elements: usize) -> String {
+    let side = (n as f64).sqrt().ceil() as usize;
+    let mut fils = String::new();
+    let mut conds = String::new();
+    for i in 0..n {
+        let (y, z) = ((i % side) as f64 * 0.5, (i / side) as f64 * 0.5);
+        fils.push_str(&format!(
+            "(name: \"f{i}\", from: (0, {y}, {z}), to: (10, {y}, {z}), elements: {elements}, radius: 0.1095, bundle: 1920),\n"
+        ));
+        conds.push_str(&format!(
+            "Clamp(node: (filament: \"f{i}\", at: Start)), Force(node: (filament: \"f{i}\", at: End), force: (0, 0, -1e-4)),\n"
+        ));
+    }
+    format!(
+        "Scenario(title: \"bench\", topology: Explicit(filaments: [{fils}]),
+          material: StVenantKirchhoff(young: 276000, poisson: 0.3), beam: EnhancedDirectorBeam(),
+          conditions: [{conds}], load: Ramp(increments: 1), outputs: [])"
+    )
+}
+
+pub fn run(which: Which) -> Result<(), String> {
+    match which {
+        Which::Newton { filaments, elements } => {
+            for n in filaments {
+                let r = newton_iteration(n, elements).map_err(|e| e.to_string())?;
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            }
+            Ok(())
+        }
+    }
+}
+
+fn newton_iteration(n: usize, elements: usize) -> tela::core::Result<NewtonBench> {
+    use tela::core::bc::{BcContext, LoadState};
+    let text = grid_scenario(n, elements);
+    let sc = tela::core::scenario::parse(&text, std::path::Path::new("<bench>"))?;
+    let model = sc.build()?;
+    let stages = vec!["load".to_string()];
+    let cx = BcContext { model: &model, stages: &stages };
+    let ls = LoadState { stage: 0, stage_name: "load", lambda: 1.0 };
+    let mut pres = Vec::new();
+    for c in &sc.conditions {
+        c.prescribed(&cx, &ls, &mut pres);
+    }
+    let dofs: Vec<usize> = pres.iter().map(|p| p.0).collect();
+    let t = Instant::now();
+    let mut system = System::new(&model, DofMap::new(model.n_dofs(), &dofs), &[]);
+    let pattern_s = t.elapsed().as_secs_f64();
+    let q = model.reference.clone();
+    let mut r = vec![0.0; model.n_dofs()];
+    let mut f = vec![0.0; model.n_dofs()];
+    let t = Instant::now();
+    system.assemble(&model, &q, &mut r, true);
+    for c in &sc.conditions {
+        c.loads(&cx, &ls, &q, &mut f, None);
+    }
+    let assembly_s = t.elapsed().as_secs_f64();
+    let mut rhs: Vec<f64> = system.dofs.free.iter().map(|&d| f[d] - r[d]).collect();
+    let mut solver = sc.solver.linear.instantiate();
+    let err = |e: tela::core::linear::LinearError| tela::core::Error::Other(e.to_string());
+    let t = Instant::now();
+    solver.analyse(&system.k, true).map_err(err)?;
+    let analysis_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    solver.factorize(&system.k).map_err(err)?;
+    let factorization_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    solver.solve(&mut rhs).map_err(err)?;
+    let solve_s = t.elapsed().as_secs_f64();
+    Ok(NewtonBench {
+        filaments: n,
+        elements_per_filament: elements,
+        threads: rayon::current_num_threads(),
+        dofs: system.dofs.n_free(),
+        nnz: system.k.nnz(),
+        factor_nnz: solver.stats().factor_nnz,
+        pattern_s,
+        assembly_s,
+        analysis_s,
+        factorization_s,
+        solve_s,
+        iteration_s: assembly_s + factorization_s + solve_s,
+        peak_rss_mb: peak_rss_mb(),
+    })
+}

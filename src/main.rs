@@ -29,6 +29,9 @@ enum Command {
         /// No progress bar or Newton log.
         #[arg(long, short)]
         quiet: bool,
+        /// Log every Newton iteration.
+        #[arg(long, short)]
+        verbose: bool,
     },
     /// Validate a scenario (parse, plugins, parameters, model) without solving.
     Check { file: PathBuf },
@@ -58,7 +61,7 @@ fn main() -> ExitCode {
         }
     }
     match cli.command {
-        Command::Run { file, out, quiet } => {
+        Command::Run { file, out, quiet, verbose } => {
             let flag = Arc::new(AtomicBool::new(false));
             let f2 = flag.clone();
             let _ = ctrlc::set_handler(move || {
@@ -67,7 +70,7 @@ fn main() -> ExitCode {
                 }
                 eprintln!("\ninterrupt: finishing the current iteration, keeping the last converged step (Ctrl-C again to abort)");
             });
-            let opts = tela::core::run::RunOptions { progress: !quiet, interrupt: Some(flag) };
+            let opts = tela::core::run::RunOptions { progress: !quiet, interrupt: Some(flag), verbose };
             match tela::run_file(&file, &out, &opts) {
                 Ok(r) => {
                     let s = &r.summary;

@@ -169,7 +169,7 @@ impl<'de, T: ?Sized + PluginKind> Visitor<'de> for PluginVisitor<T> {
     }
 
     fn visit_enum<A: EnumAccess<'de>>(self, data: A) -> Result<Box<T>, A::Error> {
-        let (name, variant): (String, _) = data.variant()?;
+        let (Ident(name), variant) = data.variant::<Ident>()?;
         let Some(entry) = find::<T>(&name) else {
             return Err(de::Error::custom(format!(
                 "unknown {} '{}', known: {}",
@@ -185,6 +185,25 @@ impl<'de, T: ?Sized + PluginKind> Visitor<'de> for PluginVisitor<T> {
             return (entry.deserialize)(&mut erased).map_err(de::Error::custom);
         }
         variant.newtype_variant_seed(EntrySeed { entry })
+    }
+}
+
+/// A plugin name read as an identifier (`Name` in `Name(…)`), not as a quoted string.
+struct Ident(String);
+
+impl<'de> serde::Deserialize<'de> for Ident {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Ident;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a plugin name")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Ident, E> {
+                Ok(Ident(v.to_string()))
+            }
+        }
+        d.deserialize_identifier(V)
     }
 }
 

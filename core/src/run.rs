@@ -21,6 +21,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Set to `true` (e.g. by a Ctrl-C handler) to stop after the current iteration.
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// Log every Newton iteration, not only converged steps.
+    pub verbose: bool,
 }
 
 /// `summary.json`.
@@ -98,14 +100,17 @@ struct RunMonitor<'a> {
     bar: Option<ProgressBar>,
     log_plain: bool,
     interrupt: Option<Arc<AtomicBool>>,
+    verbose: bool,
 }
 
 impl RunMonitor<'_> {
     fn log(&self, line: String) {
+        if self.bar.is_none() && !self.verbose {
+            return;
+        }
         match &self.bar {
             Some(b) if !self.log_plain => b.println(line),
-            Some(_) => eprintln!("{line}"),
-            None => {}
+            _ => eprintln!("{line}"),
         }
     }
 
@@ -141,6 +146,12 @@ impl Monitor for RunMonitor<'_> {
         }
     }
     fn iteration(&mut self, info: &IterationInfoRef) {
+        if self.verbose {
+            self.log(format!(
+                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}",
+                info.step, info.lambda, info.iteration, info.residual, info.reference, info.energy_norm
+            ));
+        }
         if let Some(b) = &self.bar {
             b.set_position((info.lambda * 1000.0) as u64);
             b.set_message(format!(
@@ -239,6 +250,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         bar,
         log_plain: !std::io::stderr().is_terminal(),
         interrupt: opts.interrupt.clone(),
+        verbose: opts.verbose,
     };
     let outcome = solver::solve(&model, &scenario.conditions, &stages, &scenario.solver, &mut monitor)
         .map_err(|e| e.in_file(&path))?;

@@ -31,6 +31,12 @@ fn d_cut() -> usize {
 fn d_growth() -> f64 {
     1.5
 }
+fn d_refine() -> usize {
+    2
+}
+fn yes() -> bool {
+    true
+}
 fn d_easy() -> usize {
     5
 }
@@ -64,6 +70,12 @@ pub struct Newton {
     /// A step is easy when it converges in at most this many iterations.
     #[serde(default = "d_easy")]
     pub easy_iterations: usize,
+    /// Start each increment from the secant extrapolation of the previous one (same stage).
+    #[serde(default = "yes")]
+    pub predictor: bool,
+    /// Iterative-refinement steps after each linear solve (0 to disable).
+    #[serde(default = "d_refine")]
+    pub refinement_steps: usize,
     /// The linear solver.
     #[serde(default = "default_linear")]
     pub linear: Box<dyn LinearSolver>,
@@ -79,6 +91,8 @@ impl Default for Newton {
             max_cutbacks: d_cut(),
             growth: d_growth(),
             easy_iterations: d_easy(),
+            predictor: true,
+            refinement_steps: d_refine(),
             linear: default_linear(),
         }
     }

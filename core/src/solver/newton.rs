@@ -184,6 +184,8 @@ pub fn solve(
         let mut lambda = 0.0;
         let mut dl = (1.0 / stage.increments.max(1) as f64).min(stage.max_increment);
         let mut cut_here = 0;
+        // Last converged increment of this stage, for the secant predictor.
+        let mut last_step: Option<(Vec<f64>, f64)> = None;
         while lambda < 1.0 - 1e-12 {
             let mut target = (lambda + dl).min(1.0);
             if 1.0 - target < 1e-9 {
@@ -191,6 +193,14 @@ pub fn solve(
             }
             let ls = LoadState { stage: si, stage_name: &stage.name, lambda: target };
             let mut q = outcome.q.clone();
+            if settings.predictor {
+                if let Some((dq, dl_prev)) = &last_step {
+                    let f = (target - lambda) / dl_prev;
+                    for &d in &system.dofs.free {
+                        q[d] += f * dq[d];
+                    }
+                }
+            }
             cx.prescribe(&ls, &mut q);
             let res = newton(
                 &cx, &ls, step + 1, &mut q, &mut system, &mut *linear, &mut r_int, &mut f_ext,
@@ -200,6 +210,7 @@ pub fn solve(
                 Ok((iterations, residual, energy)) => {
                     step += 1;
                     outcome.iterations += iterations;
+                    let lambda_before = lambda;
                     lambda = target;
                     let rec = StepRecord {
                         step,
@@ -217,6 +228,10 @@ pub fn solve(
                         if system.dofs.free_of[d] == usize::MAX {
                             reactions[d] = r_int[d] - f_ext[d];
                         }
+                    }
+                    if settings.predictor {
+                        let dq: Vec<f64> = q.iter().zip(&outcome.q).map(|(a, b)| a - b).collect();
+                        last_step = Some((dq, target - (lambda_before)));
                     }
                     outcome.q = q;
                     monitor.converged(&rec, &outcome.q, &reactions)?;
@@ -290,6 +305,7 @@ fn newton(
     let mut first_residual = f64::NAN;
     let nf = system.dofs.n_free();
     let mut rhs = vec![0.0; nf];
+    let mut work = vec![0.0; nf];
     for it in 0..=s.max_iterations {
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
@@ -320,7 +336,12 @@ fn newton(
         if it == 0 {
             first_residual = residual;
         }
-        let force_ok = residual <= s.force_tolerance * reference + s.absolute_force_tolerance;
+        // Round-off floor of the residual: differences of positions of size |q| carry errors
+        // ε|q|, which the stiffness turns into forces of ε·|K_ii|·|q| per DOF.
+        let kmax = (0..nf).filter_map(|j| system.k.slot(j, j)).fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
+        let qmax = system.dofs.free.iter().fold(0.0f64, |m, &d| m.max(q[d].abs()));
+        let floor = 10.0 * f64::EPSILON * (nf as f64).sqrt() * kmax * qmax;
+        let force_ok = residual <= s.force_tolerance * reference + s.absolute_force_tolerance + floor;
         monitor.iteration(&IterationInfo {
             stage_name: ls.stage_name,
             step,
@@ -347,6 +368,23 @@ fn newton(
         let t = Instant::now();
         let r_copy = rhs.clone();
         linear.solve(&mut rhs).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        // Iterative refinement: the tangent of flexible filaments (bending stiffness orders of
+        // magnitude below the axial one) is ill-conditioned, and one refinement step restores
+        // the accuracy that the stiff directions need.
+        let bnorm = norm(r_copy.iter().copied());
+        for _ in 0..s.refinement_steps {
+            system.k.mul_vec(&rhs, &mut work);
+            for (w, b) in work.iter_mut().zip(&r_copy) {
+                *w = b - *w;
+            }
+            if norm(work.iter().copied()) <= 1e-14 * bnorm {
+                break;
+            }
+            linear.solve(&mut work).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+            for (x, w) in rhs.iter_mut().zip(&work) {
+                *x += w;
+            }
+        }
         timings.solve += t.elapsed().as_secs_f64();
         let e = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum::<f64>().abs();
         if it == 0 {

@@ -1,0 +1,98 @@
+//! Helpers shared by the integration tests: running scenarios and the analytic oracles.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use tela::core::run::{RunOptions, RunResult};
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh output directory under the target directory.
+pub fn out_dir(name: &str) -> PathBuf {
+    let d = root().join("target").join("test-out").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Runs a scenario file of the repository.
+pub fn run(rel: &str) -> RunResult {
+    let name = rel.replace(['/', '.'], "_");
+    let r = tela::run_file(&root().join(rel), &out_dir(&name), &RunOptions::default())
+        .unwrap_or_else(|e| panic!("{rel}: {e}"));
+    assert!(r.converged(), "{rel}: {:?}", r.summary.message);
+    r
+}
+
+/// Runs a repository scenario after textual substitutions (each must match).
+pub fn run_modified(rel: &str, subs: &[(&str, &str)], tag: &str) -> RunResult {
+    let mut text = std::fs::read_to_string(root().join(rel)).unwrap();
+    for (a, b) in subs {
+        assert!(text.contains(a), "{rel} does not contain {a:?}");
+        text = text.replace(a, b);
+    }
+    let name = format!("{}_{tag}", rel.replace(['/', '.'], "_"));
+    let dir = out_dir(&name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scenario.ron");
+    std::fs::write(&path, text).unwrap();
+    let r = tela::run_file(&path, &dir, &RunOptions::default()).unwrap_or_else(|e| panic!("{rel}: {e}"));
+    assert!(r.converged(), "{rel} ({tag}): {:?}", r.summary.message);
+    r
+}
+
+pub fn last(r: &RunResult, col: &str) -> f64 {
+    *r.probe(col).unwrap_or_else(|| panic!("no column {col}; have {:?}", r.probe_columns)).last().unwrap()
+}
+
+/// Inextensible, unshearable elastica of a cantilever under a dead tip force normal to its
+/// axis: θ'' = −α cos θ on s ∈ [0, 1], θ(0) = 0, θ'(1) = 0, α = P L²/EI, solved by shooting
+/// on θ'(0) (bisection, RK4 with `n` steps). Returns (u/L, w/L, θ_tip): horizontal
+/// displacement (negative: towards the clamp), deflection along the force, tip rotation.
+pub fn elastica_tip_force(alpha: f64) -> (f64, f64, f64) {
+    let n = 4000;
+    let h = 1.0 / n as f64;
+    // State (θ, θ', x, z); x' = cos θ, z' = sin θ.
+    let integrate = |k0: f64| {
+        let f = |s: [f64; 4]| [s[1], -alpha * s[0].cos(), s[0].cos(), s[0].sin()];
+        let mut y = [0.0, k0, 0.0, 0.0];
+        for _ in 0..n {
+            let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn::<f64, 4, _>(|i| a[i] + c * b[i]);
+            let k1 = f(y);
+            let k2 = f(add(y, k1, h / 2.0));
+            let k3 = f(add(y, k2, h / 2.0));
+            let k4 = f(add(y, k3, h));
+            y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        y
+    };
+    let (mut lo, mut hi) = (0.0, alpha);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if integrate(mid)[1] < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let y = integrate(0.5 * (lo + hi));
+    (y[2] - 1.0, y[3], y[0])
+}
+
+/// Tip of a cantilever of length `l` bent into a circular arc of curvature `kappa` about y
+/// (curling towards −z): (x, z).
+pub fn arc_tip(l: f64, kappa: f64) -> (f64, f64) {
+    if kappa.abs() < 1e-14 {
+        return (l, 0.0);
+    }
+    let rho = 1.0 / kappa;
+    (rho * (l / rho).sin(), -rho * (1.0 - (l / rho).cos()))
+}
+
+pub fn path(rel: &str) -> PathBuf {
+    root().join(rel)
+}
+
+pub fn exists(p: &Path) -> bool {
+    p.exists()
+}

@@ -98,18 +98,8 @@ fn main() -> ExitCode {
         }
         Command::Check { file } => {
             let res = tela::core::scenario::load(&file).and_then(|l| {
-                let m = l.scenario.build().map_err(|e| e.in_file(&file))?;
-                let labels: Vec<Option<String>> =
-                    l.scenario.conditions.iter().map(|c| tela::core::bc::BoundaryCondition::label(&**c).map(str::to_string)).collect();
-                for p in &l.scenario.probes {
-                    p.columns(&m, &labels).map_err(|e| e.in_file(&file))?;
-                }
-                let stages: Vec<String> = l.scenario.load.stages().into_iter().map(|s| s.name).collect();
-                let cx = tela::core::bc::BcContext { model: &m, stages: &stages };
-                for c in &l.scenario.conditions {
-                    c.check(&cx).map_err(|e| e.in_file(&file))?;
-                }
-                Ok((l, m))
+                let p = l.scenario.prepare().map_err(|e| e.in_file(&file))?;
+                Ok((l, p.model))
             });
             match res {
                 Ok((l, m)) => {

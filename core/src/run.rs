@@ -214,17 +214,8 @@ fn write_state(path: &Path, rec: &StepRecord, q: &[f64]) -> Result<()> {
 pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let start = Instant::now();
     let Loaded { scenario, path, hash, .. } = loaded;
-    let model = scenario.build().map_err(|e| e.in_file(&path))?;
+    let crate::scenario::Prepared { model, stages, columns } = scenario.prepare().map_err(|e| e.in_file(&path))?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let labels: Vec<Option<String>> = scenario.conditions.iter().map(|c| c.label().map(str::to_string)).collect();
-    let mut columns = Vec::new();
-    for p in &scenario.probes {
-        columns.extend(p.columns(&model, &labels).map_err(|e| e.in_file(&path))?);
-    }
-    let stages = scenario.load.stages();
-    if stages.is_empty() {
-        return Err(Error::Model { file: path.clone(), message: "the load case has no stages".into() });
-    }
     let mut writers = Vec::new();
     for o in &scenario.outputs {
         writers.push(o.open(out, &model)?);

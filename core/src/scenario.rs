@@ -66,6 +66,13 @@ pub struct Scenario {
     pub probes: Vec<Box<dyn Probe>>,
 }
 
+fn strip(e: Error) -> String {
+    match e {
+        Error::Model { message, .. } => message,
+        e => e.to_string(),
+    }
+}
+
 /// A parsed scenario and where it came from.
 pub struct Loaded {
     pub scenario: Scenario,
@@ -104,7 +111,39 @@ pub fn load(path: &Path) -> Result<Loaded> {
     Ok(Loaded { scenario, path: path.to_path_buf(), text, hash })
 }
 
+/// A scenario checked against its model: what `tela check` verifies and `tela run` solves.
+pub struct Prepared {
+    pub model: Model,
+    pub stages: Vec<crate::load::Stage>,
+    /// Probe columns, in order.
+    pub columns: Vec<String>,
+}
+
 impl Scenario {
+    /// Builds the model and checks every condition and probe against it (names of filaments,
+    /// nodes, stages and conditions); errors name the condition or probe.
+    pub fn prepare(&self) -> Result<Prepared> {
+        let model = self.build()?;
+        let stages = self.load.stages();
+        if stages.is_empty() {
+            return Err(Error::model("the load case has no stages"));
+        }
+        let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+        let cx = crate::bc::BcContext { model: &model, stages: &names };
+        for (i, c) in self.conditions.iter().enumerate() {
+            c.check(&cx).map_err(|e| Error::model(format!("conditions[{i}] ({}): {}", c.plugin_name(), strip(e))))?;
+        }
+        let labels: Vec<Option<String>> = self.conditions.iter().map(|c| c.label().map(str::to_string)).collect();
+        let mut columns = Vec::new();
+        for (i, p) in self.probes.iter().enumerate() {
+            let cols = p
+                .columns(&model, &labels)
+                .map_err(|e| Error::model(format!("probes[{i}] ({}): {}", p.plugin_name(), strip(e))))?;
+            columns.extend(cols);
+        }
+        Ok(Prepared { model, stages, columns })
+    }
+
     /// Serialises back to RON (the resolved scenario, defaults filled in).
     pub fn to_ron(&self) -> String {
         let cfg = ron::ser::PrettyConfig::default()

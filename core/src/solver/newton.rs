@@ -340,8 +340,9 @@ fn newton(
         // ε|q|, which the stiffness turns into forces of ε·|K_ii|·|q| per DOF.
         let kmax = (0..nf).filter_map(|j| system.k.slot(j, j)).fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
         let qmax = system.dofs.free.iter().fold(0.0f64, |m, &d| m.max(q[d].abs()));
-        // It only applies once Newton has iterated (never to accept an unloaded start).
-        let floor = if it > 0 { 10.0 * f64::EPSILON * (nf as f64).sqrt() * kmax * qmax } else { 0.0 };
+        // It only applies once Newton has iterated (never to accept an unloaded start); below
+        // it neither criterion can improve, so the step has converged.
+        let floor = if it > 0 { f64::EPSILON * (nf as f64).sqrt() * kmax * qmax } else { 0.0 };
         let force_ok = residual <= s.force_tolerance * reference + s.absolute_force_tolerance + floor;
         monitor.iteration(&IterationInfo {
             stage_name: ls.stage_name,
@@ -352,7 +353,7 @@ fn newton(
             reference,
             energy_norm: e0,
         });
-        if force_ok && (it == 0 || energy_ok) {
+        if force_ok && (it == 0 || energy_ok) || residual <= floor {
             return Ok((it, residual, energy));
         }
         if it == s.max_iterations {

@@ -23,7 +23,7 @@ impl BoundaryCondition for Clamp {
         self.name.as_deref()
     }
     fn check(&self, cx: &BcContext) -> Result<()> {
-        resolve(cx, "Clamp", &self.node, &None).map(|_| ())
+        resolve(cx, &self.node, &None).map(|_| ())
     }
     fn prescribed(&self, cx: &BcContext, _ls: &LoadState, out: &mut Vec<(usize, f64)>) {
         let n = node(cx, &self.node);

@@ -71,7 +71,7 @@ impl BoundaryCondition for Displacement {
         self.name.as_deref()
     }
     fn check(&self, cx: &BcContext) -> Result<()> {
-        resolve(cx, "Displacement", &self.node, &self.stage)?;
+        resolve(cx, &self.node, &self.stage)?;
         if self.offset(cx).is_none() {
             cx.model.require_directors("Displacement of a director")?;
         }

@@ -28,7 +28,7 @@ register_plugin!(tela_core::bc::BoundaryCondition, Force);
 
 impl BoundaryCondition for Force {
     fn check(&self, cx: &BcContext) -> Result<()> {
-        resolve(cx, "Force", &self.node, &self.stage).map(|_| ())
+        resolve(cx, &self.node, &self.stage).map(|_| ())
     }
     fn loads(&self, cx: &BcContext, ls: &LoadState, _q: &[f64], f: &mut [f64], _t: Option<&mut dyn TangentSink>) {
         let n = node(cx, &self.node);

@@ -18,12 +18,12 @@ use tela_core::bc::BcContext;
 use tela_core::prelude::*;
 
 /// Resolves the node and checks the stage name: what every condition checks first.
-pub(crate) fn resolve(cx: &BcContext, who: &str, node: &NodeRef, stage: &Option<String>) -> Result<usize> {
-    let n = cx.model.node(node).map_err(|e| Error::model(format!("{who}: {e}")))?;
+pub(crate) fn resolve(cx: &BcContext, node: &NodeRef, stage: &Option<String>) -> Result<usize> {
+    let n = cx.model.node(node)?;
     if let Some(s) = stage {
         if !cx.stages.iter().any(|x| x == s) {
             return Err(Error::model(format!(
-                "{who}: no stage named '{s}' (the load case has: {})",
+                "no stage named '{s}' (the load case has: {})",
                 cx.stages.join(", ")
             )));
         }

@@ -46,7 +46,7 @@ pub fn director_forces(d1: Vector3<f64>, d2: Vector3<f64>, m: Vector3<f64>) -> [
 
 impl BoundaryCondition for Moment {
     fn check(&self, cx: &BcContext) -> Result<()> {
-        resolve(cx, "Moment", &self.node, &self.stage)?;
+        resolve(cx, &self.node, &self.stage)?;
         cx.model.require_directors("Moment")
     }
     fn symmetric(&self) -> bool {

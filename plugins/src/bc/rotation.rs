@@ -46,7 +46,7 @@ impl BoundaryCondition for Rotation {
         self.name.as_deref()
     }
     fn check(&self, cx: &BcContext) -> Result<()> {
-        resolve(cx, "Rotation", &self.node, &self.stage)?;
+        resolve(cx, &self.node, &self.stage)?;
         cx.model.require_directors("Rotation")
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {

@@ -19,7 +19,7 @@ impl Probe for Reaction {
         if !labels.iter().any(|l| l.as_deref() == Some(self.condition.as_str())) {
             let known: Vec<&str> = labels.iter().flatten().map(String::as_str).collect();
             return Err(Error::model(format!(
-                "Reaction: no condition named '{}' (named conditions: {})",
+                "no condition named '{}' (named conditions: {})",
                 self.condition,
                 if known.is_empty() { "none".to_string() } else { known.join(", ") }
             )));

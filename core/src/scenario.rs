@@ -88,6 +88,20 @@ fn options() -> ron::Options {
     )
 }
 
+/// Parses any scenario fragment (a plugin, a list of conditions, …) with the scenario's RON
+/// extensions.
+pub fn parse_fragment<T: serde::de::DeserializeOwned>(text: &str) -> std::result::Result<T, ron::error::SpannedError> {
+    options().from_str(text)
+}
+
+/// Writes any scenario fragment back to RON, in the syntax [`parse_fragment`] reads.
+pub fn fragment_to_ron<T: Serialize + ?Sized>(value: &T) -> String {
+    let cfg = ron::ser::PrettyConfig::default()
+        .extensions(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES | ron::extensions::Extensions::IMPLICIT_SOME)
+        .struct_names(true);
+    ron::ser::to_string_pretty(value, cfg).unwrap_or_else(|e| format!("// cannot serialise: {e}"))
+}
+
 /// Parses scenario text; `path` is used in error messages.
 pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
     let scenario: Scenario = options().from_str(text).map_err(|e| Error::Scenario {
@@ -146,10 +160,7 @@ impl Scenario {
 
     /// Serialises back to RON (the resolved scenario, defaults filled in).
     pub fn to_ron(&self) -> String {
-        let cfg = ron::ser::PrettyConfig::default()
-            .extensions(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES | ron::extensions::Extensions::IMPLICIT_SOME)
-            .struct_names(true);
-        ron::ser::to_string_pretty(self, cfg).unwrap_or_else(|e| format!("// cannot serialise: {e}"))
+        fragment_to_ron(self)
     }
 
     /// Generates the filaments and discretises them: the model the run solves.

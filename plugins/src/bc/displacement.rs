@@ -22,6 +22,7 @@ pub struct Displacement {
     /// Name for reaction probes.
     #[serde(default)]
     pub name: Option<String>,
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// `Position` (default), `Director1` or `Director2`.
     #[serde(default)]

@@ -8,6 +8,7 @@ use tela_core::prelude::*;
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct Force {
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// Force vector at the end of the stage [force], global frame.
     pub force: [f64; 3],

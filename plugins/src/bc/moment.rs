@@ -16,6 +16,7 @@ use tela_core::prelude::*;
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct Moment {
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// Moment vector at the end of the stage [force·length], global frame.
     pub moment: [f64; 3],

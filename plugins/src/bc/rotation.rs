@@ -14,6 +14,7 @@ pub struct Rotation {
     /// Name for reaction probes.
     #[serde(default)]
     pub name: Option<String>,
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// Rotation axis (normalised here), global frame.
     pub axis: [f64; 3],

@@ -8,7 +8,7 @@ use tela_core::prelude::*;
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct StVenantKirchhoff {
-    /// Young's modulus E [force/length²], e.g. 276000 MPa for the paper's carbon fibres.
+    /// Young's modulus E [force/length²] (276000 MPa for the paper's carbon fibres).
     pub young: f64,
     /// Poisson's ratio ν, −1 < ν < 0.5.
     pub poisson: f64,

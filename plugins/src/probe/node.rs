@@ -20,6 +20,7 @@ fn columns(prefix: &str, l: &Option<String>, n: &NodeRef, model: &Model, names: 
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct NodePosition {
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// Column prefix (default `filament@end` style).
     #[serde(default)]
@@ -42,6 +43,7 @@ impl Probe for NodePosition {
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct NodeDisplacement {
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// Column prefix.
     #[serde(default)]
@@ -68,6 +70,7 @@ impl Probe for NodeDisplacement {
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct NodeRotation {
+    /// The node: `(filament: "name", at: Start | End | Node(i))`.
     pub node: NodeRef,
     /// Column prefix.
     #[serde(default)]

@@ -1,0 +1,140 @@
+//! The registry itself: every built-in plugin is registered under its kind (the linker can drop
+//! an unused crate's registrations), every one has an example here, and every example and every
+//! bundled scenario survives a RON round-trip.
+
+use tela::core::registry::{entries, PluginKind};
+use tela::core::scenario::{fragment_to_ron, parse_fragment, parse};
+
+/// One example per plugin: (kind key, RON text).
+const EXAMPLES: &[(&str, &str)] = &[
+    ("topology", r#"Explicit(filaments: [(name: "a", from: (0, 0, 0), to: (1, 0, 0), elements: 4, radius: 0.1, bundle: 3, d1: (0, 0, 1))])"#),
+    ("material", "StVenantKirchhoff(young: 276000, poisson: 0.3)"),
+    ("beam", "EnhancedDirectorBeam(poisson_correction: false)"),
+    ("conditions", r#"Clamp(name: "c", node: (filament: "a", at: Start))"#),
+    ("conditions", r#"Displacement(node: (filament: "a", at: Node(2)), of: Director2, x: 0.1, stage: "load")"#),
+    ("conditions", r#"Rotation(node: (filament: "a", at: End), axis: (1, 0, 0), angle: 3.14, free_position: true)"#),
+    ("conditions", r#"Force(node: (filament: "a", at: End), force: (0, 0, -1))"#),
+    ("conditions", r#"Moment(node: (filament: "a", at: End), moment: (0, 1, 0))"#),
+    ("load", r#"Ramp(increments: 20, min_increment: 1e-5, max_increment: 0.1, name: "bend")"#),
+    ("linear", "Auto"),
+    ("linear", "SparseLdlt(ordering: Natural)"),
+    ("linear", "SparseLu()"),
+    ("outputs", r#"ParaView(every: 5, name: "fibres")"#),
+    ("probes", r#"NodePosition(node: (filament: "a", at: End), label: "tip")"#),
+    ("probes", r#"NodeDisplacement(node: (filament: "a", at: End))"#),
+    ("probes", r#"NodeRotation(node: (filament: "a", at: End))"#),
+    ("probes", r#"Reaction(condition: "c")"#),
+    ("probes", "Energy"),
+];
+
+fn name_of(example: &str) -> &str {
+    example.split(|c: char| !c.is_alphanumeric() && c != '_').next().unwrap()
+}
+
+fn round_trip<T: ?Sized + PluginKind>(text: &str)
+where
+    Box<T>: serde::de::DeserializeOwned + serde::Serialize,
+{
+    let a: Box<T> = parse_fragment(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+    let ra = fragment_to_ron(&a);
+    let b: Box<T> = parse_fragment(&ra).unwrap_or_else(|e| panic!("re-reading {ra}: {e}"));
+    assert_eq!(ra, fragment_to_ron(&b), "round-trip of {text}");
+}
+
+fn names<T: ?Sized + PluginKind>() -> Vec<&'static str> {
+    entries::<T>().iter().map(|e| e.name).collect()
+}
+
+#[test]
+fn every_plugin_is_registered_and_has_a_round_tripping_example() {
+    use tela::core::*;
+    let built_in = tela::init();
+    let kinds: Vec<(&str, Vec<&str>)> = vec![
+        ("topology", names::<dyn topology::Topology>()),
+        ("material", names::<dyn material::Material>()),
+        ("beam", names::<dyn beam::BeamModel>()),
+        ("conditions", names::<dyn bc::BoundaryCondition>()),
+        ("load", names::<dyn load::LoadCase>()),
+        ("linear", names::<dyn linear::LinearSolver>()),
+        ("outputs", names::<dyn output::Output>()),
+        ("probes", names::<dyn probe::Probe>()),
+    ];
+    let registered: Vec<&str> = kinds.iter().flat_map(|k| k.1.iter().copied()).collect();
+    for n in built_in.iter().chain(&["Auto", "SparseLdlt", "SparseLu", "ParaView"]) {
+        assert!(registered.contains(n), "{n} is not registered (linker dropped it?)");
+    }
+    for (key, list) in &kinds {
+        for n in list {
+            assert!(
+                EXAMPLES.iter().any(|(k, e)| k == key && name_of(e) == *n),
+                "plugin {n} ({key}) has no example in tests/registry.rs"
+            );
+        }
+    }
+    for (key, text) in EXAMPLES {
+        match *key {
+            "topology" => round_trip::<dyn topology::Topology>(text),
+            "material" => round_trip::<dyn material::Material>(text),
+            "beam" => round_trip::<dyn beam::BeamModel>(text),
+            "conditions" => round_trip::<dyn bc::BoundaryCondition>(text),
+            "load" => round_trip::<dyn load::LoadCase>(text),
+            "linear" => round_trip::<dyn linear::LinearSolver>(text),
+            "outputs" => round_trip::<dyn output::Output>(text),
+            "probes" => round_trip::<dyn probe::Probe>(text),
+            k => panic!("unknown kind {k}"),
+        }
+    }
+}
+
+#[test]
+fn bundled_scenarios_round_trip() {
+    tela::init();
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut files = vec![root.join("quickstart.ron")];
+    for e in std::fs::read_dir(root.join("verification")).unwrap() {
+        files.push(e.unwrap().path());
+    }
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let a = parse(&text, &f).unwrap_or_else(|e| panic!("{e}"));
+        let ra = a.to_ron();
+        let b = parse(&ra, &f).unwrap_or_else(|e| panic!("{}: re-reading: {e}\n{ra}", f.display()));
+        assert_eq!(ra, b.to_ron(), "{}", f.display());
+    }
+}
+
+#[test]
+fn plugin_listing_documents_every_parameter() {
+    for l in tela::all_plugins() {
+        assert!(!l.summary.is_empty(), "{} has no description", l.name);
+        for p in &l.params {
+            assert!(!p.doc.is_empty(), "{}.{} has no doc comment", l.name, p.name);
+        }
+    }
+    let md = tela::plugins_markdown();
+    assert!(md.contains("### `EnhancedDirectorBeam`") && md.contains("poisson_correction"));
+}
+
+#[test]
+fn runtime_registration_extends_the_scenario_language() {
+    // The door for plugins from shared libraries: an entry registered at run time is read by
+    // the same scenario syntax as the built-in ones.
+    use tela::core::registry::{register_dynamic, Entry};
+    tela::init();
+    let entry = Entry::<dyn tela::core::material::Material> {
+        name: "RuntimeSvk",
+        summary: || "a run-time registered copy of StVenantKirchhoff",
+        params: Vec::new,
+        unit: false,
+        deserialize: |d| {
+            let m: tela::plugins::material::StVenantKirchhoff = tela::core::erased_serde::deserialize(d)?;
+            Ok(Box::new(m))
+        },
+    };
+    register_dynamic(entry).unwrap();
+    let m: Box<dyn tela::core::material::Material> = parse_fragment("RuntimeSvk(young: 10, poisson: 0.25)").unwrap();
+    assert!((m.axial_modulus() - 10.0).abs() < 1e-12);
+    let err = parse_fragment::<Box<dyn tela::core::material::Material>>("Nope(young: 1)").unwrap_err();
+    assert!(err.to_string().contains("RuntimeSvk"), "{err}");
+    assert!(register_dynamic(entry).is_err(), "duplicate names are refused");
+}

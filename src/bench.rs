@@ -40,9 +40,11 @@ fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
         })
         .map(|kb| kb / 1024.0)
         .unwrap_or(f64::NAN)
@@ -72,7 +74,10 @@ pub fn grid_scenario(n: usize, elements: usize) -> String {
 
 pub fn run(which: Which) -> Result<(), String> {
     match which {
-        Which::Newton { filaments, elements } => {
+        Which::Newton {
+            filaments,
+            elements,
+        } => {
             for n in filaments {
                 let r = newton_iteration(n, elements).map_err(|e| e.to_string())?;
                 println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
@@ -88,8 +93,15 @@ fn newton_iteration(n: usize, elements: usize) -> tela::core::Result<NewtonBench
     let sc = tela::core::scenario::parse(&text, std::path::Path::new("<bench>"))?;
     let model = sc.build()?;
     let stages = vec!["load".to_string()];
-    let cx = BcContext { model: &model, stages: &stages };
-    let ls = LoadState { stage: 0, stage_name: "load", lambda: 1.0 };
+    let cx = BcContext {
+        model: &model,
+        stages: &stages,
+    };
+    let ls = LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda: 1.0,
+    };
     let mut pres = Vec::new();
     for c in &sc.conditions {
         c.prescribed(&cx, &ls, &mut pres);

@@ -62,7 +62,10 @@ pub fn plugins_markdown() -> String {
                     "| `{}` | `{}` | {} | {} |\n",
                     p.name,
                     p.ty,
-                    p.default.as_deref().map(|d| format!("`{d}`")).unwrap_or_else(|| "required".into()),
+                    p.default
+                        .as_deref()
+                        .map(|d| format!("`{d}`"))
+                        .unwrap_or_else(|| "required".into()),
                     p.doc.replace('\n', " ")
                 ));
             }

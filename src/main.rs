@@ -9,7 +9,11 @@ use std::sync::Arc;
 mod bench;
 
 #[derive(Parser)]
-#[command(name = "tela", version, about = "Yarn- and fibre-scale FE simulation of fibrous materials")]
+#[command(
+    name = "tela",
+    version,
+    about = "Yarn- and fibre-scale FE simulation of fibrous materials"
+)]
 struct Cli {
     /// Worker threads (default: all cores).
     #[arg(long, global = true)]
@@ -55,13 +59,21 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     tela::init();
     if let Some(n) = cli.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
             eprintln!("error: cannot set {n} threads: {e}");
             return ExitCode::from(2);
         }
     }
     match cli.command {
-        Command::Run { file, out, quiet, verbose } => {
+        Command::Run {
+            file,
+            out,
+            quiet,
+            verbose,
+        } => {
             let flag = Arc::new(AtomicBool::new(false));
             let f2 = flag.clone();
             let _ = ctrlc::set_handler(move || {
@@ -70,7 +82,11 @@ fn main() -> ExitCode {
                 }
                 eprintln!("\ninterrupt: finishing the current iteration, keeping the last converged step (Ctrl-C again to abort)");
             });
-            let opts = tela::core::run::RunOptions { progress: !quiet, interrupt: Some(flag), verbose };
+            let opts = tela::core::run::RunOptions {
+                progress: !quiet,
+                interrupt: Some(flag),
+                verbose,
+            };
             match tela::run_file(&file, &out, &opts) {
                 Ok(r) => {
                     let s = &r.summary;
@@ -135,10 +151,23 @@ fn main() -> ExitCode {
                     current = l.kind;
                     println!("\n{} (scenario field `{}`):", l.kind, l.key);
                 }
-                println!("  {:<22} {}", l.name, l.summary.lines().next().unwrap_or(""));
+                println!(
+                    "  {:<22} {}",
+                    l.name,
+                    l.summary.lines().next().unwrap_or("")
+                );
                 for p in &l.params {
-                    let d = p.default.as_deref().map(|d| format!(" = {d}")).unwrap_or_else(|| " (required)".into());
-                    println!("      {:<24} {}{}", format!("{}: {}", p.name, p.ty), first_sentence(p.doc), d);
+                    let d = p
+                        .default
+                        .as_deref()
+                        .map(|d| format!(" = {d}"))
+                        .unwrap_or_else(|| " (required)".into());
+                    println!(
+                        "      {:<24} {}{}",
+                        format!("{}: {}", p.name, p.ty),
+                        first_sentence(p.doc),
+                        d
+                    );
                 }
             }
             ExitCode::SUCCESS

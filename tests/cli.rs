@@ -6,7 +6,10 @@ use common::*;
 use std::process::Command;
 
 fn tela(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tela")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tela"))
+        .args(args)
+        .output()
+        .unwrap();
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -17,13 +20,19 @@ fn tela(args: &[&str]) -> (i32, String, String) {
 /// Writes the quick-start scenario with one substitution and runs `tela check` on it.
 fn check_modified(tag: &str, from: &str, to: &str) -> (i32, String) {
     let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap();
-    assert!(text.contains(from), "quickstart.ron no longer contains {from:?}");
+    assert!(
+        text.contains(from),
+        "quickstart.ron no longer contains {from:?}"
+    );
     let dir = out_dir(&format!("cli_{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("bad.ron");
     std::fs::write(&f, text.replacen(from, to, 1)).unwrap();
     let (code, _, err) = tela(&["check", f.to_str().unwrap()]);
-    assert!(!err.contains("panicked") && !err.contains("RUST_BACKTRACE"), "{tag}: {err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
+        "{tag}: {err}"
+    );
     (code, err)
 }
 
@@ -43,17 +52,76 @@ fn check_accepts_every_bundled_scenario() {
 #[test]
 fn bad_input_is_reported_with_its_place() {
     let cases: &[(&str, &str, &str, &[&str])] = &[
-        ("unknown_plugin", "EnhancedDirectorBeam()", "EnhancedDirektorBeam()", &["bad.ron:", "unknown beam model 'EnhancedDirektorBeam'", "known: EnhancedDirectorBeam"]),
-        ("malformed", "load: Ramp(increments: 10),", "load: Ramp(increments: 10", &["bad.ron:", "Expected"]),
-        ("missing_field", "    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),\n", "", &["missing field", "material"]),
-        ("mistyped", "young: 276000.0", "young: \"stiff\"", &["bad.ron:13:", "Expected float"]),
-        ("unknown_field", "young: 276000.0", "yung: 276000.0", &["bad.ron:13:", "yung", "young"]),
-        ("negative_radius", "radius: 0.1095", "radius: -0.1", &["radius", "must be positive"]),
-        ("zero_elements", "elements: 40", "elements: 0", &["elements", "at least 1"]),
-        ("poisson", "poisson: 0.3", "poisson: 0.5", &["poisson", "0.5"]),
-        ("unknown_filament", "(filament: \"macro_filament\", at: Start)", "(filament: \"wire\", at: Start)", &["conditions[0] (Clamp)", "no filament named 'wire'"]),
-        ("unknown_condition", "condition: \"clamp\"", "condition: \"clomp\"", &["probes[2] (Reaction)", "clomp"]),
-        ("bad_tolerance", "force_tolerance: 1e-9", "force_tolerance: -1", &["force_tolerance", "positive"]),
+        (
+            "unknown_plugin",
+            "EnhancedDirectorBeam()",
+            "EnhancedDirektorBeam()",
+            &[
+                "bad.ron:",
+                "unknown beam model 'EnhancedDirektorBeam'",
+                "known: EnhancedDirectorBeam",
+            ],
+        ),
+        (
+            "malformed",
+            "load: Ramp(increments: 10),",
+            "load: Ramp(increments: 10",
+            &["bad.ron:", "Expected"],
+        ),
+        (
+            "missing_field",
+            "    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),\n",
+            "",
+            &["missing field", "material"],
+        ),
+        (
+            "mistyped",
+            "young: 276000.0",
+            "young: \"stiff\"",
+            &["bad.ron:13:", "Expected float"],
+        ),
+        (
+            "unknown_field",
+            "young: 276000.0",
+            "yung: 276000.0",
+            &["bad.ron:13:", "yung", "young"],
+        ),
+        (
+            "negative_radius",
+            "radius: 0.1095",
+            "radius: -0.1",
+            &["radius", "must be positive"],
+        ),
+        (
+            "zero_elements",
+            "elements: 40",
+            "elements: 0",
+            &["elements", "at least 1"],
+        ),
+        (
+            "poisson",
+            "poisson: 0.3",
+            "poisson: 0.5",
+            &["poisson", "0.5"],
+        ),
+        (
+            "unknown_filament",
+            "(filament: \"macro_filament\", at: Start)",
+            "(filament: \"wire\", at: Start)",
+            &["conditions[0] (Clamp)", "no filament named 'wire'"],
+        ),
+        (
+            "unknown_condition",
+            "condition: \"clamp\"",
+            "condition: \"clomp\"",
+            &["probes[2] (Reaction)", "clomp"],
+        ),
+        (
+            "bad_tolerance",
+            "force_tolerance: 1e-9",
+            "force_tolerance: -1",
+            &["force_tolerance", "positive"],
+        ),
     ];
     for (tag, from, to, needles) in cases {
         let (code, err) = check_modified(tag, from, to);
@@ -74,27 +142,62 @@ fn missing_file_is_an_error_not_a_panic() {
 #[test]
 fn run_writes_summary_history_and_paraview_series() {
     let dir = out_dir("cli_quickstart");
-    let (code, _, err) = tela(&["run", "scenarios/quickstart.ron", "--out", dir.to_str().unwrap(), "--quiet"]);
+    let (code, _, err) = tela(&[
+        "run",
+        "scenarios/quickstart.ron",
+        "--out",
+        dir.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert_eq!(code, 0, "{err}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "converged");
-    for key in ["steps", "newton_iterations", "wall_time_s", "tela_version", "scenario_sha256"] {
+    for key in [
+        "steps",
+        "newton_iterations",
+        "wall_time_s",
+        "tela_version",
+        "scenario_sha256",
+    ] {
         assert!(!summary[key].is_null(), "summary lacks {key}");
     }
     let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
     let header = history.lines().next().unwrap();
-    assert!(header.starts_with("step,stage,load_factor,iterations,residual,energy,tip.ux"), "{header}");
-    assert_eq!(history.lines().count() as u64, summary["steps"].as_u64().unwrap() + 1);
+    assert!(
+        header.starts_with("step,stage,load_factor,iterations,residual,energy,tip.ux"),
+        "{header}"
+    );
+    assert_eq!(
+        history.lines().count() as u64,
+        summary["steps"].as_u64().unwrap() + 1
+    );
     let pvd = std::fs::read_to_string(dir.join("filaments.pvd")).unwrap();
     let vtus: Vec<&str> = pvd.lines().filter(|l| l.contains("file=")).collect();
     assert_eq!(vtus.len() as u64, summary["steps"].as_u64().unwrap());
-    let first = vtus[0].split("file=\"").nth(1).unwrap().split('"').next().unwrap();
+    let first = vtus[0]
+        .split("file=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
     let vtu = std::fs::read_to_string(dir.join(first)).unwrap();
-    for field in ["radius", "displacement", "d1", "d2", "axial_strain", "UnstructuredGrid"] {
+    for field in [
+        "radius",
+        "displacement",
+        "d1",
+        "d2",
+        "axial_strain",
+        "UnstructuredGrid",
+    ] {
         assert!(vtu.contains(field), "{first} lacks {field}");
     }
     // No temporary files are left behind (writes are atomic).
-    let leftovers: Vec<_> = walk(&dir).into_iter().filter(|p| p.to_string_lossy().ends_with(".tmp")).collect();
+    let leftovers: Vec<_> = walk(&dir)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().ends_with(".tmp"))
+        .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
@@ -129,10 +232,20 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("hard.ron");
     std::fs::write(&f, text).unwrap();
-    let (code, _, err) = tela(&["run", f.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--quiet"]);
+    let (code, _, err) = tela(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert_eq!(code, 3, "{err}");
-    assert!(err.contains("solve failed in stage 'load' at step"), "{err}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        err.contains("solve failed in stage 'load' at step"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "failed");
     assert!(summary["message"].as_str().unwrap().contains("cut-backs"));
     let steps = summary["steps"].as_u64().unwrap();
@@ -146,15 +259,28 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
 /// last converged step on disk.
 #[test]
 fn interrupt_keeps_the_last_converged_step() {
-    let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap()
-        .replace("load: Ramp(increments: 10)", "load: Ramp(increments: 100000, max_increment: 0.00001)")
-        .replace("outputs: [ParaView(every: 1)]", "outputs: [ParaView(every: 1000000)]");
+    let text = std::fs::read_to_string(path("scenarios/quickstart.ron"))
+        .unwrap()
+        .replace(
+            "load: Ramp(increments: 10)",
+            "load: Ramp(increments: 100000, max_increment: 0.00001)",
+        )
+        .replace(
+            "outputs: [ParaView(every: 1)]",
+            "outputs: [ParaView(every: 1000000)]",
+        );
     let dir = out_dir("cli_interrupt");
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("long.ron");
     std::fs::write(&f, text).unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_tela"))
-        .args(["run", f.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--quiet"])
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -164,12 +290,16 @@ fn interrupt_keeps_the_last_converged_step() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let ok = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(ok.success());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted", "{summary}");
     let steps = summary["steps"].as_u64().unwrap();
     assert!(steps > 0 && steps < 100000);

@@ -3,32 +3,62 @@
 //! bundled scenario survives a RON round-trip.
 
 use tela::core::registry::{entries, PluginKind};
-use tela::core::scenario::{fragment_to_ron, parse_fragment, parse};
+use tela::core::scenario::{fragment_to_ron, parse, parse_fragment};
 
 /// One example per plugin: (kind key, RON text).
 const EXAMPLES: &[(&str, &str)] = &[
-    ("topology", r#"Explicit(filaments: [(name: "a", from: (0, 0, 0), to: (1, 0, 0), elements: 4, radius: 0.1, bundle: 3, d1: (0, 0, 1))])"#),
+    (
+        "topology",
+        r#"Explicit(filaments: [(name: "a", from: (0, 0, 0), to: (1, 0, 0), elements: 4, radius: 0.1, bundle: 3, d1: (0, 0, 1))])"#,
+    ),
     ("material", "StVenantKirchhoff(young: 276000, poisson: 0.3)"),
     ("beam", "EnhancedDirectorBeam(poisson_correction: false)"),
-    ("conditions", r#"Clamp(name: "c", node: (filament: "a", at: Start))"#),
-    ("conditions", r#"Displacement(node: (filament: "a", at: Node(2)), of: Director2, x: 0.1, stage: "load")"#),
-    ("conditions", r#"Rotation(node: (filament: "a", at: End), axis: (1, 0, 0), angle: 3.14, free_position: true)"#),
-    ("conditions", r#"Force(node: (filament: "a", at: End), force: (0, 0, -1))"#),
-    ("conditions", r#"Moment(node: (filament: "a", at: End), moment: (0, 1, 0))"#),
-    ("load", r#"Ramp(increments: 20, min_increment: 1e-5, max_increment: 0.1, name: "bend")"#),
+    (
+        "conditions",
+        r#"Clamp(name: "c", node: (filament: "a", at: Start))"#,
+    ),
+    (
+        "conditions",
+        r#"Displacement(node: (filament: "a", at: Node(2)), of: Director2, x: 0.1, stage: "load")"#,
+    ),
+    (
+        "conditions",
+        r#"Rotation(node: (filament: "a", at: End), axis: (1, 0, 0), angle: 3.14, free_position: true)"#,
+    ),
+    (
+        "conditions",
+        r#"Force(node: (filament: "a", at: End), force: (0, 0, -1))"#,
+    ),
+    (
+        "conditions",
+        r#"Moment(node: (filament: "a", at: End), moment: (0, 1, 0))"#,
+    ),
+    (
+        "load",
+        r#"Ramp(increments: 20, min_increment: 1e-5, max_increment: 0.1, name: "bend")"#,
+    ),
     ("linear", "Auto"),
     ("linear", "SparseLdlt(ordering: Natural)"),
     ("linear", "SparseLu()"),
     ("outputs", r#"ParaView(every: 5, name: "fibres")"#),
-    ("probes", r#"NodePosition(node: (filament: "a", at: End), label: "tip")"#),
-    ("probes", r#"NodeDisplacement(node: (filament: "a", at: End))"#),
+    (
+        "probes",
+        r#"NodePosition(node: (filament: "a", at: End), label: "tip")"#,
+    ),
+    (
+        "probes",
+        r#"NodeDisplacement(node: (filament: "a", at: End))"#,
+    ),
     ("probes", r#"NodeRotation(node: (filament: "a", at: End))"#),
     ("probes", r#"Reaction(condition: "c")"#),
     ("probes", "Energy"),
 ];
 
 fn name_of(example: &str) -> &str {
-    example.split(|c: char| !c.is_alphanumeric() && c != '_').next().unwrap()
+    example
+        .split(|c: char| !c.is_alphanumeric() && c != '_')
+        .next()
+        .unwrap()
 }
 
 fn round_trip<T: ?Sized + PluginKind>(text: &str)
@@ -60,8 +90,14 @@ fn every_plugin_is_registered_and_has_a_round_tripping_example() {
         ("probes", names::<dyn probe::Probe>()),
     ];
     let registered: Vec<&str> = kinds.iter().flat_map(|k| k.1.iter().copied()).collect();
-    for n in built_in.iter().chain(&["Auto", "SparseLdlt", "SparseLu", "ParaView"]) {
-        assert!(registered.contains(n), "{n} is not registered (linker dropped it?)");
+    for n in built_in
+        .iter()
+        .chain(&["Auto", "SparseLdlt", "SparseLu", "ParaView"])
+    {
+        assert!(
+            registered.contains(n),
+            "{n} is not registered (linker dropped it?)"
+        );
     }
     for (key, list) in &kinds {
         for n in list {
@@ -108,7 +144,12 @@ fn plugin_listing_documents_every_parameter() {
     for l in tela::all_plugins() {
         assert!(!l.summary.is_empty(), "{} has no description", l.name);
         for p in &l.params {
-            assert!(!p.doc.is_empty(), "{}.{} has no doc comment", l.name, p.name);
+            assert!(
+                !p.doc.is_empty(),
+                "{}.{} has no doc comment",
+                l.name,
+                p.name
+            );
         }
     }
     let md = tela::plugins_markdown();
@@ -127,14 +168,20 @@ fn runtime_registration_extends_the_scenario_language() {
         params: Vec::new,
         unit: false,
         deserialize: |d| {
-            let m: tela::plugins::material::StVenantKirchhoff = tela::core::erased_serde::deserialize(d)?;
+            let m: tela::plugins::material::StVenantKirchhoff =
+                tela::core::erased_serde::deserialize(d)?;
             Ok(Box::new(m))
         },
     };
     register_dynamic(entry).unwrap();
-    let m: Box<dyn tela::core::material::Material> = parse_fragment("RuntimeSvk(young: 10, poisson: 0.25)").unwrap();
+    let m: Box<dyn tela::core::material::Material> =
+        parse_fragment("RuntimeSvk(young: 10, poisson: 0.25)").unwrap();
     assert!((m.axial_modulus() - 10.0).abs() < 1e-12);
-    let err = parse_fragment::<Box<dyn tela::core::material::Material>>("Nope(young: 1)").unwrap_err();
+    let err =
+        parse_fragment::<Box<dyn tela::core::material::Material>>("Nope(young: 1)").unwrap_err();
     assert!(err.to_string().contains("RuntimeSvk"), "{err}");
-    assert!(register_dynamic(entry).is_err(), "duplicate names are refused");
+    assert!(
+        register_dynamic(entry).is_err(),
+        "duplicate names are refused"
+    );
 }

@@ -24,21 +24,45 @@ fn cantilever_tip_force_follows_the_elastica() {
     let r = run("scenarios/verification/cantilever_tip_force.ron");
     let ei = E * inertia(0.5);
     let p_full = 10.0 * ei / (L * L);
-    let (ux, uz, ry) = (r.probe("tip.ux").unwrap(), r.probe("tip.uz").unwrap(), r.probe("tip.ry").unwrap());
+    let (ux, uz, ry) = (
+        r.probe("tip.ux").unwrap(),
+        r.probe("tip.uz").unwrap(),
+        r.probe("tip.ry").unwrap(),
+    );
     let fz = r.probe("clamp.Fz").unwrap();
     let mut seen = Vec::new();
     for (i, rec) in r.records.iter().enumerate() {
         let alpha = 10.0 * rec.lambda;
         let (u, w, th) = elastica_tip_force(alpha);
-        let (du, dw, dt) = ((ux[i] / L - u).abs(), (-uz[i] / L - w).abs(), (ry[i] - th).abs());
-        println!("PL²/EI = {alpha:5.2}: u/L {:.5} ({u:.5}), w/L {:.5} ({w:.5}), θ {:.5} ({th:.5})", ux[i] / L, -uz[i] / L, ry[i]);
-        assert!(du < 0.005 && dw < 0.005 && dt < 0.005, "PL²/EI = {alpha}: errors u {du:e}, w {dw:e}, θ {dt:e}");
+        let (du, dw, dt) = (
+            (ux[i] / L - u).abs(),
+            (-uz[i] / L - w).abs(),
+            (ry[i] - th).abs(),
+        );
+        println!(
+            "PL²/EI = {alpha:5.2}: u/L {:.5} ({u:.5}), w/L {:.5} ({w:.5}), θ {:.5} ({th:.5})",
+            ux[i] / L,
+            -uz[i] / L,
+            ry[i]
+        );
+        assert!(
+            du < 0.005 && dw < 0.005 && dt < 0.005,
+            "PL²/EI = {alpha}: errors u {du:e}, w {dw:e}, θ {dt:e}"
+        );
         // The clamp's reaction balances the tip force.
-        assert!((fz[i] - rec.lambda * p_full).abs() < 1e-6 * p_full, "reaction {} vs {}", fz[i], rec.lambda * p_full);
+        assert!(
+            (fz[i] - rec.lambda * p_full).abs() < 1e-6 * p_full,
+            "reaction {} vs {}",
+            fz[i],
+            rec.lambda * p_full
+        );
         seen.push((alpha * 1e6).round() as i64);
     }
     for k in 1..=10 {
-        assert!(seen.contains(&(k * 1_000_000)), "PL²/EI = {k} was not a converged step: {seen:?}");
+        assert!(
+            seen.contains(&(k * 1_000_000)),
+            "PL²/EI = {k} was not a converged step: {seen:?}"
+        );
     }
 }
 
@@ -49,21 +73,40 @@ fn cantilever_end_moment_rolls_up_into_a_circle() {
     let r = run("scenarios/verification/cantilever_end_moment.ron");
     let ei = E * inertia(0.25);
     let m_full = 2.0 * PI * ei / L;
-    let (x, z, my) = (r.probe("tip.x").unwrap(), r.probe("tip.z").unwrap(), r.probe("clamp.My").unwrap());
+    let (x, z, my) = (
+        r.probe("tip.x").unwrap(),
+        r.probe("tip.z").unwrap(),
+        r.probe("clamp.My").unwrap(),
+    );
     let mut checked = 0;
     for (i, rec) in r.records.iter().enumerate() {
         let (xe, ze) = arc_tip(L, rec.lambda * m_full / ei);
         let err = ((x[i] - xe).powi(2) + (z[i] - ze).powi(2)).sqrt() / L;
-        println!("λ = {:.3}: tip ({:.4}, {:.4}) vs ({xe:.4}, {ze:.4}): {:.3e} L", rec.lambda, x[i], z[i], err);
-        assert!(err < 0.005, "λ = {}: tip off the circle by {err:e} L", rec.lambda);
-        assert!((my[i] + rec.lambda * m_full).abs() < 1e-5 * m_full, "clamp moment {} vs {}", my[i], -rec.lambda * m_full);
+        println!(
+            "λ = {:.3}: tip ({:.4}, {:.4}) vs ({xe:.4}, {ze:.4}): {:.3e} L",
+            rec.lambda, x[i], z[i], err
+        );
+        assert!(
+            err < 0.005,
+            "λ = {}: tip off the circle by {err:e} L",
+            rec.lambda
+        );
+        assert!(
+            (my[i] + rec.lambda * m_full).abs() < 1e-5 * m_full,
+            "clamp moment {} vs {}",
+            my[i],
+            -rec.lambda * m_full
+        );
         if (rec.lambda - 0.5).abs() < 1e-12 || (rec.lambda - 1.0).abs() < 1e-12 {
             checked += 1;
         }
     }
     assert_eq!(checked, 2, "λ = 0.5 and 1 must both be converged steps");
     let tip_at_clamp = (x.last().unwrap().powi(2) + z.last().unwrap().powi(2)).sqrt() / L;
-    assert!(tip_at_clamp < 0.005, "full circle: tip {tip_at_clamp:e} L from the clamp");
+    assert!(
+        tip_at_clamp < 0.005,
+        "full circle: tip {tip_at_clamp:e} L from the clamp"
+    );
 }
 
 /// Axial tension: u = PL/(EA) within 0.5 % (the section contracts freely: uniaxial stress).
@@ -87,7 +130,10 @@ fn torsion_matches_linear_theory() {
 }
 
 fn bending_oracle(p: f64, ei: f64, ga: f64) -> (f64, f64) {
-    (p * L.powi(3) / (3.0 * ei) + p * L / ga, p * L * L / (2.0 * ei))
+    (
+        p * L.powi(3) / (3.0 * ei) + p * L / ga,
+        p * L * L / (2.0 * ei),
+    )
 }
 
 /// Small-deflection bending: w = PL³/(3EI) + PL/(GA), θ = PL²/(2EI), within 0.5 %.
@@ -110,11 +156,22 @@ fn uncorrected_section_law_shows_poisson_locking() {
         "locked",
     );
     let locked_modulus = E * (1.0 - NU) / ((1.0 + NU) * (1.0 - 2.0 * NU));
-    let (w, _) = bending_oracle(0.001, locked_modulus * inertia(0.5), shear_modulus() * PI * 0.25);
+    let (w, _) = bending_oracle(
+        0.001,
+        locked_modulus * inertia(0.5),
+        shear_modulus() * PI * 0.25,
+    );
     let gw = -last(&r, "tip.uz");
-    assert!((gw / w - 1.0).abs() < 0.005, "locked deflection {gw} vs {w}");
+    assert!(
+        (gw / w - 1.0).abs() < 0.005,
+        "locked deflection {gw} vs {w}"
+    );
     let (w_true, _) = bending_oracle(0.001, E * inertia(0.5), shear_modulus() * PI * 0.25);
-    assert!(w_true / gw > 1.3, "the locking must be visible: {}", w_true / gw);
+    assert!(
+        w_true / gw > 1.3,
+        "the locking must be visible: {}",
+        w_true / gw
+    );
 }
 
 /// Macro-filament (eqs. 3–4): bending stiffness 1/N_f of the solid section's, torsion too,
@@ -125,28 +182,50 @@ fn macro_filament_reduces_bending_and_torsion_but_not_axial_stiffness() {
     let p = 0.001 / nf;
     let r = run_modified(
         "scenarios/verification/linear_bending.ron",
-        &[("bundle: 1)", "bundle: 1920)"), ("force: (0, 0, -0.001)", &format!("force: (0, 0, -{p:e})"))],
+        &[
+            ("bundle: 1)", "bundle: 1920)"),
+            ("force: (0, 0, -0.001)", &format!("force: (0, 0, -{p:e})")),
+        ],
         "macro",
     );
     let (w, th) = bending_oracle(p, E * inertia(0.5) / nf, shear_modulus() * PI * 0.25);
     let (gw, gt) = (-last(&r, "tip.uz"), last(&r, "tip.ry"));
-    assert!((gw / w - 1.0).abs() < 0.005, "macro-filament deflection {gw} vs {w}");
-    assert!((gt / th - 1.0).abs() < 0.005, "macro-filament rotation {gt} vs {th}");
+    assert!(
+        (gw / w - 1.0).abs() < 0.005,
+        "macro-filament deflection {gw} vs {w}"
+    );
+    assert!(
+        (gt / th - 1.0).abs() < 0.005,
+        "macro-filament rotation {gt} vs {th}"
+    );
 
     let solid = run("scenarios/verification/linear_tension.ron");
-    let macro_ = run_modified("scenarios/verification/linear_tension.ron", &[("radius: 0.5)", "radius: 0.5, bundle: 1920)")], "macro");
+    let macro_ = run_modified(
+        "scenarios/verification/linear_tension.ron",
+        &[("radius: 0.5)", "radius: 0.5, bundle: 1920)")],
+        "macro",
+    );
     let (a, b) = (last(&solid, "end.ux"), last(&macro_, "end.ux"));
-    assert!((a / b - 1.0).abs() < 1e-6, "axial: solid {a} vs macro-filament {b}");
+    assert!(
+        (a / b - 1.0).abs() < 1e-6,
+        "axial: solid {a} vs macro-filament {b}"
+    );
 
     let t = 5.0 / nf;
     let tor = run_modified(
         "scenarios/verification/linear_torsion.ron",
-        &[("radius: 0.5)", "radius: 0.5, bundle: 1920)"), ("moment: (5.0, 0, 0)", &format!("moment: ({t:e}, 0, 0)"))],
+        &[
+            ("radius: 0.5)", "radius: 0.5, bundle: 1920)"),
+            ("moment: (5.0, 0, 0)", &format!("moment: ({t:e}, 0, 0)")),
+        ],
         "macro",
     );
     let expect = t * L * nf / (shear_modulus() * 2.0 * inertia(0.5));
     let got = last(&tor, "end.rx");
-    assert!((got / expect - 1.0).abs() < 0.005, "macro-filament torsion {got} vs {expect}");
+    assert!(
+        (got / expect - 1.0).abs() < 0.005,
+        "macro-filament torsion {got} vs {expect}"
+    );
 }
 
 /// Mesh convergence of the large-deflection cantilever (PL²/EI = 3): the tip error against the
@@ -173,7 +252,12 @@ fn mesh_convergence_is_second_order() {
     println!("mesh convergence (n, |w/L error|): {errors:?}");
     for pair in errors.windows(2) {
         let order = (pair[0].1 / pair[1].1).log2();
-        assert!((1.7..2.3).contains(&order), "observed order {order} between n = {} and {}", pair[0].0, pair[1].0);
+        assert!(
+            (1.7..2.3).contains(&order),
+            "observed order {order} between n = {} and {}",
+            pair[0].0,
+            pair[1].0
+        );
     }
 }
 
@@ -181,7 +265,10 @@ fn mesh_convergence_is_second_order() {
 #[test]
 fn runs_are_deterministic_across_thread_counts() {
     let go = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let r = tela::run_file(
                 &path("scenarios/verification/cantilever_tip_force.ron"),

@@ -29,7 +29,11 @@ impl ElementOutput {
             want_tangent,
             energy: 0.0,
             force: vec![0.0; n],
-            tangent: if want_tangent { vec![0.0; n * n] } else { Vec::new() },
+            tangent: if want_tangent {
+                vec![0.0; n * n]
+            } else {
+                Vec::new()
+            },
         }
     }
     pub fn clear(&mut self) {
@@ -66,7 +70,11 @@ pub trait BeamModel: PluginObject {
     /// The reference DOF values of the filament's nodes (`nodes * per_node`).
     fn reference_dofs(&self, spec: &FilamentSpec) -> Vec<f64>;
     /// Builds the element set of a filament, or says why it cannot (too short, …).
-    fn discretise(&self, spec: &FilamentSpec, material: &dyn Material) -> Result<Box<dyn ElementSet>>;
+    fn discretise(
+        &self,
+        spec: &FilamentSpec,
+        material: &dyn Material,
+    ) -> Result<Box<dyn ElementSet>>;
 }
 
 crate::plugin_kind!(BeamModel, "beam model", "beam");

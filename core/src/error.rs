@@ -8,35 +8,55 @@ use std::path::PathBuf;
 pub enum Error {
     /// The scenario file does not parse or a plugin's parameters are invalid.
     #[error("{file}:{line}:{column}: {message}")]
-    Scenario { file: PathBuf, line: usize, column: usize, message: String },
+    Scenario {
+        file: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     /// The scenario parses but describes an impossible model (a name that is not there, …).
     #[error("{file}: {message}")]
     Model { file: PathBuf, message: String },
     /// The solve failed after every cut-back.
     #[error("solve failed in stage '{stage}' at step {step} (load factor {lambda:.6}): {message}")]
-    Solver { stage: String, step: usize, lambda: f64, message: String },
+    Solver {
+        stage: String,
+        step: usize,
+        lambda: f64,
+        message: String,
+    },
     /// Interrupted by the user (Ctrl-C); the last converged step is on disk.
     #[error("interrupted in stage '{stage}' after step {step}; the last converged state is kept")]
     Interrupted { stage: String, step: usize },
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{0}")]
     Other(String),
 }
 
 impl Error {
     pub fn model(message: impl Into<String>) -> Self {
-        Error::Model { file: PathBuf::new(), message: message.into() }
+        Error::Model {
+            file: PathBuf::new(),
+            message: message.into(),
+        }
     }
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io {
+            path: path.into(),
+            source,
+        }
     }
     /// Attaches the scenario file to a model error raised while building.
     pub fn in_file(self, path: &std::path::Path) -> Self {
         match self {
-            Error::Model { file, message } if file.as_os_str().is_empty() => {
-                Error::Model { file: path.to_path_buf(), message }
-            }
+            Error::Model { file, message } if file.as_os_str().is_empty() => Error::Model {
+                file: path.to_path_buf(),
+                message,
+            },
             e => e,
         }
     }

@@ -40,7 +40,13 @@ pub fn check(q: &[f64], h: f64, eval: impl Fn(&[f64], &mut ElementOutput)) -> Fd
     }
     let rel = |a: &[f64], b: &[f64]| {
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
-        a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+            / scale
     };
-    FdReport { force_error: rel(&f0, &fd_force), tangent_error: rel(&k0, &fd_tangent) }
+    FdReport {
+        force_error: rel(&f0, &fd_force),
+        tangent_error: rel(&k0, &fd_tangent),
+    }
 }

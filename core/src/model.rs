@@ -63,7 +63,9 @@ impl FilamentSpec {
         }
         let t = axis.normalize();
         let (d1, d2) = frame_normal_to(t, d1_hint);
-        let nodes = (0..=elements).map(|i| a + axis * (i as f64 / elements as f64)).collect();
+        let nodes = (0..=elements)
+            .map(|i| a + axis * (i as f64 / elements as f64))
+            .collect();
         Ok(Self {
             name,
             nodes,
@@ -76,7 +78,10 @@ impl FilamentSpec {
 
 /// An orthonormal pair (D₁, D₂) normal to the unit vector `t`, with D₁ ∥ the normal part of
 /// `hint` (or of the coordinate axis least aligned with `t`). D₁ × D₂ = t.
-pub fn frame_normal_to(t: Vector3<f64>, hint: Option<Vector3<f64>>) -> (Vector3<f64>, Vector3<f64>) {
+pub fn frame_normal_to(
+    t: Vector3<f64>,
+    hint: Option<Vector3<f64>>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let pick = |h: Vector3<f64>| {
         let p = h - t * t.dot(&h);
         (p.norm() > 1e-8 * h.norm().max(1e-300)).then(|| p.normalize())
@@ -134,10 +139,22 @@ impl Model {
         self.reference.len()
     }
     pub fn filament(&self, name: &str) -> Result<(usize, &Filament)> {
-        self.filaments.iter().enumerate().find(|(_, f)| f.name == name).ok_or_else(|| {
-            let known: Vec<&str> = self.filaments.iter().take(20).map(|f| f.name.as_str()).collect();
-            Error::model(format!("no filament named '{name}' (known: {})", known.join(", ")))
-        })
+        self.filaments
+            .iter()
+            .enumerate()
+            .find(|(_, f)| f.name == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = self
+                    .filaments
+                    .iter()
+                    .take(20)
+                    .map(|f| f.name.as_str())
+                    .collect();
+                Error::model(format!(
+                    "no filament named '{name}' (known: {})",
+                    known.join(", ")
+                ))
+            })
     }
     /// Global node index of a named node.
     pub fn node(&self, r: &NodeRef) -> Result<usize> {
@@ -179,7 +196,9 @@ impl Model {
     /// Requires directors in the layout (for conditions acting on the section).
     pub fn require_directors(&self, who: &str) -> Result<()> {
         if self.layout.directors.len() < 2 {
-            return Err(Error::model(format!("{who} needs a beam model with two directors per node")));
+            return Err(Error::model(format!(
+                "{who} needs a beam model with two directors per node"
+            )));
         }
         Ok(())
     }

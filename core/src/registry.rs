@@ -47,7 +47,10 @@ pub struct ParamError {
 
 impl ParamError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { field: field.into(), message: message.into() }
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -69,7 +72,10 @@ pub fn positive(field: &str, v: f64) -> Result<(), ParamError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("must be a positive number, got {v}")))
+        Err(ParamError::new(
+            field,
+            format!("must be a positive number, got {v}"),
+        ))
     }
 }
 
@@ -77,7 +83,10 @@ pub fn non_negative(field: &str, v: f64) -> Result<(), ParamError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("must be zero or positive, got {v}")))
+        Err(ParamError::new(
+            field,
+            format!("must be zero or positive, got {v}"),
+        ))
     }
 }
 
@@ -146,9 +155,16 @@ pub fn names<T: ?Sized + PluginKind>() -> &'static [&'static str] {
 /// Registers a plugin at run time (the entry point for shared-library plugins).
 pub fn register_dynamic<T: ?Sized + PluginKind>(entry: Entry<T>) -> Result<(), String> {
     if find::<T>(entry.name).is_some() {
-        return Err(format!("a {} named '{}' is already registered", T::KIND, entry.name));
+        return Err(format!(
+            "a {} named '{}' is already registered",
+            T::KIND,
+            entry.name
+        ));
     }
-    T::dynamic().write().map_err(|_| "registry lock poisoned".to_string())?.push(entry);
+    T::dynamic()
+        .write()
+        .map_err(|_| "registry lock poisoned".to_string())?
+        .push(entry);
     Ok(())
 }
 
@@ -156,7 +172,11 @@ pub fn register_dynamic<T: ?Sized + PluginKind>(entry: Entry<T>) -> Result<(), S
 pub fn deserialize_plugin<'de, T: ?Sized + PluginKind, D: Deserializer<'de>>(
     d: D,
 ) -> Result<Box<T>, D::Error> {
-    d.deserialize_enum(T::KIND, names::<T>(), PluginVisitor::<T>(std::marker::PhantomData))
+    d.deserialize_enum(
+        T::KIND,
+        names::<T>(),
+        PluginVisitor::<T>(std::marker::PhantomData),
+    )
 }
 
 struct PluginVisitor<T: ?Sized>(std::marker::PhantomData<T>);
@@ -165,7 +185,12 @@ impl<'de, T: ?Sized + PluginKind> Visitor<'de> for PluginVisitor<T> {
     type Value = Box<T>;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "a {} written as Name(parameters…), one of {:?}", T::KIND, names::<T>())
+        write!(
+            f,
+            "a {} written as Name(parameters…), one of {:?}",
+            T::KIND,
+            names::<T>()
+        )
     }
 
     fn visit_enum<A: EnumAccess<'de>>(self, data: A) -> Result<Box<T>, A::Error> {
@@ -261,13 +286,15 @@ macro_rules! plugin_kind {
                     .copied()
                     .collect()
             }
-            fn dynamic() -> &'static ::std::sync::RwLock<::std::vec::Vec<$crate::registry::Entry<Self>>> {
+            fn dynamic(
+            ) -> &'static ::std::sync::RwLock<::std::vec::Vec<$crate::registry::Entry<Self>>> {
                 static D: ::std::sync::RwLock<::std::vec::Vec<$crate::registry::Entry<dyn $tr>>> =
                     ::std::sync::RwLock::new(::std::vec::Vec::new());
                 &D
             }
             fn names_cache() -> &'static ::std::sync::OnceLock<&'static [&'static str]> {
-                static C: ::std::sync::OnceLock<&'static [&'static str]> = ::std::sync::OnceLock::new();
+                static C: ::std::sync::OnceLock<&'static [&'static str]> =
+                    ::std::sync::OnceLock::new();
                 &C
             }
         }

@@ -149,7 +149,12 @@ impl Monitor for RunMonitor<'_> {
         if self.verbose {
             self.log(format!(
                 "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}",
-                info.step, info.lambda, info.iteration, info.residual, info.reference, info.energy_norm
+                info.step,
+                info.lambda,
+                info.iteration,
+                info.residual,
+                info.reference,
+                info.energy_norm
             ));
         }
         if let Some(b) = &self.bar {
@@ -161,7 +166,9 @@ impl Monitor for RunMonitor<'_> {
         }
     }
     fn cutback(&mut self, stage: &str, from: f64, to: f64, reason: &str) {
-        self.log(format!("  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"));
+        self.log(format!(
+            "  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"
+        ));
     }
     fn converged(&mut self, rec: &StepRecord, q: &[f64], reactions: &[f64]) -> Result<()> {
         let cx = ProbeContext {
@@ -178,7 +185,13 @@ impl Monitor for RunMonitor<'_> {
         self.rows.push(row);
         self.records.push(rec.clone());
         self.last_reactions = reactions.to_vec();
-        let frame = Frame { model: self.model, record: rec, q, reactions, last: false };
+        let frame = Frame {
+            model: self.model,
+            record: rec,
+            q,
+            reactions,
+            last: false,
+        };
         for w in &mut self.writers {
             w.write(&frame)?;
         }
@@ -191,7 +204,9 @@ impl Monitor for RunMonitor<'_> {
         Ok(())
     }
     fn interrupted(&self) -> bool {
-        self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+        self.interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
     }
 }
 
@@ -213,8 +228,17 @@ fn write_state(path: &Path, rec: &StepRecord, q: &[f64]) -> Result<()> {
 /// Runs a loaded scenario.
 pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let start = Instant::now();
-    let Loaded { scenario, path, hash, .. } = loaded;
-    let crate::scenario::Prepared { model, stages, columns } = scenario.prepare().map_err(|e| e.in_file(&path))?;
+    let Loaded {
+        scenario,
+        path,
+        hash,
+        ..
+    } = loaded;
+    let crate::scenario::Prepared {
+        model,
+        stages,
+        columns,
+    } = scenario.prepare().map_err(|e| e.in_file(&path))?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let mut writers = Vec::new();
     for o in &scenario.outputs {
@@ -243,20 +267,36 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         interrupt: opts.interrupt.clone(),
         verbose: opts.verbose,
     };
-    let outcome = solver::solve(&model, &scenario.conditions, &stages, &scenario.solver, &mut monitor)
-        .map_err(|e| e.in_file(&path))?;
+    let outcome = solver::solve(
+        &model,
+        &scenario.conditions,
+        &stages,
+        &scenario.solver,
+        &mut monitor,
+    )
+    .map_err(|e| e.in_file(&path))?;
     if let Some(b) = &monitor.bar {
         b.finish_and_clear();
     }
     // The last converged frame is always in the series, whatever `every` says.
     if let Some(rec) = monitor.records.last().cloned() {
         let reactions = monitor.last_reactions.clone();
-        let frame = Frame { model: &model, record: &rec, q: &outcome.q, reactions: &reactions, last: true };
+        let frame = Frame {
+            model: &model,
+            record: &rec,
+            q: &outcome.q,
+            reactions: &reactions,
+            last: true,
+        };
         for w in &mut monitor.writers {
             w.write(&frame)?;
         }
     }
-    let mut files = vec![PathBuf::from("summary.json"), PathBuf::from("history.csv"), PathBuf::from("state.bin")];
+    let mut files = vec![
+        PathBuf::from("summary.json"),
+        PathBuf::from("history.csv"),
+        PathBuf::from("state.bin"),
+    ];
     for w in &mut monitor.writers {
         w.finish()?;
         files.extend(w.files());
@@ -308,5 +348,12 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let records = std::mem::take(&mut monitor.records);
     let rows = std::mem::take(&mut monitor.rows);
     drop(monitor);
-    Ok(RunResult { summary, model, q: outcome.q, records, probe_columns: columns, probe_rows: rows })
+    Ok(RunResult {
+        summary,
+        model,
+        q: outcome.q,
+        records,
+        probe_columns: columns,
+        probe_rows: rows,
+    })
 }

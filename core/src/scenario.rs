@@ -6,8 +6,8 @@
 //! RON extensions `implicit_some` and `unwrap_variant_newtypes` are always on: plugins read as
 //! `Name(field: value, …)` and optional fields take plain values.
 
-use crate::beam::BeamModel;
 use crate::bc::BoundaryCondition;
+use crate::beam::BeamModel;
 use crate::error::{Error, Result};
 use crate::load::LoadCase;
 use crate::material::Material;
@@ -33,7 +33,10 @@ pub struct Units {
 
 impl Default for Units {
     fn default() -> Self {
-        Self { length: "mm".into(), force: "N".into() }
+        Self {
+            length: "mm".into(),
+            force: "N".into(),
+        }
     }
 }
 
@@ -84,20 +87,26 @@ pub struct Loaded {
 
 fn options() -> ron::Options {
     ron::Options::default().with_default_extension(
-        ron::extensions::Extensions::IMPLICIT_SOME | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
+        ron::extensions::Extensions::IMPLICIT_SOME
+            | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
     )
 }
 
 /// Parses any scenario fragment (a plugin, a list of conditions, …) with the scenario's RON
 /// extensions.
-pub fn parse_fragment<T: serde::de::DeserializeOwned>(text: &str) -> std::result::Result<T, ron::error::SpannedError> {
+pub fn parse_fragment<T: serde::de::DeserializeOwned>(
+    text: &str,
+) -> std::result::Result<T, ron::error::SpannedError> {
     options().from_str(text)
 }
 
 /// Writes any scenario fragment back to RON, in the syntax [`parse_fragment`] reads.
 pub fn fragment_to_ron<T: Serialize + ?Sized>(value: &T) -> String {
     let cfg = ron::ser::PrettyConfig::default()
-        .extensions(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES | ron::extensions::Extensions::IMPLICIT_SOME)
+        .extensions(
+            ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES
+                | ron::extensions::Extensions::IMPLICIT_SOME,
+        )
         .struct_names(true);
     ron::ser::to_string_pretty(value, cfg).unwrap_or_else(|e| format!("// cannot serialise: {e}"))
 }
@@ -121,8 +130,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
 pub fn load(path: &Path) -> Result<Loaded> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let scenario = parse(&text, path)?;
-    let hash = sha2::Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
-    Ok(Loaded { scenario, path: path.to_path_buf(), text, hash })
+    let hash = sha2::Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    Ok(Loaded {
+        scenario,
+        path: path.to_path_buf(),
+        text,
+        hash,
+    })
 }
 
 /// A scenario checked against its model: what `tela check` verifies and `tela run` solves.
@@ -143,19 +160,36 @@ impl Scenario {
             return Err(Error::model("the load case has no stages"));
         }
         let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-        let cx = crate::bc::BcContext { model: &model, stages: &names };
+        let cx = crate::bc::BcContext {
+            model: &model,
+            stages: &names,
+        };
         for (i, c) in self.conditions.iter().enumerate() {
-            c.check(&cx).map_err(|e| Error::model(format!("conditions[{i}] ({}): {}", c.plugin_name(), strip(e))))?;
+            c.check(&cx).map_err(|e| {
+                Error::model(format!(
+                    "conditions[{i}] ({}): {}",
+                    c.plugin_name(),
+                    strip(e)
+                ))
+            })?;
         }
-        let labels: Vec<Option<String>> = self.conditions.iter().map(|c| c.label().map(str::to_string)).collect();
+        let labels: Vec<Option<String>> = self
+            .conditions
+            .iter()
+            .map(|c| c.label().map(str::to_string))
+            .collect();
         let mut columns = Vec::new();
         for (i, p) in self.probes.iter().enumerate() {
-            let cols = p
-                .columns(&model, &labels)
-                .map_err(|e| Error::model(format!("probes[{i}] ({}): {}", p.plugin_name(), strip(e))))?;
+            let cols = p.columns(&model, &labels).map_err(|e| {
+                Error::model(format!("probes[{i}] ({}): {}", p.plugin_name(), strip(e)))
+            })?;
             columns.extend(cols);
         }
-        Ok(Prepared { model, stages, columns })
+        Ok(Prepared {
+            model,
+            stages,
+            columns,
+        })
     }
 
     /// Serialises back to RON (the resolved scenario, defaults filled in).
@@ -177,7 +211,10 @@ impl Scenario {
         let mut first_node = 0;
         for s in &specs {
             if !names.insert(s.name.clone()) {
-                return Err(Error::model(format!("two filaments are named '{}'", s.name)));
+                return Err(Error::model(format!(
+                    "two filaments are named '{}'",
+                    s.name
+                )));
             }
             if !(s.section.radius > 0.0) || !(s.section.bundle >= 1.0) {
                 return Err(Error::model(format!(
@@ -198,6 +235,11 @@ impl Scenario {
             });
             first_node += s.nodes.len();
         }
-        Ok(Model { layout, filaments, reference, elements })
+        Ok(Model {
+            layout,
+            filaments,
+            reference,
+            elements,
+        })
     }
 }

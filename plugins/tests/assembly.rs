@@ -14,11 +14,18 @@ fn model() -> Model {
         ]),
         material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(),
         load: Ramp())"#;
-    tela_core::scenario::parse(text, std::path::Path::new("t")).unwrap().build().unwrap()
+    tela_core::scenario::parse(text, std::path::Path::new("t"))
+        .unwrap()
+        .build()
+        .unwrap()
 }
 
 fn perturbed(m: &Model) -> Vec<f64> {
-    m.reference.iter().enumerate().map(|(i, v)| v + 0.02 * (((i * 37) % 17) as f64 / 8.0 - 1.0)).collect()
+    m.reference
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + 0.02 * (((i * 37) % 17) as f64 / 8.0 - 1.0))
+        .collect()
 }
 
 #[test]
@@ -49,7 +56,10 @@ fn assembled_tangent_is_the_derivative_of_the_assembled_residual() {
             scale = scale.max(kv.abs());
         }
     }
-    assert!(worst < 1e-6 * scale, "max |K - FD| = {worst:e}, |K| = {scale:e}");
+    assert!(
+        worst < 1e-6 * scale,
+        "max |K - FD| = {worst:e}, |K| = {scale:e}"
+    );
 }
 
 #[test]
@@ -57,12 +67,19 @@ fn assembly_is_identical_for_one_and_two_threads() {
     let m = model();
     let q = perturbed(&m);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let mut sys = System::new(&m, DofMap::new(m.n_dofs(), &[0, 1, 2]), &[]);
             let mut r = vec![0.0; m.n_dofs()];
             let e = sys.assemble(&m, &q, &mut r, true);
-            (e.to_bits(), r.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), sys.k.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            (
+                e.to_bits(),
+                r.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                sys.k.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            )
         })
     };
     assert_eq!(run(1), run(2));

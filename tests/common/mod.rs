@@ -36,13 +36,17 @@ pub fn run_modified(rel: &str, subs: &[(&str, &str)], tag: &str) -> RunResult {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("scenario.ron");
     std::fs::write(&path, text).unwrap();
-    let r = tela::run_file(&path, &dir, &RunOptions::default()).unwrap_or_else(|e| panic!("{rel}: {e}"));
+    let r = tela::run_file(&path, &dir, &RunOptions::default())
+        .unwrap_or_else(|e| panic!("{rel}: {e}"));
     assert!(r.converged(), "{rel} ({tag}): {:?}", r.summary.message);
     r
 }
 
 pub fn last(r: &RunResult, col: &str) -> f64 {
-    *r.probe(col).unwrap_or_else(|| panic!("no column {col}; have {:?}", r.probe_columns)).last().unwrap()
+    *r.probe(col)
+        .unwrap_or_else(|| panic!("no column {col}; have {:?}", r.probe_columns))
+        .last()
+        .unwrap()
 }
 
 /// Inextensible, unshearable elastica of a cantilever under a dead tip force normal to its
@@ -57,12 +61,16 @@ pub fn elastica_tip_force(alpha: f64) -> (f64, f64, f64) {
         let f = |s: [f64; 4]| [s[1], -alpha * s[0].cos(), s[0].cos(), s[0].sin()];
         let mut y = [0.0, k0, 0.0, 0.0];
         for _ in 0..n {
-            let add = |a: [f64; 4], b: [f64; 4], c: f64| std::array::from_fn::<f64, 4, _>(|i| a[i] + c * b[i]);
+            let add = |a: [f64; 4], b: [f64; 4], c: f64| {
+                std::array::from_fn::<f64, 4, _>(|i| a[i] + c * b[i])
+            };
             let k1 = f(y);
             let k2 = f(add(y, k1, h / 2.0));
             let k3 = f(add(y, k2, h / 2.0));
             let k4 = f(add(y, k3, h));
-            y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            y = std::array::from_fn(|i| {
+                y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
         }
         y
     };

@@ -109,7 +109,9 @@ pub fn derive_params(input: TokenStream) -> TokenStream {
                 let ty_str = quote!(#ty).to_string().replace(' ', "");
                 let default = match serde_default(&f.attrs) {
                     Some(Some(path)) => quote! { Some(::tela_core::registry::ron_value(&#path())) },
-                    Some(None) => quote! { Some(::tela_core::registry::ron_value(&<#ty as ::core::default::Default>::default())) },
+                    Some(None) => {
+                        quote! { Some(::tela_core::registry::ron_value(&<#ty as ::core::default::Default>::default())) }
+                    }
                     None if container_default => {
                         quote! { Some(::tela_core::registry::ron_value(&<#name as ::core::default::Default>::default().#ident)) }
                     }

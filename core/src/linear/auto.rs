@@ -25,17 +25,26 @@ struct AutoSolver {
 
 impl SystemSolver for AutoSolver {
     fn analyse(&mut self, a: &CscMatrix, symmetric: bool) -> Result<(), LinearError> {
-        let mut s: Box<dyn SystemSolver> =
-            if symmetric { Box::<LdltSolver>::default() } else { Box::<LuSolver>::default() };
+        let mut s: Box<dyn SystemSolver> = if symmetric {
+            Box::<LdltSolver>::default()
+        } else {
+            Box::<LuSolver>::default()
+        };
         s.analyse(a, symmetric)?;
         self.inner = Some(s);
         Ok(())
     }
     fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearError> {
-        self.inner.as_mut().ok_or(LinearError::Analysis("not analysed".into()))?.factorize(a)
+        self.inner
+            .as_mut()
+            .ok_or(LinearError::Analysis("not analysed".into()))?
+            .factorize(a)
     }
     fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError> {
-        self.inner.as_mut().ok_or(LinearError::Analysis("not analysed".into()))?.solve(b)
+        self.inner
+            .as_mut()
+            .ok_or(LinearError::Analysis("not analysed".into()))?
+            .solve(b)
     }
     fn stats(&self) -> LinearStats {
         self.inner.as_ref().map(|s| s.stats()).unwrap_or_default()

@@ -26,7 +26,10 @@ crate::register_plugin!(crate::linear::LinearSolver, SparseLdlt);
 
 impl LinearSolver for SparseLdlt {
     fn instantiate(&self) -> Box<dyn SystemSolver> {
-        Box::new(LdltSolver { ordering: self.ordering, ..Default::default() })
+        Box::new(LdltSolver {
+            ordering: self.ordering,
+            ..Default::default()
+        })
     }
 }
 
@@ -61,13 +64,17 @@ impl SystemSolver for LdltSolver {
     }
 
     fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearError> {
-        let symbolic = self.symbolic.as_ref().ok_or(LinearError::Analysis("not analysed".into()))?;
+        let symbolic = self
+            .symbolic
+            .as_ref()
+            .ok_or(LinearError::Analysis("not analysed".into()))?;
         debug_assert!(self.pattern.0 == a.col_ptr && self.pattern.1 == a.row_idx);
         let sym = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
         let mat = SparseColMatRef::new(sym, &a.values);
         let par = faer_par();
         let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default());
-        let mut mem = MemBuffer::try_new(req).map_err(|e| LinearError::OutOfMemory(format!("{e:?}")))?;
+        let mut mem =
+            MemBuffer::try_new(req).map_err(|e| LinearError::OutOfMemory(format!("{e:?}")))?;
         symbolic
             .factorize_numeric_ldlt(
                 &mut self.l_values,
@@ -80,7 +87,10 @@ impl SystemSolver for LdltSolver {
             )
             .map_err(|e| match e {
                 faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } => {
-                    LinearError::Singular { index, what: "zero pivot in LDLT".into() }
+                    LinearError::Singular {
+                        index,
+                        what: "zero pivot in LDLT".into(),
+                    }
                 }
             })?;
         self.stats.factorizations += 1;
@@ -88,7 +98,10 @@ impl SystemSolver for LdltSolver {
     }
 
     fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError> {
-        let symbolic = self.symbolic.as_ref().ok_or(LinearError::Analysis("not analysed".into()))?;
+        let symbolic = self
+            .symbolic
+            .as_ref()
+            .ok_or(LinearError::Analysis("not analysed".into()))?;
         let par = faer_par();
         let mut mem = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
         let ldlt = LdltRef::<usize, f64>::new(symbolic, &self.l_values);
@@ -100,7 +113,10 @@ impl SystemSolver for LdltSolver {
             MemStack::new(&mut mem),
         );
         if b.iter().any(|v| !v.is_finite()) {
-            return Err(LinearError::Singular { index: 0, what: "non-finite solution".into() });
+            return Err(LinearError::Singular {
+                index: 0,
+                what: "non-finite solution".into(),
+            });
         }
         Ok(())
     }

@@ -40,22 +40,33 @@ impl SystemSolver for LuSolver {
     }
 
     fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearError> {
-        let symbolic = self.symbolic.clone().ok_or(LinearError::Analysis("not analysed".into()))?;
+        let symbolic = self
+            .symbolic
+            .clone()
+            .ok_or(LinearError::Analysis("not analysed".into()))?;
         let sym = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
         let mat = SparseColMatRef::new(sym, &a.values);
-        let lu = Lu::try_new_with_symbolic(symbolic, mat)
-            .map_err(|e| LinearError::Singular { index: 0, what: format!("{e:?}") })?;
+        let lu = Lu::try_new_with_symbolic(symbolic, mat).map_err(|e| LinearError::Singular {
+            index: 0,
+            what: format!("{e:?}"),
+        })?;
         self.numeric = Some(lu);
         self.stats.factorizations += 1;
         Ok(())
     }
 
     fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError> {
-        let lu = self.numeric.as_ref().ok_or(LinearError::Analysis("not factorised".into()))?;
+        let lu = self
+            .numeric
+            .as_ref()
+            .ok_or(LinearError::Analysis("not factorised".into()))?;
         let n = b.len();
         lu.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(b, n, 1));
         if b.iter().any(|v| !v.is_finite()) {
-            return Err(LinearError::Singular { index: 0, what: "non-finite solution".into() });
+            return Err(LinearError::Singular {
+                index: 0,
+                what: "non-finite solution".into(),
+            });
         }
         Ok(())
     }

@@ -56,7 +56,11 @@ impl CscMatrix {
                 diff = diff.max((self.values[k] - t).abs());
             }
         }
-        if max > 0.0 { diff / max } else { 0.0 }
+        if max > 0.0 {
+            diff / max
+        } else {
+            0.0
+        }
     }
 }
 
@@ -110,7 +114,11 @@ pub enum Ordering {
 
 fn faer_par() -> faer::Par {
     let n = rayon::current_num_threads();
-    if n > 1 { faer::Par::rayon(n) } else { faer::Par::Seq }
+    if n > 1 {
+        faer::Par::rayon(n)
+    } else {
+        faer::Par::Seq
+    }
 }
 
 #[cfg(test)]
@@ -125,11 +133,22 @@ mod tests {
         for j in 0..n {
             for i in j.saturating_sub(1)..(j + 2).min(n) {
                 row_idx.push(i);
-                values.push(if i == j { 2.5 } else if i < j { -1.0 + skew } else { -1.0 });
+                values.push(if i == j {
+                    2.5
+                } else if i < j {
+                    -1.0 + skew
+                } else {
+                    -1.0
+                });
             }
             col_ptr.push(row_idx.len());
         }
-        CscMatrix { n, col_ptr, row_idx, values }
+        CscMatrix {
+            n,
+            col_ptr,
+            row_idx,
+            values,
+        }
     }
 
     fn dense_solve(a: &CscMatrix, b: &[f64]) -> Vec<f64> {
@@ -144,7 +163,9 @@ mod tests {
             row[n] = b[i];
         }
         for c in 0..n {
-            let p = (c..n).max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs())).unwrap();
+            let p = (c..n)
+                .max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs()))
+                .unwrap();
             m.swap(c, p);
             for r in c + 1..n {
                 let f = m[r][c] / m[c][c];

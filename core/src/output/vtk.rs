@@ -33,7 +33,10 @@ pub struct ParaView {
 
 impl Default for ParaView {
     fn default() -> Self {
-        Self { every: 1, name: default_name() }
+        Self {
+            every: 1,
+            name: default_name(),
+        }
     }
 }
 
@@ -43,7 +46,10 @@ impl Validate for ParaView {
             return Err(ParamError::new("every", "must be at least 1"));
         }
         if self.name.is_empty() || self.name.contains('/') {
-            return Err(ParamError::new("name", "must be a plain, non-empty file name"));
+            return Err(ParamError::new(
+                "name",
+                "must be a plain, non-empty file name",
+            ));
         }
         Ok(())
     }
@@ -52,8 +58,14 @@ crate::register_plugin!(crate::output::Output, ParaView);
 
 impl Output for ParaView {
     fn open(&self, dir: &Path, _model: &Model) -> Result<Box<dyn OutputWriter>> {
-        std::fs::create_dir_all(dir.join(&self.name)).map_err(|e| Error::io(dir.join(&self.name), e))?;
-        Ok(Box::new(PvdWriter { params: self.clone(), dir: dir.to_path_buf(), written: Vec::new(), last_step: 0 }))
+        std::fs::create_dir_all(dir.join(&self.name))
+            .map_err(|e| Error::io(dir.join(&self.name), e))?;
+        Ok(Box::new(PvdWriter {
+            params: self.clone(),
+            dir: dir.to_path_buf(),
+            written: Vec::new(),
+            last_step: 0,
+        }))
     }
 }
 
@@ -71,10 +83,12 @@ impl OutputWriter for PvdWriter {
             return Ok(());
         }
         self.last_step = step;
-        let rel = PathBuf::from(&self.params.name).join(format!("{}_{:06}.vtu", self.params.name, step));
+        let rel =
+            PathBuf::from(&self.params.name).join(format!("{}_{:06}.vtu", self.params.name, step));
         let vtk = to_vtk(frame);
         let mut bytes = Vec::new();
-        vtk.write_xml(&mut bytes).map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
+        vtk.write_xml(&mut bytes)
+            .map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
         write_atomic(&self.dir.join(&rel), &bytes)?;
         // "time" of the series: cumulative load (stage index + λ), monotone across stages.
         let time = frame.record.stage as f64 + frame.record.lambda;
@@ -100,17 +114,27 @@ impl PvdWriter {
             ));
         }
         s.push_str("  </Collection>\n</VTKFile>\n");
-        write_atomic(&self.dir.join(format!("{}.pvd", self.params.name)), s.as_bytes())
+        write_atomic(
+            &self.dir.join(format!("{}.pvd", self.params.name)),
+            s.as_bytes(),
+        )
     }
 }
 
 fn vectors(name: &str, data: Vec<f64>) -> Attribute {
-    Attribute::DataArray(DataArray { name: name.into(), elem: ElementType::Vectors, data: IOBuffer::F64(data) })
+    Attribute::DataArray(DataArray {
+        name: name.into(),
+        elem: ElementType::Vectors,
+        data: IOBuffer::F64(data),
+    })
 }
 fn scalars(name: &str, data: Vec<f64>) -> Attribute {
     Attribute::DataArray(DataArray {
         name: name.into(),
-        elem: ElementType::Scalars { num_comp: 1, lookup_table: None },
+        elem: ElementType::Scalars {
+            num_comp: 1,
+            lookup_table: None,
+        },
         data: IOBuffer::F64(data),
     })
 }
@@ -144,7 +168,11 @@ fn to_vtk(frame: &Frame) -> Vtk {
     let mut connectivity = Vec::new();
     let mut offsets = Vec::new();
     let mut types = Vec::new();
-    let names = m.elements.first().map(|s| s.field_names()).unwrap_or_default();
+    let names = m
+        .elements
+        .first()
+        .map(|s| s.field_names())
+        .unwrap_or_default();
     let mut cell_fields: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut cell_filament = Vec::new();
     let p = m.layout.per_node;
@@ -185,12 +213,21 @@ fn to_vtk(frame: &Frame) -> Vtk {
     }
     Vtk {
         version: Version::new((1, 0)),
-        title: format!("tela step {} ({} λ={})", frame.record.step, frame.record.stage_name, frame.record.lambda),
+        title: format!(
+            "tela step {} ({} λ={})",
+            frame.record.step, frame.record.stage_name, frame.record.lambda
+        ),
         byte_order: ByteOrder::LittleEndian,
         file_path: None,
         data: DataSet::inline(UnstructuredGridPiece {
             points: IOBuffer::F64(points),
-            cells: Cells { cell_verts: VertexNumbers::XML { connectivity, offsets }, types },
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity,
+                    offsets,
+                },
+                types,
+            },
             data: Attributes { point, cell },
         }),
     }

@@ -78,7 +78,12 @@ impl System {
             v.dedup();
         });
         let node_first_free: Vec<usize> = (0..n_nodes)
-            .map(|n| (0..p).map(|k| dofs.free_of[n * p + k]).find(|&i| i != usize::MAX).unwrap_or(usize::MAX))
+            .map(|n| {
+                (0..p)
+                    .map(|k| dofs.free_of[n * p + k])
+                    .find(|&i| i != usize::MAX)
+                    .unwrap_or(usize::MAX)
+            })
             .collect();
         let nf = dofs.n_free();
         let mut col_ptr = Vec::with_capacity(nf + 1);
@@ -102,8 +107,15 @@ impl System {
             .map(|fil| {
                 let first = fil.first_node * p;
                 let last = (fil.first_node + fil.n_nodes) * p;
-                let c0 = dofs.free_of[first..last].iter().copied().find(|&i| i != usize::MAX);
-                let c1 = dofs.free_of[first..last].iter().rev().copied().find(|&i| i != usize::MAX);
+                let c0 = dofs.free_of[first..last]
+                    .iter()
+                    .copied()
+                    .find(|&i| i != usize::MAX);
+                let c1 = dofs.free_of[first..last]
+                    .iter()
+                    .rev()
+                    .copied()
+                    .find(|&i| i != usize::MAX);
                 match (c0, c1) {
                     (Some(a), Some(b)) => col_ptr[a]..col_ptr[b + 1],
                     _ => 0..0,
@@ -111,13 +123,30 @@ impl System {
             })
             .collect();
         let nnz = row_idx.len();
-        let k = CscMatrix { n: nf, col_ptr, row_idx, values: vec![0.0; nnz] };
-        Self { dofs, k, per_node: p, value_ranges, node_first_free }
+        let k = CscMatrix {
+            n: nf,
+            col_ptr,
+            row_idx,
+            values: vec![0.0; nnz],
+        };
+        Self {
+            dofs,
+            k,
+            per_node: p,
+            value_ranges,
+            node_first_free,
+        }
     }
 
     /// Internal forces (all DOFs) and strain energy at `q`; fills the tangent when asked.
     /// Returns the energy.
-    pub fn assemble(&mut self, model: &Model, q: &[f64], r_int: &mut [f64], want_tangent: bool) -> f64 {
+    pub fn assemble(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        r_int: &mut [f64],
+        want_tangent: bool,
+    ) -> f64 {
         let p = self.per_node;
         r_int.iter_mut().for_each(|v| *v = 0.0);
         if want_tangent {
@@ -136,7 +165,12 @@ impl System {
             offset = range.end;
         }
         let mut v_chunks = Vec::with_capacity(model.filaments.len());
-        let crate::linear::CscMatrix { col_ptr, row_idx, values, .. } = &mut self.k;
+        let crate::linear::CscMatrix {
+            col_ptr,
+            row_idx,
+            values,
+            ..
+        } = &mut self.k;
         let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
         let mut rest: &mut [f64] = values;
         let mut offset = 0;
@@ -220,7 +254,10 @@ impl System {
 
     /// A sink adding entries by global DOF (for load stiffness).
     pub fn sink(&mut self) -> impl TangentSink + '_ {
-        GlobalSink { k: &mut self.k, dofs: &self.dofs }
+        GlobalSink {
+            k: &mut self.k,
+            dofs: &self.dofs,
+        }
     }
 }
 
@@ -235,7 +272,10 @@ impl TangentSink for GlobalSink<'_> {
         if fi == usize::MAX || fj == usize::MAX {
             return;
         }
-        let s = self.k.slot(fi, fj).expect("load stiffness outside the declared couplings");
+        let s = self
+            .k
+            .slot(fi, fj)
+            .expect("load stiffness outside the declared couplings");
         self.k.values[s] += v;
     }
 }

@@ -4,7 +4,10 @@
 pub mod assembly;
 mod newton;
 
-pub use newton::{solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, StepRecord, Timings};
+pub use newton::{
+    solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, StepRecord,
+    Timings,
+};
 
 use crate::linear::LinearSolver;
 use crate::registry::{positive, ParamError, Validate};
@@ -107,7 +110,10 @@ impl Validate for Newton {
             return Err(ParamError::new("max_iterations", "must be at least 1"));
         }
         if !(self.growth >= 1.0) {
-            return Err(ParamError::new("growth", format!("must be ≥ 1, got {}", self.growth)));
+            return Err(ParamError::new(
+                "growth",
+                format!("must be ≥ 1, got {}", self.growth),
+            ));
         }
         Ok(())
     }

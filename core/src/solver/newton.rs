@@ -92,7 +92,10 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn bcx(&self) -> BcContext<'_> {
-        BcContext { model: self.model, stages: &self.stage_names }
+        BcContext {
+            model: self.model,
+            stages: &self.stage_names,
+        }
     }
     fn prescribe(&self, ls: &LoadState, q: &mut [f64]) {
         let mut out = Vec::new();
@@ -113,13 +116,22 @@ pub fn solve(
     settings: &Newton,
     monitor: &mut dyn Monitor,
 ) -> Result<SolveOutcome> {
-    let cx = Ctx { model, conditions, stage_names: stages.iter().map(|s| s.name.clone()).collect(), settings };
+    let cx = Ctx {
+        model,
+        conditions,
+        stage_names: stages.iter().map(|s| s.name.clone()).collect(),
+        settings,
+    };
     let bcx = cx.bcx();
     for c in conditions {
         c.check(&bcx)?;
     }
     // The prescribed DOF set, fixed for the whole run.
-    let ls0 = LoadState { stage: 0, stage_name: &cx.stage_names[0], lambda: 0.0 };
+    let ls0 = LoadState {
+        stage: 0,
+        stage_name: &cx.stage_names[0],
+        lambda: 0.0,
+    };
     let mut condition_dofs = Vec::new();
     let mut owner = vec![usize::MAX; model.n_dofs()];
     let mut all = Vec::new();
@@ -165,12 +177,14 @@ pub fn solve(
         condition_dofs,
     };
     if n_free > 0 {
-        linear.analyse(&system.k, symmetric).map_err(|e| Error::Solver {
-            stage: cx.stage_names[0].clone(),
-            step: 0,
-            lambda: 0.0,
-            message: format!("linear solver analysis: {e}"),
-        })?;
+        linear
+            .analyse(&system.k, symmetric)
+            .map_err(|e| Error::Solver {
+                stage: cx.stage_names[0].clone(),
+                step: 0,
+                lambda: 0.0,
+                message: format!("linear solver analysis: {e}"),
+            })?;
     }
     timings.analysis += t.elapsed().as_secs_f64();
 
@@ -191,7 +205,11 @@ pub fn solve(
             if 1.0 - target < 1e-9 {
                 target = 1.0;
             }
-            let ls = LoadState { stage: si, stage_name: &stage.name, lambda: target };
+            let ls = LoadState {
+                stage: si,
+                stage_name: &stage.name,
+                lambda: target,
+            };
             let mut q = outcome.q.clone();
             if settings.predictor {
                 if let Some((dq, dl_prev)) = &last_step {
@@ -203,8 +221,17 @@ pub fn solve(
             }
             cx.prescribe(&ls, &mut q);
             let res = newton(
-                &cx, &ls, step + 1, &mut q, &mut system, &mut *linear, &mut r_int, &mut f_ext,
-                symmetric, monitor, &mut timings,
+                &cx,
+                &ls,
+                step + 1,
+                &mut q,
+                &mut system,
+                &mut *linear,
+                &mut r_int,
+                &mut f_ext,
+                symmetric,
+                monitor,
+                &mut timings,
             );
             match res {
                 Ok((iterations, residual, energy)) => {
@@ -242,7 +269,10 @@ pub fn solve(
                     }
                 }
                 Err(StepError::Interrupted) => {
-                    outcome.status = Err(Error::Interrupted { stage: stage.name.clone(), step });
+                    outcome.status = Err(Error::Interrupted {
+                        stage: stage.name.clone(),
+                        step,
+                    });
                     break 'stages;
                 }
                 Err(StepError::Failed(reason)) => {
@@ -331,19 +361,32 @@ fn newton(
         let residual = norm(rhs.iter().copied());
         let reference = norm(f_ext.iter().copied()).max(reaction_sq.sqrt());
         if !residual.is_finite() || !energy.is_finite() {
-            return Err(StepError::Failed(format!("non-finite residual at iteration {it}")));
+            return Err(StepError::Failed(format!(
+                "non-finite residual at iteration {it}"
+            )));
         }
         if it == 0 {
             first_residual = residual;
         }
         // Round-off floor of the residual: differences of positions of size |q| carry errors
         // ε|q|, which the stiffness turns into forces of ε·|K_ii|·|q| per DOF.
-        let kmax = (0..nf).filter_map(|j| system.k.slot(j, j)).fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
-        let qmax = system.dofs.free.iter().fold(0.0f64, |m, &d| m.max(q[d].abs()));
+        let kmax = (0..nf)
+            .filter_map(|j| system.k.slot(j, j))
+            .fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
+        let qmax = system
+            .dofs
+            .free
+            .iter()
+            .fold(0.0f64, |m, &d| m.max(q[d].abs()));
         // It only applies once Newton has iterated (never to accept an unloaded start); below
         // it neither criterion can improve, so the step has converged.
-        let floor = if it > 0 { f64::EPSILON * (nf as f64).sqrt() * kmax * qmax } else { 0.0 };
-        let force_ok = residual <= s.force_tolerance * reference + s.absolute_force_tolerance + floor;
+        let floor = if it > 0 {
+            f64::EPSILON * (nf as f64).sqrt() * kmax * qmax
+        } else {
+            0.0
+        };
+        let force_ok =
+            residual <= s.force_tolerance * reference + s.absolute_force_tolerance + floor;
         monitor.iteration(&IterationInfo {
             stage_name: ls.stage_name,
             step,
@@ -365,11 +408,15 @@ fn newton(
             )));
         }
         let t = Instant::now();
-        linear.factorize(&system.k).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        linear
+            .factorize(&system.k)
+            .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
         timings.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let r_copy = rhs.clone();
-        linear.solve(&mut rhs).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        linear
+            .solve(&mut rhs)
+            .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
         // Iterative refinement: the tangent of flexible filaments (bending stiffness orders of
         // magnitude below the axial one) is ill-conditioned, and one refinement step restores
         // the accuracy that the stiff directions need.
@@ -382,13 +429,20 @@ fn newton(
             if norm(work.iter().copied()) <= 1e-14 * bnorm {
                 break;
             }
-            linear.solve(&mut work).map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+            linear
+                .solve(&mut work)
+                .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
             for (x, w) in rhs.iter_mut().zip(&work) {
                 *x += w;
             }
         }
         timings.solve += t.elapsed().as_secs_f64();
-        let e = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum::<f64>().abs();
+        let e = rhs
+            .iter()
+            .zip(&r_copy)
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            .abs();
         if it == 0 {
             e0 = e;
         }
@@ -397,5 +451,8 @@ fn newton(
             q[d] += rhs[fi];
         }
     }
-    Err(StepError::Failed(format!("no convergence in {} Newton iterations", s.max_iterations)))
+    Err(StepError::Failed(format!(
+        "no convergence in {} Newton iterations",
+        s.max_iterations
+    )))
 }

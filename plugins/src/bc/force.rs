@@ -31,7 +31,14 @@ impl BoundaryCondition for Force {
     fn check(&self, cx: &BcContext) -> Result<()> {
         resolve(cx, &self.node, &self.stage).map(|_| ())
     }
-    fn loads(&self, cx: &BcContext, ls: &LoadState, _q: &[f64], f: &mut [f64], _t: Option<&mut dyn TangentSink>) {
+    fn loads(
+        &self,
+        cx: &BcContext,
+        ls: &LoadState,
+        _q: &[f64],
+        f: &mut [f64],
+        _t: Option<&mut dyn TangentSink>,
+    ) {
         let n = node(cx, &self.node);
         let a = ls.ramp(self.stage.as_deref(), cx.stages);
         for c in 0..3 {

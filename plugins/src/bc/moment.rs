@@ -40,7 +40,10 @@ pub fn director_forces(d1: Vector3<f64>, d2: Vector3<f64>, m: Vector3<f64>) -> [
     let aat = Matrix3::identity() * (d1.norm_squared() + d2.norm_squared())
         - d1 * d1.transpose()
         - d2 * d2.transpose();
-    let y = aat.try_inverse().map(|inv| inv * m).unwrap_or_else(Vector3::zeros);
+    let y = aat
+        .try_inverse()
+        .map(|inv| inv * m)
+        .unwrap_or_else(Vector3::zeros);
     // Aᵀ y = ([d₁]ₓᵀ y, [d₂]ₓᵀ y) = (y × d₁, y × d₂).
     [y.cross(&d1), y.cross(&d2)]
 }
@@ -53,7 +56,14 @@ impl BoundaryCondition for Moment {
     fn symmetric(&self) -> bool {
         false
     }
-    fn loads(&self, cx: &BcContext, ls: &LoadState, q: &[f64], f: &mut [f64], tangent: Option<&mut dyn TangentSink>) {
+    fn loads(
+        &self,
+        cx: &BcContext,
+        ls: &LoadState,
+        q: &[f64],
+        f: &mut [f64],
+        tangent: Option<&mut dyn TangentSink>,
+    ) {
         let model = cx.model;
         let n = node(cx, &self.node);
         let a = ls.ramp(self.stage.as_deref(), cx.stages);

@@ -55,7 +55,9 @@ pub struct EnhancedDirectorBeam {
 
 impl Default for EnhancedDirectorBeam {
     fn default() -> Self {
-        Self { poisson_correction: true }
+        Self {
+            poisson_correction: true,
+        }
     }
 }
 impl Validate for EnhancedDirectorBeam {}
@@ -108,7 +110,10 @@ impl DirectorElements {
     fn build(spec: &FilamentSpec, material: &dyn Material, correct: bool) -> Result<Self> {
         let n = spec.nodes.len();
         if n < 2 {
-            return Err(Error::model(format!("filament '{}': needs at least 2 nodes", spec.name)));
+            return Err(Error::model(format!(
+                "filament '{}': needs at least 2 nodes",
+                spec.name
+            )));
         }
         let r = spec.section.radius;
         let area = std::f64::consts::PI * r * r;
@@ -130,7 +135,10 @@ impl DirectorElements {
             let t = (xb - xa) / length;
             let (e1, e2) = tela_core::model::frame_normal_to(t, Some((d1a + d1b) * 0.5));
             let frame = Matrix3::from_columns(&[e1, e2, t]);
-            let mut points = [SectionPoint { m: [[0.0; 6]; 3], weight: 0.0 }; 7];
+            let mut points = [SectionPoint {
+                m: [[0.0; 6]; 3],
+                weight: 0.0,
+            }; 7];
             let mut volume = 0.0;
             for (p, &(rho, th, w)) in rule.iter().enumerate() {
                 let xi = (r * rho * th.cos(), r * rho * th.sin());
@@ -158,7 +166,11 @@ impl DirectorElements {
                 volume += weight;
                 points[p] = SectionPoint { m, weight };
             }
-            elements.push(Element { points, volume, length });
+            elements.push(Element {
+                points,
+                volume,
+                length,
+            });
         }
         let c_mean = material.elasticity();
         let nf = spec.section.bundle;
@@ -174,17 +186,23 @@ impl DirectorElements {
         } else {
             c_mean / nf
         };
-        Ok(Self { elements, c_mean, c_fluct })
+        Ok(Self {
+            elements,
+            c_mean,
+            c_fluct,
+        })
     }
 
     /// F's columns, strain (Voigt, engineering shear) and its derivative at each point.
     fn kinematics(&self, el: &Element, q: &[f64]) -> ([[Vector3<f64>; 3]; 7], [V6; 7], [B; 7]) {
-        let u: [Vector3<f64>; 6] = std::array::from_fn(|k| Vector3::new(q[3 * k], q[3 * k + 1], q[3 * k + 2]));
+        let u: [Vector3<f64>; 6] =
+            std::array::from_fn(|k| Vector3::new(q[3 * k], q[3 * k + 1], q[3 * k + 2]));
         let mut fs = [[Vector3::zeros(); 3]; 7];
         let mut es = [V6::zeros(); 7];
         let mut bs = [B::zeros(); 7];
         for (p, sp) in el.points.iter().enumerate() {
-            let f: [Vector3<f64>; 3] = std::array::from_fn(|a| (0..6).map(|k| u[k] * sp.m[a][k]).sum());
+            let f: [Vector3<f64>; 3] =
+                std::array::from_fn(|a| (0..6).map(|k| u[k] * sp.m[a][k]).sum());
             es[p] = V6::new(
                 0.5 * (f[0].dot(&f[0]) - 1.0),
                 0.5 * (f[1].dot(&f[1]) - 1.0),
@@ -212,7 +230,12 @@ impl DirectorElements {
     }
 
     fn mean_strain(el: &Element, es: &[V6; 7]) -> V6 {
-        el.points.iter().zip(es).map(|(p, e)| e * p.weight).sum::<V6>() / el.volume
+        el.points
+            .iter()
+            .zip(es)
+            .map(|(p, e)| e * p.weight)
+            .sum::<V6>()
+            / el.volume
     }
 }
 
@@ -249,7 +272,13 @@ impl ElementSet for DirectorElements {
             return;
         }
         // Material part: V Bᵀ̄ C B̄ + Σ w (B − B̄)ᵀ C_f (B − B̄).
-        let b_mean: B = el.points.iter().zip(&bs).map(|(p, b)| b * p.weight).sum::<B>() / el.volume;
+        let b_mean: B = el
+            .points
+            .iter()
+            .zip(&bs)
+            .map(|(p, b)| b * p.weight)
+            .sum::<B>()
+            / el.volume;
         let mut k: SMatrix<f64, 18, 18> = b_mean.transpose() * (self.c_mean * b_mean) * el.volume;
         for p in 0..7 {
             let db = bs[p] - b_mean;
@@ -293,7 +322,11 @@ impl ElementSet for DirectorElements {
 
 impl BeamModel for EnhancedDirectorBeam {
     fn layout(&self) -> DofLayout {
-        DofLayout { per_node: 9, position: 0, directors: vec![3, 6] }
+        DofLayout {
+            per_node: 9,
+            position: 0,
+            directors: vec![3, 6],
+        }
     }
 
     fn reference_dofs(&self, spec: &FilamentSpec) -> Vec<f64> {
@@ -306,8 +339,16 @@ impl BeamModel for EnhancedDirectorBeam {
         v
     }
 
-    fn discretise(&self, spec: &FilamentSpec, material: &dyn Material) -> Result<Box<dyn ElementSet>> {
-        Ok(Box::new(DirectorElements::build(spec, material, self.poisson_correction)?))
+    fn discretise(
+        &self,
+        spec: &FilamentSpec,
+        material: &dyn Material,
+    ) -> Result<Box<dyn ElementSet>> {
+        Ok(Box::new(DirectorElements::build(
+            spec,
+            material,
+            self.poisson_correction,
+        )?))
     }
 }
 
@@ -323,11 +364,17 @@ mod tests {
             Vector3::zeros(),
             Vector3::new(0.4, 0.1, -0.2),
             1,
-            Section { radius: 0.05, bundle: nf },
+            Section {
+                radius: 0.05,
+                bundle: nf,
+            },
             None,
         )
         .unwrap();
-        let mat = StVenantKirchhoff { young: 1000.0, poisson: 0.3 };
+        let mat = StVenantKirchhoff {
+            young: 1000.0,
+            poisson: 0.3,
+        };
         let set = DirectorElements::build(&spec, &mat, correct).unwrap();
         let q = EnhancedDirectorBeam::default().reference_dofs(&spec);
         (set, q)
@@ -335,7 +382,10 @@ mod tests {
 
     /// A finite, non-rigid perturbation of the reference (stretch, bend, twist, flatten).
     fn deformed(q: &[f64]) -> Vec<f64> {
-        q.iter().enumerate().map(|(i, v)| v + 0.03 * ((i * 7 % 11) as f64 - 5.0) / 5.0).collect()
+        q.iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.03 * ((i * 7 % 11) as f64 - 5.0) / 5.0)
+            .collect()
     }
 
     #[test]
@@ -344,8 +394,16 @@ mod tests {
             let (set, q) = element(nf, correct);
             let qd = deformed(&q);
             let rep = fdcheck::check(&qd, 1e-6, |x, o| set.evaluate(0, x, o));
-            assert!(rep.force_error < 1e-6, "N_f={nf}: force {:e}", rep.force_error);
-            assert!(rep.tangent_error < 1e-6, "N_f={nf}: tangent {:e}", rep.tangent_error);
+            assert!(
+                rep.force_error < 1e-6,
+                "N_f={nf}: force {:e}",
+                rep.force_error
+            );
+            assert!(
+                rep.tangent_error < 1e-6,
+                "N_f={nf}: tangent {:e}",
+                rep.tangent_error
+            );
         }
     }
 
@@ -360,7 +418,11 @@ mod tests {
         let mut qr = q.clone();
         for k in 0..6 {
             let v = r * Vector3::new(q[3 * k], q[3 * k + 1], q[3 * k + 2]);
-            let shift = if k % 3 == 0 { Vector3::new(1.0, 2.0, 3.0) } else { Vector3::zeros() };
+            let shift = if k % 3 == 0 {
+                Vector3::new(1.0, 2.0, 3.0)
+            } else {
+                Vector3::zeros()
+            };
             qr[3 * k..3 * k + 3].copy_from_slice((v + shift).as_slice());
         }
         o.clear();
@@ -390,17 +452,31 @@ mod tests {
                 return 0.0;
             }
             // ∫ r^{a+b+1} dr ∫ cos^a sin^b dθ / π with the Beta function for the angle.
-            let dfact = |n: i64| -> f64 { (1..=n).rev().step_by(2).map(|v| v as f64).product::<f64>().max(1.0) };
-            let ang = 2.0 * dfact(a as i64 - 1) * dfact(b as i64 - 1) / dfact((a + b) as i64) * std::f64::consts::PI;
+            let dfact = |n: i64| -> f64 {
+                (1..=n)
+                    .rev()
+                    .step_by(2)
+                    .map(|v| v as f64)
+                    .product::<f64>()
+                    .max(1.0)
+            };
+            let ang = 2.0 * dfact(a as i64 - 1) * dfact(b as i64 - 1) / dfact((a + b) as i64)
+                * std::f64::consts::PI;
             ang / ((a + b + 2) as f64) / std::f64::consts::PI
         };
         for a in 0..=5u32 {
             for b in 0..=(5 - a) {
                 let q: f64 = radon7()
                     .iter()
-                    .map(|&(r, t, w)| w * (r * t.cos()).powi(a as i32) * (r * t.sin()).powi(b as i32))
+                    .map(|&(r, t, w)| {
+                        w * (r * t.cos()).powi(a as i32) * (r * t.sin()).powi(b as i32)
+                    })
                     .sum();
-                assert!((q - exact(a, b)).abs() < 1e-14, "a={a} b={b}: {q} vs {}", exact(a, b));
+                assert!(
+                    (q - exact(a, b)).abs() < 1e-14,
+                    "a={a} b={b}: {q} vs {}",
+                    exact(a, b)
+                );
             }
         }
     }

@@ -42,7 +42,10 @@ impl Validate for Ramp {
         positive("min_increment", self.min_increment)?;
         positive("max_increment", self.max_increment)?;
         if self.min_increment > self.max_increment || self.max_increment > 1.0 {
-            return Err(ParamError::new("max_increment", "needs min_increment ≤ max_increment ≤ 1"));
+            return Err(ParamError::new(
+                "max_increment",
+                "needs min_increment ≤ max_increment ≤ 1",
+            ));
         }
         Ok(())
     }

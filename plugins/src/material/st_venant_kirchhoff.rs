@@ -31,7 +31,10 @@ register_plugin!(tela_core::material::Material, StVenantKirchhoff);
 impl StVenantKirchhoff {
     pub fn lame(&self) -> (f64, f64) {
         let (e, nu) = (self.young, self.poisson);
-        (e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu)))
+        (
+            e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+            e / (2.0 * (1.0 + nu)),
+        )
     }
 }
 
@@ -56,7 +59,10 @@ mod tests {
 
     #[test]
     fn rod_law_of_isotropic_material_is_young_and_shear_modulus() {
-        let m = StVenantKirchhoff { young: 276000.0, poisson: 0.3 };
+        let m = StVenantKirchhoff {
+            young: 276000.0,
+            poisson: 0.3,
+        };
         let r = m.rod_law();
         let g = 276000.0 / 2.6;
         let expect = Matrix3::from_diagonal(&Vector3::new(276000.0, g, g));
@@ -65,7 +71,17 @@ mod tests {
 
     #[test]
     fn impossible_poisson_ratio_is_rejected() {
-        assert!(StVenantKirchhoff { young: 1.0, poisson: 0.5 }.validate().is_err());
-        assert!(StVenantKirchhoff { young: -1.0, poisson: 0.3 }.validate().is_err());
+        assert!(StVenantKirchhoff {
+            young: 1.0,
+            poisson: 0.5
+        }
+        .validate()
+        .is_err());
+        assert!(StVenantKirchhoff {
+            young: -1.0,
+            poisson: 0.3
+        }
+        .validate()
+        .is_err());
     }
 }

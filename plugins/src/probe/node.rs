@@ -10,10 +10,19 @@ fn label(l: &Option<String>, n: &NodeRef) -> String {
     })
 }
 
-fn columns(prefix: &str, l: &Option<String>, n: &NodeRef, model: &Model, names: [&str; 3]) -> Result<Vec<String>> {
+fn columns(
+    prefix: &str,
+    l: &Option<String>,
+    n: &NodeRef,
+    model: &Model,
+    names: [&str; 3],
+) -> Result<Vec<String>> {
     model.node(n)?;
     let base = label(l, n);
-    Ok(names.iter().map(|c| format!("{base}.{prefix}{c}")).collect())
+    Ok(names
+        .iter()
+        .map(|c| format!("{base}.{prefix}{c}"))
+        .collect())
 }
 
 /// Current position of a node's centroid: columns `<label>.x`, `.y`, `.z`.
@@ -87,7 +96,12 @@ pub fn section_rotation(model: &Model, q: &[f64], n: usize) -> nalgebra::Rotatio
     let (b1, b2) = (d(q, 0), d(q, 1));
     let a = Matrix3::from_columns(&[a1, a2, a1.cross(&a2).normalize()]);
     let b = Matrix3::from_columns(&[b1, b2, b1.cross(&b2).normalize()]);
-    nalgebra::Rotation3::from_matrix_eps(&(b * a.transpose()), 1e-14, 200, nalgebra::Rotation3::identity())
+    nalgebra::Rotation3::from_matrix_eps(
+        &(b * a.transpose()),
+        1e-14,
+        200,
+        nalgebra::Rotation3::identity(),
+    )
 }
 
 impl Probe for NodeRotation {

@@ -16,15 +16,25 @@ register_plugin!(tela_core::probe::Probe, Reaction);
 
 impl Probe for Reaction {
     fn columns(&self, _model: &Model, labels: &[Option<String>]) -> Result<Vec<String>> {
-        if !labels.iter().any(|l| l.as_deref() == Some(self.condition.as_str())) {
+        if !labels
+            .iter()
+            .any(|l| l.as_deref() == Some(self.condition.as_str()))
+        {
             let known: Vec<&str> = labels.iter().flatten().map(String::as_str).collect();
             return Err(Error::model(format!(
                 "no condition named '{}' (named conditions: {})",
                 self.condition,
-                if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
+                }
             )));
         }
-        Ok(["Fx", "Fy", "Fz", "Mx", "My", "Mz"].iter().map(|c| format!("{}.{c}", self.condition)).collect())
+        Ok(["Fx", "Fy", "Fz", "Mx", "My", "Mz"]
+            .iter()
+            .map(|c| format!("{}.{c}", self.condition))
+            .collect())
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {
         let m = cx.model;
@@ -37,7 +47,10 @@ impl Probe for Reaction {
             .unwrap_or(&[]);
         let mut nodes: Vec<usize> = dofs.iter().map(|d| d / p).collect();
         nodes.dedup();
-        let origin = nodes.first().map(|&n| m.position(cx.q, n)).unwrap_or_else(Vector3::zeros);
+        let origin = nodes
+            .first()
+            .map(|&n| m.position(cx.q, n))
+            .unwrap_or_else(Vector3::zeros);
         let (mut force, mut moment) = (Vector3::zeros(), Vector3::zeros());
         for &n in &nodes {
             let f = m.position(cx.reactions, n);

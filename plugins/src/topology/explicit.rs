@@ -33,7 +33,9 @@ pub struct Line {
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct Explicit {
-    /// The filaments: `[(name:, from:, to:, elements:, radius:, bundle:, d1:), …]`.
+    /// The filaments, each `(name: "a", from: (x, y, z), to: (x, y, z), elements: n, radius: r)`
+    /// [lengths in the scenario units], optionally with `bundle: N_f` (filaments per
+    /// macro-filament, default 1) and `d1: (x, y, z)` (direction of the first director).
     pub filaments: Vec<Line>,
 }
 
@@ -48,10 +50,16 @@ impl Validate for Explicit {
                 return Err(ParamError::new(field("elements"), "must be at least 1"));
             }
             if !(f.radius > 0.0 && f.radius.is_finite()) {
-                return Err(ParamError::new(field("radius"), format!("must be positive, got {}", f.radius)));
+                return Err(ParamError::new(
+                    field("radius"),
+                    format!("must be positive, got {}", f.radius),
+                ));
             }
             if !(f.bundle >= 1.0) {
-                return Err(ParamError::new(field("bundle"), format!("must be ≥ 1, got {}", f.bundle)));
+                return Err(ParamError::new(
+                    field("bundle"),
+                    format!("must be ≥ 1, got {}", f.bundle),
+                ));
             }
             let len = (Vector3::from(f.to) - Vector3::from(f.from)).norm();
             if !(len > 0.0) {
@@ -73,7 +81,10 @@ impl Topology for Explicit {
                     Vector3::from(f.from),
                     Vector3::from(f.to),
                     f.elements,
-                    Section { radius: f.radius, bundle: f.bundle },
+                    Section {
+                        radius: f.radius,
+                        bundle: f.bundle,
+                    },
                     f.d1.map(Vector3::from),
                 )
             })

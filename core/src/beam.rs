@@ -52,7 +52,7 @@ pub trait ElementSet: Send + Sync {
     /// Nodes per element (the same for every element of the set).
     fn nodes_per_element(&self) -> usize;
     /// Local node indices (0-based along the filament) of element `e`.
-    fn nodes(&self, e: usize) -> Vec<usize>;
+    fn nodes(&self, e: usize) -> &[usize];
     /// Energy, internal force and (optionally) tangent of element `e` at DOFs `q`
     /// (the element's nodes' DOFs, concatenated in the order of [`ElementSet::nodes`]).
     fn evaluate(&self, e: usize, q: &[f64], out: &mut ElementOutput);

@@ -62,8 +62,8 @@ impl System {
             let set = &model.elements[f];
             for e in 0..set.len() {
                 let nodes = set.nodes(e);
-                for &a in &nodes {
-                    for &b in &nodes {
+                for &a in nodes {
+                    for &b in nodes {
                         adj[fil.first_node + a].push(fil.first_node + b);
                     }
                 }

@@ -229,7 +229,6 @@ pub fn solve(
                 &mut *linear,
                 &mut r_int,
                 &mut f_ext,
-                symmetric,
                 monitor,
                 &mut timings,
             );
@@ -324,7 +323,6 @@ fn newton(
     linear: &mut dyn crate::linear::SystemSolver,
     r_int: &mut [f64],
     f_ext: &mut [f64],
-    _symmetric: bool,
     monitor: &mut dyn Monitor,
     timings: &mut Timings,
 ) -> std::result::Result<(usize, f64, f64), StepError> {

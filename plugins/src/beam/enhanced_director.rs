@@ -88,12 +88,16 @@ struct Element {
     volume: f64,
     /// Reference length.
     length: f64,
+    /// Local node indices.
+    nodes: [usize; 2],
 }
 
 pub struct DirectorElements {
     elements: Vec<Element>,
     c_mean: Mat6,
     c_fluct: Mat6,
+    /// The non-zero 3×3 block of `c_fluct` (rows/columns 33, 23, 13) when it has that shape.
+    rod_block: Option<Matrix3<f64>>,
 }
 
 /// Coefficients of g_i (i = 1, 2, 3) at section point ξ over the six nodal vectors.
@@ -170,6 +174,7 @@ impl DirectorElements {
                 points,
                 volume,
                 length,
+                nodes: [e, e + 1],
             });
         }
         let c_mean = material.elasticity();
@@ -186,10 +191,12 @@ impl DirectorElements {
         } else {
             c_mean / nf
         };
+        let rod_block = correct.then(|| c_fluct.fixed_view::<3, 3>(2, 2).into_owned());
         Ok(Self {
             elements,
             c_mean,
             c_fluct,
+            rod_block,
         })
     }
 
@@ -246,8 +253,8 @@ impl ElementSet for DirectorElements {
     fn nodes_per_element(&self) -> usize {
         2
     }
-    fn nodes(&self, e: usize) -> Vec<usize> {
-        vec![e, e + 1]
+    fn nodes(&self, e: usize) -> &[usize] {
+        &self.elements[e].nodes
     }
 
     fn evaluate(&self, e: usize, q: &[f64], out: &mut ElementOutput) {
@@ -282,7 +289,13 @@ impl ElementSet for DirectorElements {
         let mut k: SMatrix<f64, 18, 18> = b_mean.transpose() * (self.c_mean * b_mean) * el.volume;
         for p in 0..7 {
             let db = bs[p] - b_mean;
-            k += db.transpose() * (self.c_fluct * db) * el.points[p].weight;
+            if let Some(rod) = &self.rod_block {
+                // Only the rows 33, 23, 13 of C_f are non-zero: a 3×18 product is enough.
+                let db3: SMatrix<f64, 3, 18> = db.fixed_rows::<3>(2).into_owned();
+                k += db3.transpose() * (rod * db3) * el.points[p].weight;
+            } else {
+                k += db.transpose() * (self.c_fluct * db) * el.points[p].weight;
+            }
         }
         // Geometric part: Σ_p w (mᵀ S m) ⊗ I₃, S the stress tensor at the point.
         let mut g = [[0.0; 6]; 6];

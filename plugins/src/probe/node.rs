@@ -96,12 +96,33 @@ pub fn section_rotation(model: &Model, q: &[f64], n: usize) -> nalgebra::Rotatio
     let (b1, b2) = (d(q, 0), d(q, 1));
     let a = Matrix3::from_columns(&[a1, a2, a1.cross(&a2).normalize()]);
     let b = Matrix3::from_columns(&[b1, b2, b1.cross(&b2).normalize()]);
-    nalgebra::Rotation3::from_matrix_eps(
-        &(b * a.transpose()),
-        1e-14,
-        200,
-        nalgebra::Rotation3::identity(),
-    )
+    // Polar decomposition by SVD: the orthogonal factor U Vᵀ, a proper rotation since
+    // det(b aᵀ) > 0 for right-handed director frames.
+    let svd = (b * a.transpose()).svd(true, true);
+    let r = svd.u.expect("u") * svd.v_t.expect("v_t");
+    nalgebra::Rotation3::from_matrix_unchecked(r)
+}
+
+/// The rotation vector (axis × angle, angle ∈ [0, π]) of a rotation matrix, robust at π where
+/// the skew part vanishes (the axis is then read from R + I).
+pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
+    let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    let angle = cos.acos();
+    let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) / 2.0;
+    if angle < 1e-12 {
+        return skew;
+    }
+    if angle < std::f64::consts::PI - 1e-6 {
+        return skew * (angle / angle.sin());
+    }
+    // Near π: R + I = 2 n nᵀ (up to O(π − angle)); take its largest column, sign from the skew part.
+    let p = r + Matrix3::identity();
+    let j = (0..3).max_by(|&a, &b| p.column(a).norm().total_cmp(&p.column(b).norm())).unwrap();
+    let mut axis = p.column(j).normalize();
+    if axis.dot(&skew) < 0.0 {
+        axis = -axis;
+    }
+    axis * angle
 }
 
 impl Probe for NodeRotation {
@@ -111,6 +132,26 @@ impl Probe for NodeRotation {
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {
         let n = cx.model.node(&self.node).expect("checked");
-        out.extend_from_slice(section_rotation(cx.model, cx.q, n).scaled_axis().as_slice());
+        out.extend_from_slice(rotation_vector(section_rotation(cx.model, cx.q, n).matrix()).as_slice());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_vector_inverts_rodrigues_up_to_pi() {
+        for (axis, angle) in [
+            (Vector3::new(0.0, 1.0, 0.0), 0.3),
+            (Vector3::new(1.0, 2.0, -0.5).normalize(), 2.9),
+            (Vector3::new(0.0, 1.0, 0.0), std::f64::consts::PI),
+            (Vector3::new(0.6, 0.0, 0.8), std::f64::consts::PI - 1e-9),
+            (Vector3::new(1.0, 0.0, 0.0), 0.0),
+        ] {
+            let r = nalgebra::Rotation3::from_scaled_axis(axis * angle);
+            let v = rotation_vector(r.matrix());
+            assert!((v - axis * angle).norm() < 1e-7, "{axis} {angle}: {v}");
+        }
     }
 }

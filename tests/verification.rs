@@ -289,14 +289,32 @@ fn runs_are_deterministic_across_thread_counts() {
 fn prescribed_end_rotation_bends_into_an_arc() {
     let r = run("scenarios/verification/end_rotation.ron");
     let ei = E * inertia(0.25);
-    let (x, z, ry, my) = (r.probe("tip.x").unwrap(), r.probe("tip.z").unwrap(), r.probe("tip.ry").unwrap(), r.probe("clamp.My").unwrap());
+    let (x, z, ry, my) = (
+        r.probe("tip.x").unwrap(),
+        r.probe("tip.z").unwrap(),
+        r.probe("tip.ry").unwrap(),
+        r.probe("clamp.My").unwrap(),
+    );
     for (i, rec) in r.records.iter().enumerate() {
         let theta = rec.lambda * PI;
         let (xe, ze) = arc_tip(L, theta / L);
         let err = ((x[i] - xe).powi(2) + (z[i] - ze).powi(2)).sqrt() / L;
-        assert!(err < 0.005, "λ = {}: tip off the arc by {err:e} L", rec.lambda);
-        assert!((ry[i] - theta).abs() < 1e-9, "prescribed rotation {} vs {theta}", ry[i]);
-        assert!((my[i] + ei * theta / L).abs() < 0.005 * ei * theta / L, "clamp moment {} vs {}", my[i], -ei * theta / L);
+        assert!(
+            err < 0.005,
+            "λ = {}: tip off the arc by {err:e} L",
+            rec.lambda
+        );
+        assert!(
+            (ry[i] - theta).abs() < 1e-9,
+            "prescribed rotation {} vs {theta}",
+            ry[i]
+        );
+        assert!(
+            (my[i] + ei * theta / L).abs() < 0.005 * ei * theta / L,
+            "clamp moment {} vs {}",
+            my[i],
+            -ei * theta / L
+        );
     }
     assert!((r.records.last().unwrap().lambda - 1.0).abs() < 1e-12);
 }

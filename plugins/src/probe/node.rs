@@ -108,7 +108,11 @@ pub fn section_rotation(model: &Model, q: &[f64], n: usize) -> nalgebra::Rotatio
 pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
     let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
     let angle = cos.acos();
-    let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) / 2.0;
+    let skew = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) / 2.0;
     if angle < 1e-12 {
         return skew;
     }
@@ -117,7 +121,9 @@ pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
     }
     // Near π: R + I = 2 n nᵀ (up to O(π − angle)); take its largest column, sign from the skew part.
     let p = r + Matrix3::identity();
-    let j = (0..3).max_by(|&a, &b| p.column(a).norm().total_cmp(&p.column(b).norm())).unwrap();
+    let j = (0..3)
+        .max_by(|&a, &b| p.column(a).norm().total_cmp(&p.column(b).norm()))
+        .unwrap();
     let mut axis = p.column(j).normalize();
     if axis.dot(&skew) < 0.0 {
         axis = -axis;
@@ -132,7 +138,9 @@ impl Probe for NodeRotation {
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {
         let n = cx.model.node(&self.node).expect("checked");
-        out.extend_from_slice(rotation_vector(section_rotation(cx.model, cx.q, n).matrix()).as_slice());
+        out.extend_from_slice(
+            rotation_vector(section_rotation(cx.model, cx.q, n).matrix()).as_slice(),
+        );
     }
 }
 

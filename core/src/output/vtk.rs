@@ -1,6 +1,7 @@
-//! ParaView time series: one `.vtu` per output step (filaments as poly-lines with point fields
-//! radius, displacement, directors d₁ d₂, and the beam model's per-element fields as cell data
-//! on the segments), tied together by a `.pvd` collection rewritten after each step.
+//! ParaView time series: one `.vtu` per output step — each filament one poly-line, with point
+//! fields radius, displacement, reaction, directors d₁ d₂ and the beam model's per-element
+//! fields averaged to the nodes, cell fields filament index and bundle size — tied together by
+//! a `.pvd` collection rewritten after each step.
 //! In ParaView: open the `.pvd`, then *Tube* (vary radius by the `radius` array, "absolute")
 //! shows the filaments at their real size.
 
@@ -164,38 +165,48 @@ fn to_vtk(frame: &Frame) -> Vtk {
             }
         }
     }
-    // One poly-line cell per element segment, so per-element fields are cell data.
-    let mut connectivity = Vec::new();
-    let mut offsets = Vec::new();
-    let mut types = Vec::new();
-    let names = m
-        .elements
-        .first()
-        .map(|s| s.field_names())
-        .unwrap_or_default();
-    let mut cell_fields: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-    let mut cell_filament = Vec::new();
+    // One poly-line cell per filament (smooth tubes in ParaView); the per-element fields of the
+    // beam model are averaged to the nodes (the mean of the elements sharing a node).
+    let mut connectivity = Vec::with_capacity(nn);
+    let mut offsets = Vec::with_capacity(m.filaments.len());
+    let mut types = Vec::with_capacity(m.filaments.len());
+    let names = m.elements.first().map(|s| s.field_names()).unwrap_or_default();
+    let mut node_fields: Vec<Vec<f64>> = vec![vec![0.0; nn]; names.len()];
+    let mut counts = vec![0u32; nn];
+    let mut cell_filament = Vec::with_capacity(m.filaments.len());
+    let mut cell_bundle = Vec::with_capacity(m.filaments.len());
     let p = m.layout.per_node;
     let mut vals = Vec::new();
     for (fi, f) in m.filaments.iter().enumerate() {
+        connectivity.extend((f.first_node..f.first_node + f.n_nodes).map(|n| n as u64));
+        offsets.push(connectivity.len() as u64);
+        types.push(CellType::PolyLine);
+        cell_filament.push(fi as f64);
+        cell_bundle.push(f.section.bundle);
         let set = &m.elements[fi];
-        let npe = set.nodes_per_element();
-        let mut qe = vec![0.0; npe * p];
+        let mut qe = vec![0.0; set.nodes_per_element() * p];
         for e in 0..set.len() {
             let nodes = set.nodes(e);
             for (a, &n) in nodes.iter().enumerate() {
                 let g = (f.first_node + n) * p;
                 qe[a * p..(a + 1) * p].copy_from_slice(&q[g..g + p]);
-                connectivity.push((f.first_node + n) as u64);
             }
-            offsets.push(connectivity.len() as u64);
-            types.push(CellType::PolyLine);
             vals.clear();
             set.fields(e, &qe, &mut vals);
-            for (k, v) in vals.iter().enumerate().take(names.len()) {
-                cell_fields[k].push(*v);
+            for &n in nodes {
+                let g = f.first_node + n;
+                counts[g] += 1;
+                for (k, v) in vals.iter().enumerate().take(names.len()) {
+                    node_fields[k][g] += v;
+                }
             }
-            cell_filament.push(fi as f64);
+        }
+    }
+    for field in &mut node_fields {
+        for (v, &c) in field.iter_mut().zip(&counts) {
+            if c > 0 {
+                *v /= c as f64;
+            }
         }
     }
     let mut point = vec![
@@ -207,10 +218,10 @@ fn to_vtk(frame: &Frame) -> Vtk {
     for (i, d) in dirs.into_iter().enumerate() {
         point.push(vectors(&format!("d{}", i + 1), d));
     }
-    let mut cell = vec![scalars("filament", cell_filament)];
-    for (name, v) in names.iter().zip(cell_fields) {
-        cell.push(scalars(name, v));
+    for (name, v) in names.iter().zip(node_fields) {
+        point.push(scalars(name, v));
     }
+    let cell = vec![scalars("filament", cell_filament), scalars("bundle", cell_bundle)];
     Vtk {
         version: Version::new((1, 0)),
         title: format!(

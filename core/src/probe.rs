@@ -16,11 +16,21 @@ pub struct ProbeContext<'a> {
     pub condition_dofs: &'a [(Option<String>, Vec<usize>)],
     /// Total strain energy.
     pub energy: f64,
+    /// The contact elements of the converged increment.
+    pub contact: &'a [crate::contact::element::ContactElement],
+    /// Labels of the rigid tools, in the order of the scenario.
+    pub tool_labels: &'a [Option<String>],
+}
+
+/// Names a probe may refer to, for checking its columns.
+pub struct Names<'a> {
+    pub conditions: &'a [Option<String>],
+    pub tools: &'a [Option<String>],
 }
 
 pub trait Probe: PluginObject {
     /// Column headers (checked against the model: unknown filaments fail here, before solving).
-    fn columns(&self, model: &Model, condition_labels: &[Option<String>]) -> Result<Vec<String>>;
+    fn columns(&self, model: &Model, names: &Names) -> Result<Vec<String>>;
     /// Appends one value per column.
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>);
 }

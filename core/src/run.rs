@@ -5,6 +5,8 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::output::{write_atomic, Frame, OutputWriter};
 use crate::probe::ProbeContext;
+use crate::contact::element::ContactElement;
+use crate::contact::ContactEngine;
 use crate::scenario::{load, Loaded};
 use crate::solver::{self, IterationInfoRef, Monitor, StepRecord};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -53,6 +55,11 @@ pub struct Summary {
     pub threads: usize,
     pub linear_solver: crate::linear::LinearStats,
     pub timings_s: solver::Timings,
+    /// Contact figures per converged step (absent without contact).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contact: Vec<crate::contact::ContactReport>,
+    /// Symbolic analyses of the tangent (1 + one per new contact pattern).
+    pub pattern_analyses: usize,
     /// Last value of every probe column.
     pub probes: serde_json::Map<String, serde_json::Value>,
     pub files: Vec<PathBuf>,
@@ -101,6 +108,8 @@ struct RunMonitor<'a> {
     log_plain: bool,
     interrupt: Option<Arc<AtomicBool>>,
     verbose: bool,
+    tool_labels: Vec<Option<String>>,
+    last_contact: Vec<ContactElement>,
 }
 
 impl RunMonitor<'_> {
@@ -170,13 +179,15 @@ impl Monitor for RunMonitor<'_> {
             "  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"
         ));
     }
-    fn converged(&mut self, rec: &StepRecord, q: &[f64], reactions: &[f64]) -> Result<()> {
+    fn converged(&mut self, rec: &StepRecord, q: &[f64], reactions: &[f64], contact: &[ContactElement]) -> Result<()> {
         let cx = ProbeContext {
             model: self.model,
             q,
             reactions,
             condition_dofs: &self.condition_dofs,
             energy: rec.energy,
+            contact,
+            tool_labels: &self.tool_labels,
         };
         let mut row = Vec::with_capacity(self.columns.len());
         for p in self.probes {
@@ -185,13 +196,8 @@ impl Monitor for RunMonitor<'_> {
         self.rows.push(row);
         self.records.push(rec.clone());
         self.last_reactions = reactions.to_vec();
-        let frame = Frame {
-            model: self.model,
-            record: rec,
-            q,
-            reactions,
-            last: false,
-        };
+        self.last_contact = contact.to_vec();
+        let frame = Frame { model: self.model, record: rec, q, reactions, contact, last: false };
         for w in &mut self.writers {
             w.write(&frame)?;
         }
@@ -234,11 +240,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         hash,
         ..
     } = loaded;
-    let crate::scenario::Prepared {
-        model,
-        stages,
-        columns,
-    } = scenario.prepare().map_err(|e| e.in_file(&path))?;
+    let crate::scenario::Prepared { model, stages, columns, tool_labels } = scenario.prepare().map_err(|e| e.in_file(&path))?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let mut writers = Vec::new();
     for o in &scenario.outputs {
@@ -266,12 +268,22 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         log_plain: !std::io::stderr().is_terminal(),
         interrupt: opts.interrupt.clone(),
         verbose: opts.verbose,
+        tool_labels: tool_labels.clone(),
+        last_contact: Vec::new(),
+    };
+    let mut engine = match &scenario.contact {
+        Some(c) => {
+            let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+            Some(ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names).map_err(|e| e.in_file(&path))?)
+        }
+        None => None,
     };
     let outcome = solver::solve(
         &model,
         &scenario.conditions,
         &stages,
         &scenario.solver,
+        engine.as_mut(),
         &mut monitor,
     )
     .map_err(|e| e.in_file(&path))?;
@@ -281,13 +293,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     // The last converged frame is always in the series, whatever `every` says.
     if let Some(rec) = monitor.records.last().cloned() {
         let reactions = monitor.last_reactions.clone();
-        let frame = Frame {
-            model: &model,
-            record: &rec,
-            q: &outcome.q,
-            reactions: &reactions,
-            last: true,
-        };
+        let contact = monitor.last_contact.clone();
+        let frame = Frame { model: &model, record: &rec, q: &outcome.q, reactions: &reactions, contact: &contact, last: true };
         for w in &mut monitor.writers {
             w.write(&frame)?;
         }
@@ -340,6 +347,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         threads: rayon::current_num_threads(),
         linear_solver: outcome.linear.clone(),
         timings_s: outcome.timings.clone(),
+        contact: outcome.contact.clone(),
+        pattern_analyses: outcome.analyses,
         probes,
         files,
     };

@@ -60,6 +60,9 @@ pub struct Scenario {
     pub beam: Box<dyn BeamModel>,
     #[serde(default)]
     pub conditions: Vec<Box<dyn BoundaryCondition>>,
+    /// Contact between filaments and with rigid tools (none by default).
+    #[serde(default)]
+    pub contact: Option<crate::contact::ContactSettings>,
     pub load: Box<dyn LoadCase>,
     #[serde(default)]
     pub solver: Newton,
@@ -123,6 +126,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
         file: path.to_path_buf(),
         message: format!("solver: {e}"),
     })?;
+    if let Some(c) = &scenario.contact {
+        c.validate().map_err(|e| Error::Model { file: path.to_path_buf(), message: format!("contact: {e}") })?;
+    }
     Ok(scenario)
 }
 
@@ -148,6 +154,8 @@ pub struct Prepared {
     pub stages: Vec<crate::load::Stage>,
     /// Probe columns, in order.
     pub columns: Vec<String>,
+    /// Labels of the rigid tools, in order.
+    pub tool_labels: Vec<Option<String>>,
 }
 
 impl Scenario {
@@ -178,18 +186,20 @@ impl Scenario {
             .iter()
             .map(|c| c.label().map(str::to_string))
             .collect();
+        let tool_labels: Vec<Option<String>> = self
+            .contact
+            .iter()
+            .flat_map(|c| c.tools.iter().map(|t| t.label().map(str::to_string)))
+            .collect();
+        let names = crate::probe::Names { conditions: &labels, tools: &tool_labels };
         let mut columns = Vec::new();
         for (i, p) in self.probes.iter().enumerate() {
-            let cols = p.columns(&model, &labels).map_err(|e| {
+            let cols = p.columns(&model, &names).map_err(|e| {
                 Error::model(format!("probes[{i}] ({}): {}", p.plugin_name(), strip(e)))
             })?;
             columns.extend(cols);
         }
-        Ok(Prepared {
-            model,
-            stages,
-            columns,
-        })
+        Ok(Prepared { model, stages, columns, tool_labels })
     }
 
     /// Serialises back to RON (the resolved scenario, defaults filled in).

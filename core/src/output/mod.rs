@@ -19,6 +19,8 @@ pub struct Frame<'a> {
     pub record: &'a StepRecord,
     pub q: &'a [f64],
     pub reactions: &'a [f64],
+    /// Contact elements of the increment.
+    pub contact: &'a [crate::contact::element::ContactElement],
     /// Whether this is the last frame of the run (writers flush everything).
     pub last: bool,
 }

@@ -252,6 +252,14 @@ impl System {
         energies.iter().sum()
     }
 
+    /// Whether every node pair is already coupled in the pattern.
+    pub fn contains(&self, pairs: &[[usize; 2]]) -> bool {
+        pairs.iter().all(|&[a, b]| {
+            let (fa, fb) = (self.node_first_free[a], self.node_first_free[b]);
+            fa == usize::MAX || fb == usize::MAX || self.k.slot(fa, fb).is_some()
+        })
+    }
+
     /// A sink adding entries by global DOF (for load stiffness).
     pub fn sink(&mut self) -> impl TangentSink + '_ {
         GlobalSink {

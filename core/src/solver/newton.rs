@@ -6,6 +6,8 @@ use crate::bc::{BcContext, BoundaryCondition, LoadState};
 use crate::error::{Error, Result};
 use crate::linear::LinearStats;
 use crate::load::Stage;
+use crate::contact::element::ContactElement;
+use crate::contact::{ContactEngine, ContactReport};
 use crate::model::Model;
 use std::time::Instant;
 
@@ -46,7 +48,7 @@ pub trait Monitor {
     fn iteration(&mut self, _info: &IterationInfo) {}
     fn cutback(&mut self, _stage: &str, _from: f64, _to: f64, _reason: &str) {}
     /// Called at each converged increment with the state, reactions and DOF map.
-    fn converged(&mut self, _rec: &StepRecord, _q: &[f64], _reactions: &[f64]) -> Result<()> {
+    fn converged(&mut self, _rec: &StepRecord, _q: &[f64], _reactions: &[f64], _contact: &[ContactElement]) -> Result<()> {
         Ok(())
     }
     /// Polled between iterations; `true` stops the solve keeping the last converged state.
@@ -72,6 +74,10 @@ pub struct SolveOutcome {
     pub timings: Timings,
     /// Prescribed DOFs of each condition, with its label.
     pub condition_dofs: Vec<(Option<String>, Vec<usize>)>,
+    /// Contact figures of every converged step (empty without contact).
+    pub contact: Vec<ContactReport>,
+    /// Symbolic analyses (new sparsity patterns) during the run.
+    pub analyses: usize,
 }
 
 /// Wall time spent per stage of the Newton loop [s].
@@ -114,6 +120,7 @@ pub fn solve(
     conditions: &[Box<dyn BoundaryCondition>],
     stages: &[Stage],
     settings: &Newton,
+    mut contact: Option<&mut ContactEngine>,
     monitor: &mut dyn Monitor,
 ) -> Result<SolveOutcome> {
     let cx = Ctx {
@@ -156,9 +163,10 @@ pub fn solve(
         condition_dofs.push((c.label().map(str::to_string), dofs));
     }
     let dofmap = DofMap::new(model.n_dofs(), &all);
-    let extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
-    let mut system = System::new(model, dofmap, &extra);
-    let symmetric = conditions.iter().all(|c| c.symmetric());
+    let base_extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
+    let mut contact_pairs: Vec<[usize; 2]> = Vec::new();
+    let mut system = System::new(model, dofmap.clone(), &base_extra);
+    let symmetric = conditions.iter().all(|c| c.symmetric()) && contact.as_ref().is_none_or(|c| c.symmetric());
     let mut timings = Timings::default();
     let mut linear = settings.linear.instantiate();
     let t = Instant::now();
@@ -175,6 +183,8 @@ pub fn solve(
         nnz,
         timings: Default::default(),
         condition_dofs,
+        contact: Vec::new(),
+        analyses: 1,
     };
     if n_free > 0 {
         linear
@@ -210,6 +220,30 @@ pub fn solve(
                 stage_name: &stage.name,
                 lambda: target,
             };
+            if let Some(c) = contact.as_deref_mut() {
+                let start = LoadState { stage: si, stage_name: &stage.name, lambda };
+                c.detect(model, &outcome.q, &start, &ls, &cx.stage_names);
+                let new = c.couplings(model.layout.per_node);
+                if !system.contains(&new) {
+                    // The pattern grows to the union of all contact couplings seen so far, so
+                    // that it is re-analysed only when contacts appear where none were.
+                    contact_pairs.extend(new);
+                    contact_pairs.sort_unstable();
+                    contact_pairs.dedup();
+                    let all: Vec<[usize; 2]> = base_extra.iter().chain(&contact_pairs).copied().collect();
+                    let t = Instant::now();
+                    system = System::new(model, dofmap.clone(), &all);
+                    linear.analyse(&system.k, symmetric).map_err(|e| Error::Solver {
+                        stage: stage.name.clone(),
+                        step: step + 1,
+                        lambda: target,
+                        message: format!("linear solver analysis: {e}"),
+                    })?;
+                    timings.analysis += t.elapsed().as_secs_f64();
+                    outcome.analyses += 1;
+                    outcome.nnz = system.k.nnz();
+                }
+            }
             let mut q = outcome.q.clone();
             if settings.predictor {
                 if let Some((dq, dl_prev)) = &last_step {
@@ -229,6 +263,7 @@ pub fn solve(
                 &mut *linear,
                 &mut r_int,
                 &mut f_ext,
+                contact.as_deref_mut(),
                 monitor,
                 &mut timings,
             );
@@ -260,7 +295,15 @@ pub fn solve(
                         last_step = Some((dq, target - (lambda_before)));
                     }
                     outcome.q = q;
-                    monitor.converged(&rec, &outcome.q, &reactions)?;
+                    let elements: &[ContactElement] = match contact.as_deref_mut() {
+                        Some(c) => {
+                            c.commit();
+                            outcome.contact.push(c.report(step, model));
+                            &c.elements
+                        }
+                        None => &[],
+                    };
+                    monitor.converged(&rec, &outcome.q, &reactions, elements)?;
                     outcome.records.push(rec);
                     cut_here = 0;
                     if iterations <= settings.easy_iterations {
@@ -323,6 +366,7 @@ fn newton(
     linear: &mut dyn crate::linear::SystemSolver,
     r_int: &mut [f64],
     f_ext: &mut [f64],
+    mut contact: Option<&mut ContactEngine>,
     monitor: &mut dyn Monitor,
     timings: &mut Timings,
 ) -> std::result::Result<(usize, f64, f64), StepError> {
@@ -334,6 +378,7 @@ fn newton(
     let nf = system.dofs.n_free();
     let mut rhs = vec![0.0; nf];
     let mut work = vec![0.0; nf];
+    let mut history: Vec<(usize, usize)> = Vec::new();
     for it in 0..=s.max_iterations {
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
@@ -345,6 +390,21 @@ fn newton(
             let mut sink = system.sink();
             for c in cx.conditions {
                 c.loads(&bcx, ls, q, f_ext, Some(&mut sink));
+            }
+            if let Some(c) = contact.as_deref_mut() {
+                c.assemble(q, r_int, Some(&mut sink));
+            }
+        }
+        if let Some(c) = contact.as_deref() {
+            // Chatter: the active set keeps changing late in the iterations.
+            let active = c.elements.iter().filter(|e| e.normal_force > 0.0).count();
+            let sticking = c.elements.iter().filter(|e| e.normal_force > 0.0 && e.sticking).count();
+            history.push((active, sticking));
+            let n = history.len();
+            if n > 8 && (n - 4..n).all(|i| history[i] != history[i - 1]) {
+                return Err(StepError::Failed(format!(
+                    "contact status chatters (active/sticking elements changed in each of the last 4 iterations, now {active}/{sticking})"
+                )));
             }
         }
         timings.assembly += t.elapsed().as_secs_f64();

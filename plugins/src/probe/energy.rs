@@ -9,7 +9,7 @@ impl Validate for Energy {}
 register_plugin!(tela_core::probe::Probe, Energy, unit);
 
 impl Probe for Energy {
-    fn columns(&self, _: &Model, _: &[Option<String>]) -> Result<Vec<String>> {
+    fn columns(&self, _: &Model, _: &tela_core::probe::Names) -> Result<Vec<String>> {
         Ok(vec!["strain_energy".into()])
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {

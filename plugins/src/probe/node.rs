@@ -39,7 +39,7 @@ impl Validate for NodePosition {}
 register_plugin!(tela_core::probe::Probe, NodePosition);
 
 impl Probe for NodePosition {
-    fn columns(&self, model: &Model, _: &[Option<String>]) -> Result<Vec<String>> {
+    fn columns(&self, model: &Model, _: &tela_core::probe::Names) -> Result<Vec<String>> {
         columns("", &self.label, &self.node, model, ["x", "y", "z"])
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {
@@ -62,7 +62,7 @@ impl Validate for NodeDisplacement {}
 register_plugin!(tela_core::probe::Probe, NodeDisplacement);
 
 impl Probe for NodeDisplacement {
-    fn columns(&self, model: &Model, _: &[Option<String>]) -> Result<Vec<String>> {
+    fn columns(&self, model: &Model, _: &tela_core::probe::Names) -> Result<Vec<String>> {
         columns("u", &self.label, &self.node, model, ["x", "y", "z"])
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {
@@ -132,7 +132,7 @@ pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
 }
 
 impl Probe for NodeRotation {
-    fn columns(&self, model: &Model, _: &[Option<String>]) -> Result<Vec<String>> {
+    fn columns(&self, model: &Model, _: &tela_core::probe::Names) -> Result<Vec<String>> {
         model.require_directors("NodeRotation")?;
         columns("r", &self.label, &self.node, model, ["x", "y", "z"])
     }

@@ -15,7 +15,8 @@ impl Validate for Reaction {}
 register_plugin!(tela_core::probe::Probe, Reaction);
 
 impl Probe for Reaction {
-    fn columns(&self, _model: &Model, labels: &[Option<String>]) -> Result<Vec<String>> {
+    fn columns(&self, _model: &Model, names: &tela_core::probe::Names) -> Result<Vec<String>> {
+        let labels = names.conditions;
         if !labels
             .iter()
             .any(|l| l.as_deref() == Some(self.condition.as_str()))

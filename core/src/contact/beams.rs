@@ -1,0 +1,320 @@
+//! Beam–beam contact: proximity zones, intermediate geometries and contact elements
+//! (paper §2.3.1–2.3.2).
+//!
+//! 1. Candidate segment pairs come from the broad phase; each pair's closest points
+//!    (sᴵ, sᴶ) are kept when the axes are closer than rᴵ + rᴶ + margin.
+//! 2. The kept pairs of one pair of filaments, sorted along I, form **proximity zones** where they
+//!    are contiguous. A zone is a range of abscissae on each filament, extended by the
+//!    proximity distance, with the orientation (parallel or anti-parallel) of the pairing.
+//! 3. Its **intermediate geometry** pairs the two ranges linearly,
+//!    x_int(ζ) = ½[xᴵ(sᴵ(ζ)) + xᴶ(sᴶ(ζ))], ζ ∈ [0, 1]: along quasi-parallel filaments it is the
+//!    mid-line, at a crossing the bisector of the two axes.
+//! 4. **Contact elements** sit at regularly spaced ζ_k. At each, the plane orthogonal to
+//!    x_int′(ζ_k) through x_int(ζ_k) cuts both centrelines: those are the candidate sections;
+//!    the normal policy gives N; the particles are the points of the deformed section contours
+//!    facing each other, x = x₀ + r G a, a = GᵀN/|GᵀN|, G = [d₁ d₂] (exact for the affinely
+//!    deformed disc, so flattened sections are honoured).
+
+use super::broad::{candidate_pairs, Aabb};
+use super::element::{ContactElement, Pair, Particle};
+use super::{ContactElementGeometry, FrictionState, LawScale, NormalDirectionPolicy};
+use crate::model::Model;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// Geometry of one filament's centreline at the start of the increment.
+pub(crate) struct Centreline<'a> {
+    pub model: &'a Model,
+    pub f: usize,
+    pub q: &'a [f64],
+}
+
+impl Centreline<'_> {
+    pub fn n_elements(&self) -> usize {
+        self.model.elements[self.f].len()
+    }
+    /// Nodes and local coordinate at global abscissa s ∈ [0, n_elements].
+    fn locate(&self, s: f64) -> (usize, usize, f64) {
+        let ne = self.n_elements();
+        let e = (s.floor().max(0.0) as usize).min(ne - 1);
+        let nodes = self.model.elements[self.f].nodes(e);
+        let first = self.model.filaments[self.f].first_node;
+        (first + nodes[0], first + nodes[1], (s - e as f64).clamp(0.0, 1.0))
+    }
+    pub fn position(&self, s: f64) -> Vector3<f64> {
+        let (a, b, xi) = self.locate(s);
+        self.model.position(self.q, a) * (1.0 - xi) + self.model.position(self.q, b) * xi
+    }
+    pub fn director(&self, s: f64, i: usize) -> Vector3<f64> {
+        let (a, b, xi) = self.locate(s);
+        let d = |n| self.model.director(self.q, n, i).expect("directors");
+        d(a) * (1.0 - xi) + d(b) * xi
+    }
+    pub fn tangent(&self, s: f64) -> Vector3<f64> {
+        let (a, b, _) = self.locate(s);
+        (self.model.position(self.q, b) - self.model.position(self.q, a)).normalize()
+    }
+    /// Reference length of the element containing s.
+    pub fn element_length(&self, s: f64) -> f64 {
+        let (a, b, _) = self.locate(s);
+        (self.model.position(&self.model.reference, b) - self.model.position(&self.model.reference, a)).norm()
+    }
+    /// The particle on the section contour at s facing direction `n`.
+    pub fn particle(&self, s: f64, n: &Vector3<f64>) -> Particle {
+        let m = self.model;
+        let r = m.filaments[self.f].section.radius;
+        let (d1, d2) = (self.director(s, 0), self.director(s, 1));
+        // a = Gᵀn / |Gᵀn|, G = [d₁ d₂].
+        let (g1, g2) = (d1.dot(n), d2.dot(n));
+        let norm = g1.hypot(g2);
+        let (a1, a2) = if norm > 1e-300 { (g1 / norm, g2 / norm) } else { (1.0, 0.0) };
+        let (na, nb, xi) = self.locate(s);
+        let p = m.layout.per_node;
+        let (o, o1, o2) = (m.layout.position, m.layout.directors[0], m.layout.directors[1]);
+        let mut terms = Vec::with_capacity(6);
+        for (node, w) in [(na, 1.0 - xi), (nb, xi)] {
+            terms.push((node * p + o, w));
+            terms.push((node * p + o1, w * r * a1));
+            terms.push((node * p + o2, w * r * a2));
+        }
+        Particle { constant: Vector3::zeros(), terms }
+    }
+    /// The abscissa in [lo, hi] where the centreline crosses the plane through `x` normal to
+    /// `t`, the crossing nearest to `guess`; `guess` itself when there is none.
+    fn plane_crossing(&self, x: &Vector3<f64>, t: &Vector3<f64>, lo: f64, hi: f64, guess: f64) -> f64 {
+        let f = |s: f64| (self.position(s) - x).dot(t);
+        let (e0, e1) = (lo.floor() as i64, hi.ceil() as i64);
+        let mut best: Option<(f64, f64)> = None;
+        for e in e0..e1 {
+            let (a, b) = ((e as f64).max(lo), ((e + 1) as f64).min(hi));
+            if b <= a {
+                continue;
+            }
+            let (fa, fb) = (f(a), f(b));
+            if fa == 0.0 || fa * fb < 0.0 || fb == 0.0 {
+                let s = if fa == fb { a } else { a + (b - a) * fa / (fa - fb) };
+                let dist = (s - guess).abs();
+                if best.is_none_or(|(_, d)| dist < d) {
+                    best = Some((s, dist));
+                }
+            }
+        }
+        best.map(|b| b.0).unwrap_or(guess)
+    }
+}
+
+/// Closest points of segments p0–p1 and q0–q1: parameters (s, t) in [0, 1]² (Ericson §5.1.9).
+pub fn closest_points(p0: &Vector3<f64>, p1: &Vector3<f64>, q0: &Vector3<f64>, q1: &Vector3<f64>) -> (f64, f64) {
+    let d1 = p1 - p0;
+    let d2 = q1 - q0;
+    let r = p0 - q0;
+    let (a, e, f) = (d1.dot(&d1), d2.dot(&d2), d2.dot(&r));
+    if a <= 1e-300 && e <= 1e-300 {
+        return (0.0, 0.0);
+    }
+    if a <= 1e-300 {
+        return (0.0, (f / e).clamp(0.0, 1.0));
+    }
+    let c = d1.dot(&r);
+    if e <= 1e-300 {
+        return ((-c / a).clamp(0.0, 1.0), 0.0);
+    }
+    let b = d1.dot(&d2);
+    let denom = a * e - b * b;
+    let mut s = if denom > 1e-14 * a * e { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (s, t)
+}
+
+/// Parameters of beam–beam detection.
+pub(crate) struct BeamDetection<'a> {
+    pub model: &'a Model,
+    pub q: &'a [f64],
+    pub policy: &'a dyn NormalDirectionPolicy,
+    pub modulus: f64,
+    /// Detection distance beyond touching, as a multiple of the smaller radius.
+    pub margin: f64,
+    /// Spacing of contact elements along intermediate geometries, × the smaller radius.
+    pub spacing: f64,
+    pub self_contact: bool,
+}
+
+struct Hit {
+    fa: usize,
+    fb: usize,
+    sa: f64,
+    sb: f64,
+}
+
+impl BeamDetection<'_> {
+    pub fn detect(&self) -> Vec<ContactElement> {
+        let m = self.model;
+        // Segments and their boxes.
+        let mut segs = Vec::new();
+        for f in 0..m.filaments.len() {
+            let r = m.filaments[f].section.radius;
+            let cl = Centreline { model: m, f, q: self.q };
+            for e in 0..cl.n_elements() {
+                let (a, b) = (cl.position(e as f64), cl.position(e as f64 + 1.0));
+                segs.push((f, e, a, b, r));
+            }
+        }
+        let boxes: Vec<Aabb> =
+            segs.iter().map(|s| Aabb::segment(&s.2, &s.3, s.4 * (1.0 + 0.5 * self.margin))).collect();
+        let pairs = candidate_pairs(&boxes, |i, j| {
+            let (a, b) = (&segs[i], &segs[j]);
+            if a.0 != b.0 {
+                return true;
+            }
+            if !self.self_contact {
+                return false;
+            }
+            // Self-contact only between parts of a filament further apart than its section.
+            let l = (a.3 - a.2).norm().max(1e-300);
+            let k = (2.0 * (2.0 + self.margin) * a.4 / l).ceil() as usize + 1;
+            a.1.abs_diff(b.1) > k
+        });
+        let mut hits: Vec<Hit> = pairs
+            .par_iter()
+            .filter_map(|&(i, j)| {
+                let (a, b) = (&segs[i], &segs[j]);
+                let (s, t) = closest_points(&a.2, &a.3, &b.2, &b.3);
+                let d = ((a.2 + (a.3 - a.2) * s) - (b.2 + (b.3 - b.2) * t)).norm();
+                let reach = a.4 + b.4 + self.margin * a.4.min(b.4);
+                (d < reach).then(|| Hit { fa: a.0, fb: b.0, sa: a.1 as f64 + s, sb: b.1 as f64 + t })
+            })
+            .collect();
+        // Group by filament pair, ordered along the first filament.
+        for h in &mut hits {
+            if h.fa > h.fb || (h.fa == h.fb && h.sa > h.sb) {
+                std::mem::swap(&mut h.fa, &mut h.fb);
+                std::mem::swap(&mut h.sa, &mut h.sb);
+            }
+        }
+        hits.sort_by(|x, y| (x.fa, x.fb).cmp(&(y.fa, y.fb)).then(x.sa.total_cmp(&y.sa)));
+        let mut zones: Vec<&[Hit]> = Vec::new();
+        let mut start = 0;
+        for i in 1..=hits.len() {
+            let split = i == hits.len()
+                || (hits[i].fa, hits[i].fb) != (hits[start].fa, hits[start].fb)
+                || hits[i].sa - hits[i - 1].sa > 1.5
+                || (hits[i].sb - hits[i - 1].sb).abs() > 1.5;
+            if split {
+                if i > start {
+                    zones.push(&hits[start..i]);
+                }
+                start = i;
+            }
+        }
+        let per_zone: Vec<Vec<ContactElement>> = zones.par_iter().map(|z| self.zone_elements(z)).collect();
+        per_zone.into_iter().flatten().collect()
+    }
+
+    fn zone_elements(&self, zone: &[Hit]) -> Vec<ContactElement> {
+        let m = self.model;
+        let (fa, fb) = (zone[0].fa, zone[0].fb);
+        let ca = Centreline { model: m, f: fa, q: self.q };
+        let cb = Centreline { model: m, f: fb, q: self.q };
+        let (ra, rb) = (m.filaments[fa].section.radius, m.filaments[fb].section.radius);
+        let rmin = ra.min(rb);
+        let reach = ra + rb + self.margin * rmin;
+        let (mut a0, mut a1) = (f64::MAX, f64::MIN);
+        let (mut b0, mut b1) = (f64::MAX, f64::MIN);
+        for h in zone {
+            a0 = a0.min(h.sa);
+            a1 = a1.max(h.sa);
+            b0 = b0.min(h.sb);
+            b1 = b1.max(h.sb);
+        }
+        // Orientation of the pairing: along the hits, or from the tangents for a single hit.
+        let forward = if zone.len() > 1 {
+            (zone.last().unwrap().sb - zone[0].sb) >= 0.0
+        } else {
+            ca.tangent(zone[0].sa).dot(&cb.tangent(zone[0].sb)) >= 0.0
+        };
+        // Extend by the proximity distance (in element units) and clamp to the filaments.
+        let ext_a = reach / ca.element_length(zone[0].sa).max(1e-300);
+        let ext_b = reach / cb.element_length(zone[0].sb).max(1e-300);
+        let (a0, a1) = ((a0 - ext_a).max(0.0), (a1 + ext_a).min(ca.n_elements() as f64));
+        let (b0, b1) = ((b0 - ext_b).max(0.0), (b1 + ext_b).min(cb.n_elements() as f64));
+        let sa = |z: f64| a0 + z * (a1 - a0);
+        let sb = |z: f64| if forward { b0 + z * (b1 - b0) } else { b1 - z * (b1 - b0) };
+        let x_int = |z: f64| (ca.position(sa(z)) + cb.position(sb(z))) * 0.5;
+        // Length of the intermediate geometry, and the elements along it.
+        let samples = 16;
+        let len: f64 = (0..samples)
+            .map(|i| (x_int((i + 1) as f64 / samples as f64) - x_int(i as f64 / samples as f64)).norm())
+            .sum();
+        let spacing = self.spacing * rmin;
+        let n = ((len / spacing).ceil() as usize).max(1);
+        let weight = len.max(spacing) / n as f64;
+        let mut out = Vec::new();
+        for k in 0..n {
+            let z = (k as f64 + 0.5) / n as f64;
+            let x = x_int(z);
+            let h = 0.5 / n as f64;
+            let dt = x_int((z + h).min(1.0)) - x_int((z - h).max(0.0));
+            let t = if dt.norm() > 1e-300 { dt.normalize() } else { ca.tangent(sa(z)) };
+            let s_a = ca.plane_crossing(&x, &t, a0, a1, sa(z));
+            let s_b = cb.plane_crossing(&x, &t, b0, b1, sb(z));
+            let geom = ContactElementGeometry {
+                centre_i: ca.position(s_a),
+                centre_j: cb.position(s_b),
+                tangent: t,
+                tangent_i: ca.tangent(s_a),
+                tangent_j: cb.tangent(s_b),
+                filament_i: fa,
+                filament_j: fb,
+                abscissa_i: s_a,
+                abscissa_j: s_b,
+            };
+            let normal = self.policy.normal(&geom, m);
+            let pa = ca.particle(s_a, &normal);
+            let pb = cb.particle(s_b, &(-normal));
+            let rel = pb.position(self.q) - pa.position(self.q);
+            let gap = normal.dot(&rel);
+            if gap > self.margin * rmin {
+                continue;
+            }
+            let pair = Pair::Filaments { a: fa, b: fb };
+            let key = (pair, (s_a * ca.element_length(s_a) / spacing).round() as i64);
+            out.push(ContactElement {
+                pair,
+                key,
+                a: pa,
+                b: pb,
+                normal,
+                weight,
+                scale: LawScale { modulus: self.modulus, radius: rmin },
+                start: rel,
+                g_initial: gap,
+                friction: FrictionState::default(),
+                gap,
+                normal_force: 0.0,
+                friction_force: Vector3::zeros(),
+                sticking: false,
+            });
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closest_points_of_crossing_and_parallel_segments() {
+        let (s, t) = closest_points(&Vector3::new(-1.0, 0.0, 0.0), &Vector3::new(1.0, 0.0, 0.0), &Vector3::new(0.2, -1.0, 1.0), &Vector3::new(0.2, 1.0, 1.0));
+        assert!((s - 0.6).abs() < 1e-12 && (t - 0.5).abs() < 1e-12);
+        let (s, t) = closest_points(&Vector3::zeros(), &Vector3::x(), &Vector3::new(2.0, 1.0, 0.0), &Vector3::new(3.0, 1.0, 0.0));
+        assert!((s - 1.0).abs() < 1e-12 && t.abs() < 1e-12);
+    }
+}

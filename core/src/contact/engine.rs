@@ -1,0 +1,237 @@
+//! The contact engine: detection at the start of each increment, contributions to residual and
+//! tangent during its Newton iterations, friction history from one increment to the next.
+
+use super::beams::{BeamDetection, Centreline};
+use super::element::{ContactElement, Pair, Particle};
+use super::{ContactLaw, FrictionState, GapReduction, LawScale, NormalDirectionPolicy, NoReduction, RigidTool, Standard};
+use crate::bc::{LoadState, TangentSink};
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::registry::{positive, ParamError, Validate};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+fn d_normal() -> Box<dyn NormalDirectionPolicy> {
+    Box::new(Standard)
+}
+fn d_gap() -> Box<dyn GapReduction> {
+    Box::new(NoReduction)
+}
+fn yes() -> bool {
+    true
+}
+fn d_spacing() -> f64 {
+    1.0
+}
+fn d_margin() -> f64 {
+    0.5
+}
+
+/// `contact: (law: …, normal: …, gap: …, tools: […], …)` in a scenario.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSettings {
+    /// The contact–friction law.
+    pub law: Box<dyn ContactLaw>,
+    /// Normal direction policy (default `Standard`).
+    #[serde(default = "d_normal")]
+    pub normal: Box<dyn NormalDirectionPolicy>,
+    /// Gap reduction (default `NoReduction`: the full penalty response).
+    #[serde(default = "d_gap")]
+    pub gap: Box<dyn GapReduction>,
+    /// Rigid tools.
+    #[serde(default)]
+    pub tools: Vec<Box<dyn RigidTool>>,
+    /// Contact between filaments (default true).
+    #[serde(default = "yes")]
+    pub between_filaments: bool,
+    /// Contact of a filament with itself where it folds back (default true).
+    #[serde(default = "yes")]
+    pub self_contact: bool,
+    /// Spacing of contact elements, × the smaller radius (default 1).
+    #[serde(default = "d_spacing")]
+    pub spacing: f64,
+    /// Detection distance beyond touching, × the smaller radius (default 0.5).
+    #[serde(default = "d_margin")]
+    pub margin: f64,
+}
+
+impl Validate for ContactSettings {
+    fn validate(&self) -> std::result::Result<(), ParamError> {
+        positive("spacing", self.spacing)?;
+        positive("margin", self.margin)
+    }
+}
+
+/// Contact figures of a converged step (into `summary.json`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ContactReport {
+    pub step: usize,
+    pub elements: usize,
+    /// Elements carrying a normal force.
+    pub active: usize,
+    /// Largest penetration −g / r over all elements.
+    pub max_penetration_ratio: f64,
+    /// Sum of the normal forces.
+    pub normal_force: f64,
+    /// Sum of the magnitudes of the friction forces.
+    pub friction_force: f64,
+    /// Elements sticking, among the active ones.
+    pub sticking: usize,
+    /// Detection time of the increment [s].
+    pub detection_s: f64,
+}
+
+pub struct ContactEngine<'s> {
+    pub settings: &'s ContactSettings,
+    modulus: f64,
+    pub elements: Vec<ContactElement>,
+    history: HashMap<(Pair, i64), FrictionState>,
+    pending: Vec<FrictionState>,
+    detection_s: f64,
+}
+
+impl<'s> ContactEngine<'s> {
+    pub fn new(settings: &'s ContactSettings, modulus: f64, model: &Model, stages: &[String]) -> Result<Self> {
+        if model.layout.directors.len() < 2 {
+            return Err(Error::model("contact needs a beam model with two directors per node"));
+        }
+        if model.elements.iter().any(|s| s.nodes_per_element() != 2) {
+            return Err(Error::model("contact needs two-node elements"));
+        }
+        for t in &settings.tools {
+            t.check(stages)?;
+        }
+        Ok(Self { settings, modulus, elements: Vec::new(), history: HashMap::new(), pending: Vec::new(), detection_s: 0.0 })
+    }
+
+    pub fn symmetric(&self) -> bool {
+        self.settings.law.symmetric()
+    }
+
+    /// Builds the contact elements of the increment from `q` (the last converged state), for the
+    /// increment that ends at load state `target` and starts at `start`.
+    pub fn detect(&mut self, model: &Model, q: &[f64], start: &LoadState, target: &LoadState, stages: &[String]) {
+        let t0 = std::time::Instant::now();
+        let s = self.settings;
+        let mut elements = Vec::new();
+        if s.between_filaments {
+            elements = BeamDetection {
+                model,
+                q,
+                policy: &*s.normal,
+                modulus: self.modulus,
+                margin: s.margin,
+                spacing: s.spacing,
+                self_contact: s.self_contact,
+            }
+            .detect();
+        }
+        for (ti, tool) in s.tools.iter().enumerate() {
+            let shift = tool.translation(target, stages) - tool.translation(start, stages);
+            for f in 0..model.filaments.len() {
+                let cl = Centreline { model, f, q };
+                let r = model.filaments[f].section.radius;
+                let reach = r * (1.0 + s.margin);
+                for e in 0..cl.n_elements() {
+                    let le = cl.element_length(e as f64);
+                    let n = ((le / (s.spacing * r)).ceil() as usize).max(1);
+                    for k in 0..n {
+                        let sk = e as f64 + (k as f64 + 0.5) / n as f64;
+                        let x0 = cl.position(sk);
+                        // The tool where it will be at the end of the increment.
+                        let Some((p, normal_out)) = tool.nearest(&x0, reach, target, stages) else { continue };
+                        let normal = -normal_out;
+                        let a = cl.particle(sk, &normal);
+                        let b = Particle { constant: p, terms: Vec::new() };
+                        let gap = normal.dot(&(p - a.position(q)));
+                        let pair = Pair::Tool { filament: f, tool: ti };
+                        elements.push(ContactElement {
+                            pair,
+                            key: (pair, (sk * n as f64).round() as i64),
+                            start: (p - shift) - a.position(q),
+                            a,
+                            b,
+                            normal,
+                            weight: le / n as f64,
+                            scale: LawScale { modulus: self.modulus, radius: r },
+                            g_initial: gap,
+                            friction: FrictionState::default(),
+                            gap,
+                            normal_force: 0.0,
+                            friction_force: Vector3::zeros(),
+                            sticking: false,
+                        });
+                    }
+                }
+            }
+        }
+        // Friction history: the traction of the same (pair, abscissa) at the end of the last
+        // increment, projected on the new tangent plane.
+        for el in &mut elements {
+            if let Some(h) = self.history.get(&el.key) {
+                let t = h.traction - el.normal * el.normal.dot(&h.traction);
+                el.friction = FrictionState { traction: t, sticking: h.sticking };
+            }
+        }
+        self.pending = elements.iter().map(|e| e.friction).collect();
+        self.elements = elements;
+        self.detection_s = t0.elapsed().as_secs_f64();
+    }
+
+    /// Node pairs the contact elements couple.
+    pub fn couplings(&self, per_node: usize) -> Vec<[usize; 2]> {
+        let mut v = Vec::new();
+        for el in &self.elements {
+            let nodes = el.nodes(per_node);
+            for &a in &nodes {
+                for &b in &nodes {
+                    if a < b {
+                        v.push([a, b]);
+                    }
+                }
+            }
+        }
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Adds the contact forces to `r` (internal-force convention) and their derivative to the
+    /// tangent.
+    pub fn assemble<'t>(&mut self, q: &[f64], r: &mut [f64], mut tangent: Option<&mut (dyn TangentSink + 't)>) {
+        let (law, gap) = (&*self.settings.law, &*self.settings.gap);
+        for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
+            *pending = el.evaluate(q, law, gap, r, tangent.as_deref_mut());
+        }
+    }
+
+    /// The increment converged: its friction states become the history.
+    pub fn commit(&mut self) {
+        for (el, st) in self.elements.iter().zip(&self.pending) {
+            if el.normal_force > 0.0 {
+                self.history.insert(el.key, *st);
+            } else {
+                self.history.remove(&el.key);
+            }
+        }
+    }
+
+    pub fn report(&self, step: usize, model: &Model) -> ContactReport {
+        let mut rep = ContactReport { step, elements: self.elements.len(), detection_s: self.detection_s, ..Default::default() };
+        for el in &self.elements {
+            if el.normal_force > 0.0 {
+                rep.active += 1;
+                rep.normal_force += el.normal_force;
+                rep.friction_force += el.friction_force.norm();
+                if el.sticking {
+                    rep.sticking += 1;
+                }
+            }
+            rep.max_penetration_ratio = rep.max_penetration_ratio.max(-el.gap / el.scale.radius);
+        }
+        let _ = model;
+        rep
+    }
+}

@@ -1,0 +1,128 @@
+//! Contact between filaments and with rigid tools (paper §2.3).
+//!
+//! At the start of every increment the [`engine`] detects contact: a broad phase over all
+//! segments ([`broad`]), proximity zones between pairs of filaments, intermediate geometries
+//! x_int(ζ) = ½[xᴵ(sᴵ(ζ)) + xᴶ(sᴶ(ζ))] and contact elements at regularly spaced ζ_k
+//! ([`beams`]); filament–tool elements at regularly spaced points of each element. Each
+//! [`element::ContactElement`] pairs two material particles on the deformed section contours
+//! and keeps its normal N for the increment, so the gap g_N = (xᴶ − xᴵ)·N (eq. 6) is linear in
+//! the DOFs during Newton iterations. The swappable pieces are plugins:
+//!
+//! * [`NormalDirectionPolicy`] — N from the geometry (eq. 6; eq. 10 for the weave-driven one);
+//! * [`GapReduction`] — g* from (g, g_ini) (identity; eq. 11 for the gradual reduction);
+//! * [`ContactLaw`] — f_N(g*) and the friction traction with their derivatives;
+//! * [`RigidTool`] — analytical surfaces with a prescribed motion.
+
+pub mod beams;
+pub mod broad;
+pub mod element;
+pub mod engine;
+mod standard;
+
+pub use engine::{ContactEngine, ContactReport, ContactSettings};
+pub use standard::{NoReduction, Standard};
+
+use crate::bc::LoadState;
+use crate::registry::PluginObject;
+use nalgebra::{Matrix3, Vector3};
+
+/// The geometry of one beam–beam contact element, as the engine hands it to the normal policy.
+#[derive(Debug, Clone)]
+pub struct ContactElementGeometry {
+    /// Centres of the two candidate sections (filament I, filament J).
+    pub centre_i: Vector3<f64>,
+    pub centre_j: Vector3<f64>,
+    /// Unit tangent of the intermediate geometry at ζ_k.
+    pub tangent: Vector3<f64>,
+    /// Unit tangents of the two centrelines there.
+    pub tangent_i: Vector3<f64>,
+    pub tangent_j: Vector3<f64>,
+    /// Filament indices and their hierarchy paths (layer, column, yarn …), for weave-driven
+    /// policies.
+    pub filament_i: usize,
+    pub filament_j: usize,
+    /// Abscissae of the two sections along their filaments [reference length].
+    pub abscissa_i: f64,
+    pub abscissa_j: f64,
+}
+
+/// Chooses the normal N(ζ_k) of a beam–beam contact element.
+pub trait NormalDirectionPolicy: PluginObject {
+    /// Unit normal pointing from filament I towards filament J.
+    fn normal(&self, g: &ContactElementGeometry, model: &crate::model::Model) -> Vector3<f64>;
+}
+
+/// Adjusts the gap used by the law.
+pub trait GapReduction: PluginObject {
+    /// `g` the current gap, `g_initial` the gap at the start of the increment.
+    fn adjusted_gap(&self, g: f64, g_initial: f64) -> f64;
+}
+
+/// Scale of a contact: the axial modulus of the filaments and the smaller radius, so that laws
+/// can take their parameters relative to them.
+#[derive(Debug, Clone, Copy)]
+pub struct LawScale {
+    pub modulus: f64,
+    pub radius: f64,
+}
+
+/// Friction state carried by a contact element from one increment to the next.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FrictionState {
+    /// Tangential force at the end of the increment (on particle b).
+    pub traction: Vector3<f64>,
+    pub sticking: bool,
+}
+
+/// The tangential response of a contact element.
+#[derive(Debug, Clone, Copy)]
+pub struct Friction {
+    /// Tangential force on particle b.
+    pub traction: Vector3<f64>,
+    /// ∂traction/∂slip (3×3, acting on the tangential slip).
+    pub d_slip: Matrix3<f64>,
+    /// ∂traction/∂f_N.
+    pub d_normal: Vector3<f64>,
+    pub state: FrictionState,
+}
+
+impl Friction {
+    pub fn none() -> Self {
+        Self { traction: Vector3::zeros(), d_slip: Matrix3::zeros(), d_normal: Vector3::zeros(), state: FrictionState::default() }
+    }
+}
+
+/// The contact–friction law of a contact element.
+pub trait ContactLaw: PluginObject {
+    /// Normal force per unit length f_N ≥ 0 and df_N/dg at gap `g` (g < 0: penetration).
+    fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64);
+    /// Tangential force from the tangential slip of the increment `slip` (b relative to a),
+    /// the element's normal force `f_n` and the state at the start of the increment.
+    fn friction(&self, slip: Vector3<f64>, f_n: f64, start: &FrictionState) -> Friction;
+    /// Whether the tangent is symmetric (frictionless laws).
+    fn symmetric(&self) -> bool {
+        true
+    }
+}
+
+/// A rigid tool: an analytical surface with a prescribed rigid motion.
+pub trait RigidTool: PluginObject {
+    /// Name for probes.
+    fn label(&self) -> Option<&str> {
+        None
+    }
+    /// The point of the tool's surface nearest to `x` and the unit outward normal there, at load
+    /// state `ls`, when `x` lies outside the surface at less than `reach` from it or inside it.
+    fn nearest(&self, x: &Vector3<f64>, reach: f64, ls: &LoadState, stages: &[String]) -> Option<(Vector3<f64>, Vector3<f64>)>;
+    /// The tool's rigid translation at `ls` (from its reference position).
+    fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64>;
+    /// Checks stage names and parameters against the run.
+    fn check(&self, _stages: &[String]) -> crate::Result<()> {
+        Ok(())
+    }
+}
+
+crate::plugin_kind!(NormalDirectionPolicy, "contact normal policy", "normal");
+crate::plugin_kind!(GapReduction, "gap reduction", "gap");
+crate::plugin_kind!(ContactLaw, "contact law", "law");
+crate::plugin_kind!(RigidTool, "rigid tool", "tools");

@@ -8,9 +8,11 @@
 
 pub mod bc;
 pub mod beam;
+pub mod contact;
 pub mod load;
 pub mod material;
 pub mod probe;
+pub mod tool;
 pub mod topology;
 
 /// Names the crate so that its registrations are linked in. Returns the plugin names it
@@ -31,5 +33,13 @@ pub fn link() -> &'static [&'static str] {
         "NodeRotation",
         "Reaction",
         "Energy",
+        "DistributedLoad",
+        "PenaltyCoulomb",
+        "LinearPenalty",
+        "RigidPlane",
+        "RigidCylinder",
+        "Composite",
+        "ToolReaction",
+        "ContactForces",
     ]
 }

@@ -85,7 +85,7 @@ impl ContactElement {
         let (f_n, df_n) = (fn_unit * self.weight, dfn_unit * self.weight);
         let pt = Matrix3::identity() - n * n.transpose();
         let slip = pt * (rel - self.start);
-        let fr = law.friction(slip, f_n, &self.friction);
+        let fr = law.friction(slip, f_n, &self.friction, &self.scale);
         let force = n * f_n + fr.traction;
         // ∂F/∂(x_b − x_a)
         let m = n * n.transpose() * df_n + fr.d_slip * pt + fr.d_normal * n.transpose() * df_n;

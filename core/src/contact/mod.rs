@@ -97,8 +97,8 @@ pub trait ContactLaw: PluginObject {
     /// Normal force per unit length f_N ≥ 0 and df_N/dg at gap `g` (g < 0: penetration).
     fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64);
     /// Tangential force from the tangential slip of the increment `slip` (b relative to a),
-    /// the element's normal force `f_n` and the state at the start of the increment.
-    fn friction(&self, slip: Vector3<f64>, f_n: f64, start: &FrictionState) -> Friction;
+    /// the element's normal force `f_n`, the state at the start of the increment and the scale.
+    fn friction(&self, slip: Vector3<f64>, f_n: f64, start: &FrictionState, scale: &LawScale) -> Friction;
     /// Whether the tangent is symmetric (frictionless laws).
     fn symmetric(&self) -> bool {
         true

@@ -73,7 +73,8 @@ pub struct Newton {
     /// A step is easy when it converges in at most this many iterations.
     #[serde(default = "d_easy")]
     pub easy_iterations: usize,
-    /// Start each increment from the secant extrapolation of the previous one (same stage).
+    /// Start each increment from the secant extrapolation of the previous one (same stage;
+    /// not used with contact).
     #[serde(default = "yes")]
     pub predictor: bool,
     /// Iterative-refinement steps after each linear solve (0 to disable).

@@ -245,7 +245,11 @@ pub fn solve(
                 }
             }
             let mut q = outcome.q.clone();
-            if settings.predictor {
+            // The secant predictor would move contacts away from the state they were detected
+            // in (possibly out of contact, leaving the first iteration unsupported): not with
+            // contact.
+            let predictor = settings.predictor && contact.is_none();
+            if predictor {
                 if let Some((dq, dl_prev)) = &last_step {
                     let f = (target - lambda) / dl_prev;
                     for &d in &system.dofs.free {
@@ -290,7 +294,7 @@ pub fn solve(
                             reactions[d] = r_int[d] - f_ext[d];
                         }
                     }
-                    if settings.predictor {
+                    if predictor {
                         let dq: Vec<f64> = q.iter().zip(&outcome.q).map(|(a, b)| a - b).collect();
                         last_step = Some((dq, target - (lambda_before)));
                     }
@@ -379,6 +383,7 @@ fn newton(
     let mut rhs = vec![0.0; nf];
     let mut work = vec![0.0; nf];
     let mut history: Vec<(usize, usize)> = Vec::new();
+    let mut round_off = 0.0;
     for it in 0..=s.max_iterations {
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
@@ -427,22 +432,18 @@ fn newton(
             first_residual = residual;
         }
         // Round-off floor of the residual: differences of positions of size |q| carry errors
-        // ε|q|, which the stiffness turns into forces of ε·|K_ii|·|q| per DOF.
-        let kmax = (0..nf)
-            .filter_map(|j| system.k.slot(j, j))
-            .fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
-        let qmax = system
-            .dofs
-            .free
-            .iter()
-            .fold(0.0f64, |m, &d| m.max(q[d].abs()));
-        // It only applies once Newton has iterated (never to accept an unloaded start); below
-        // it neither criterion can improve, so the step has converged.
-        let floor = if it > 0 {
-            f64::EPSILON * (nf as f64).sqrt() * kmax * qmax
-        } else {
-            0.0
-        };
+        // ε|q|, which the stiffness turns into forces of ε·|K_ii|·|q| per DOF. Measured once,
+        // at the start of the increment, so that a diverging iterate cannot raise it. It only
+        // applies once Newton has iterated (never to accept an unloaded start); below it
+        // neither criterion can improve, so the step has converged.
+        if it == 0 {
+            let kmax = (0..nf)
+                .filter_map(|j| system.k.slot(j, j))
+                .fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
+            let qmax = system.dofs.free.iter().fold(0.0f64, |m, &d| m.max(q[d].abs()));
+            round_off = f64::EPSILON * (nf as f64).sqrt() * kmax * qmax;
+        }
+        let floor = if it > 0 { round_off } else { 0.0 };
         let force_ok =
             residual <= s.force_tolerance * reference + s.absolute_force_tolerance + floor;
         monitor.iteration(&IterationInfo {

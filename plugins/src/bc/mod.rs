@@ -4,12 +4,14 @@
 
 pub mod clamp;
 pub mod displacement;
+pub mod distributed;
 pub mod force;
 pub mod moment;
 pub mod rotation;
 
 pub use clamp::Clamp;
 pub use displacement::Displacement;
+pub use distributed::DistributedLoad;
 pub use force::Force;
 pub use moment::Moment;
 pub use rotation::Rotation;
@@ -29,6 +31,17 @@ pub(crate) fn resolve(cx: &BcContext, node: &NodeRef, stage: &Option<String>) ->
         }
     }
     Ok(n)
+}
+
+/// Checks a filament name and a stage name.
+pub(crate) fn resolve_filament(cx: &BcContext, filament: &str, stage: &Option<String>) -> Result<usize> {
+    let (i, _) = cx.model.filament(filament)?;
+    if let Some(s) = stage {
+        if !cx.stages.iter().any(|x| x == s) {
+            return Err(Error::model(format!("no stage named '{s}' (the load case has: {})", cx.stages.join(", "))));
+        }
+    }
+    Ok(i)
 }
 
 /// Node index without error (after `check` has passed).

@@ -1,0 +1,172 @@
+//! Penalty contact with a quadratic regularisation near zero gap, and Coulomb friction with an
+//! elastic-slip regularisation and return mapping.
+//!
+//! Normal (g < 0 a penetration, ε the penalty, g₀ the regularisation depth; per unit length):
+//! f_N = ε g²/(2g₀) for −g₀ < g < 0, f_N = −ε (g + g₀/2) for g ≤ −g₀, 0 for g ≥ 0 — C¹.
+//!
+//! Friction: k_T = μ f_N / δ_el; trial t* = tₙ − k_T Δu_T (Δu_T the tangential slip of the
+//! increment); stick if |t*| ≤ μ f_N (t = t*), else slip, t = μ f_N t*/|t*|. The derivatives with
+//! respect to the slip and to f_N are exact (the slip tangent is non-symmetric).
+
+use tela_core::contact::{ContactLaw, Friction, FrictionState, LawScale};
+use tela_core::prelude::*;
+
+/// How the penalty ε [force/length²: line load per unit penetration] is given.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Penalty {
+    /// ε = the filaments' axial modulus E (penetration ≈ line load / E).
+    Auto,
+    /// ε = factor × E.
+    Relative(f64),
+    /// ε in force/length².
+    Absolute(f64),
+}
+
+impl Penalty {
+    pub fn value(&self, scale: &LawScale) -> f64 {
+        match *self {
+            Penalty::Auto => scale.modulus,
+            Penalty::Relative(f) => f * scale.modulus,
+            Penalty::Absolute(v) => v,
+        }
+    }
+}
+
+fn auto() -> Penalty {
+    Penalty::Auto
+}
+fn d_reg() -> f64 {
+    0.01
+}
+fn d_slip() -> f64 {
+    1e-3
+}
+
+/// Penalty contact with a quadratic regularisation near zero gap and Coulomb friction with an
+/// elastic-slip regularisation (return mapping).
+#[derive(Debug, Clone, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct PenaltyCoulomb {
+    /// Penalty: `Auto` (the filaments' modulus E), `Relative(factor)` × E, or
+    /// `Absolute(value)` [force/length²]. The penetration is about line load / ε.
+    #[serde(default = "auto")]
+    pub penalty: Penalty,
+    /// Depth g₀ of the quadratic regularisation, × the smaller radius.
+    #[serde(default = "d_reg")]
+    pub regularisation: f64,
+    /// Coulomb friction coefficient μ (0: frictionless).
+    #[serde(default)]
+    pub friction: f64,
+    /// Elastic slip δ_el before sliding, × the smaller radius.
+    #[serde(default = "d_slip")]
+    pub slip_length: f64,
+}
+
+impl Validate for PenaltyCoulomb {
+    fn validate(&self) -> Result<(), ParamError> {
+        match self.penalty {
+            Penalty::Relative(v) | Penalty::Absolute(v) => positive("penalty", v)?,
+            Penalty::Auto => {}
+        }
+        positive("regularisation", self.regularisation)?;
+        non_negative("friction", self.friction)?;
+        positive("slip_length", self.slip_length)
+    }
+}
+register_plugin!(tela_core::contact::ContactLaw, PenaltyCoulomb);
+
+/// The regularised normal law: (f_N, df_N/dg) per unit length.
+pub fn regularised_penalty(g: f64, eps: f64, g0: f64) -> (f64, f64) {
+    if g >= 0.0 {
+        (0.0, 0.0)
+    } else if g > -g0 {
+        (eps * g * g / (2.0 * g0), eps * g / g0)
+    } else {
+        (-eps * (g + 0.5 * g0), -eps)
+    }
+}
+
+/// Coulomb friction with elastic slip: the return mapping and its exact derivatives.
+pub fn coulomb(mu: f64, delta: f64, slip: Vector3<f64>, f_n: f64, start: &FrictionState) -> Friction {
+    if mu == 0.0 || f_n <= 0.0 {
+        return Friction::none();
+    }
+    let kt = mu * f_n / delta;
+    let trial = start.traction - slip * kt;
+    let d_trial_dfn = -slip * (mu / delta);
+    let norm = trial.norm();
+    let limit = mu * f_n;
+    if norm <= limit {
+        Friction {
+            traction: trial,
+            d_slip: -Matrix3::identity() * kt,
+            d_normal: d_trial_dfn,
+            state: FrictionState { traction: trial, sticking: true },
+        }
+    } else {
+        let u = trial / norm;
+        let proj = (Matrix3::identity() - u * u.transpose()) * (limit / norm);
+        let t = u * limit;
+        Friction {
+            traction: t,
+            d_slip: proj * (-kt),
+            d_normal: u * mu + proj * d_trial_dfn,
+            state: FrictionState { traction: t, sticking: false },
+        }
+    }
+}
+
+impl ContactLaw for PenaltyCoulomb {
+    fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64) {
+        regularised_penalty(g, self.penalty.value(scale), self.regularisation * scale.radius)
+    }
+    fn friction(&self, slip: Vector3<f64>, f_n: f64, start: &FrictionState, scale: &LawScale) -> Friction {
+        coulomb(self.friction, self.slip_length * scale.radius, slip, f_n, start)
+    }
+    fn symmetric(&self) -> bool {
+        self.friction == 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_law_is_c1_and_its_derivative_is_exact() {
+        let (eps, g0) = (1000.0, 0.01);
+        // Continuity of value and slope at −g₀ and 0.
+        let (a, da) = regularised_penalty(-g0 - 1e-12, eps, g0);
+        let (b, db) = regularised_penalty(-g0 + 1e-12, eps, g0);
+        assert!((a - b).abs() < 1e-6 && (da - db).abs() < 1e-6);
+        assert_eq!(regularised_penalty(1e-3, eps, g0), (0.0, 0.0));
+        for g in [-0.05, -0.011, -0.009, -0.002] {
+            let h = 1e-7;
+            let fd = (regularised_penalty(g + h, eps, g0).0 - regularised_penalty(g - h, eps, g0).0) / (2.0 * h);
+            assert!((fd - regularised_penalty(g, eps, g0).1).abs() < 1e-5 * eps, "g = {g}");
+        }
+    }
+
+    #[test]
+    fn friction_tangents_match_finite_differences_in_stick_and_slip() {
+        let start = FrictionState { traction: Vector3::new(0.3, -0.1, 0.0), sticking: true };
+        for (slip, f_n) in [(Vector3::new(1e-4, 2e-4, 0.0), 10.0), (Vector3::new(0.02, -0.01, 0.0), 10.0)] {
+            let f = coulomb(0.3, 1e-3, slip, f_n, &start);
+            let h = 1e-9;
+            for j in 0..3 {
+                let mut sp = slip;
+                sp[j] += h;
+                let mut sm = slip;
+                sm[j] -= h;
+                let fd = (coulomb(0.3, 1e-3, sp, f_n, &start).traction - coulomb(0.3, 1e-3, sm, f_n, &start).traction) / (2.0 * h);
+                assert!((fd - f.d_slip.column(j)).norm() < 1e-4 * (1.0 + f.d_slip.norm()), "slip {j}: {fd} vs {}", f.d_slip.column(j));
+            }
+            let hf = 1e-6;
+            let fd = (coulomb(0.3, 1e-3, slip, f_n + hf, &start).traction - coulomb(0.3, 1e-3, slip, f_n - hf, &start).traction) / (2.0 * hf);
+            assert!((fd - f.d_normal).norm() < 1e-6 * (1.0 + f.d_normal.norm()), "{fd} vs {}", f.d_normal);
+        }
+        // Slip is bounded by μ f_N, stick is elastic.
+        let far = coulomb(0.3, 1e-3, Vector3::new(1.0, 0.0, 0.0), 10.0, &FrictionState::default());
+        assert!((far.traction.norm() - 3.0).abs() < 1e-12 && !far.state.sticking);
+    }
+}

@@ -1,0 +1,35 @@
+//! Rigid tools: analytical surfaces with a prescribed translation ramped with a stage.
+
+pub mod composite;
+pub mod cylinder;
+pub mod plane;
+
+pub use composite::Composite;
+pub use cylinder::RigidCylinder;
+pub use plane::RigidPlane;
+
+use tela_core::bc::LoadState;
+use tela_core::prelude::*;
+
+/// The common motion of a tool: `translation` reached at the end of `stage` (first by default).
+pub(crate) fn translation(t: &[f64; 3], stage: &Option<String>, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
+    Vector3::from(*t) * ls.ramp(stage.as_deref(), stages)
+}
+
+pub(crate) fn check_stage(stage: &Option<String>, stages: &[String]) -> Result<()> {
+    match stage {
+        Some(s) if !stages.iter().any(|x| x == s) => {
+            Err(Error::model(format!("tool: no stage named '{s}' (the load case has: {})", stages.join(", "))))
+        }
+        _ => Ok(()),
+    }
+}
+
+pub(crate) fn unit(field: &str, v: &[f64; 3]) -> Result<(), ParamError> {
+    let n = Vector3::from(*v).norm();
+    if n > 0.0 && n.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::new(field, "must be a non-zero vector"))
+    }
+}

@@ -41,6 +41,7 @@ pub fn all_plugins() -> Vec<tela_core::registry::Listing> {
     v.extend(listing::<dyn tela_core::contact::ContactLaw>());
     v.extend(listing::<dyn tela_core::contact::NormalDirectionPolicy>());
     v.extend(listing::<dyn tela_core::contact::GapReduction>());
+    v.extend(listing::<dyn tela_core::contact::RigidTool>());
     v
 }
 

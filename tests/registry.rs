@@ -52,6 +52,17 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("probes", r#"NodeRotation(node: (filament: "a", at: End))"#),
     ("probes", r#"Reaction(condition: "c")"#),
     ("probes", "Energy"),
+    ("probes", r#"ToolReaction(tool: "floor", area: 4.0)"#),
+    ("probes", "ContactForces"),
+    ("conditions", r#"DistributedLoad(filament: "a", load: (0, 0, -1))"#),
+    ("load", r#"Sequence(stages: [(name: "tension", increments: 5), (name: "slide", increments: 20, max_increment: 0.1)])"#),
+    ("law", "PenaltyCoulomb(penalty: Relative(10.0), regularisation: 0.02, friction: 0.2, slip_length: 0.01)"),
+    ("law", "LinearPenalty(penalty: Absolute(1e5))"),
+    ("normal", "Standard"),
+    ("gap", "NoReduction"),
+    ("tools", r#"RigidPlane(name: "floor", point: (0, 0, 0), normal: (0, 0, 1), translation: (0, 0, 1), stage: "press")"#),
+    ("tools", r#"RigidCylinder(name: "drum", point: (0, 0, 0), axis: (0, 1, 0), radius: 5, length: 10, inside: true)"#),
+    ("tools", r#"Composite(name: "punch", parts: [RigidPlane(point: (0, 0, 1), normal: (0, 0, -1)), RigidCylinder(point: (0, 0, 0), axis: (1, 0, 0), radius: 1)], translation: (0, 0, -1))"#),
 ];
 
 fn name_of(example: &str) -> &str {
@@ -88,6 +99,10 @@ fn every_plugin_is_registered_and_has_a_round_tripping_example() {
         ("linear", names::<dyn linear::LinearSolver>()),
         ("outputs", names::<dyn output::Output>()),
         ("probes", names::<dyn probe::Probe>()),
+        ("law", names::<dyn contact::ContactLaw>()),
+        ("normal", names::<dyn contact::NormalDirectionPolicy>()),
+        ("gap", names::<dyn contact::GapReduction>()),
+        ("tools", names::<dyn contact::RigidTool>()),
     ];
     let registered: Vec<&str> = kinds.iter().flat_map(|k| k.1.iter().copied()).collect();
     for n in built_in
@@ -117,6 +132,10 @@ fn every_plugin_is_registered_and_has_a_round_tripping_example() {
             "linear" => round_trip::<dyn linear::LinearSolver>(text),
             "outputs" => round_trip::<dyn output::Output>(text),
             "probes" => round_trip::<dyn probe::Probe>(text),
+            "law" => round_trip::<dyn contact::ContactLaw>(text),
+            "normal" => round_trip::<dyn contact::NormalDirectionPolicy>(text),
+            "gap" => round_trip::<dyn contact::GapReduction>(text),
+            "tools" => round_trip::<dyn contact::RigidTool>(text),
             k => panic!("unknown kind {k}"),
         }
     }

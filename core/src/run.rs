@@ -1,12 +1,12 @@
 //! A run: scenario → model → solve → outputs (`summary.json`, `history.csv`, the scenario's
 //! writers, and `state.bin`, the last converged DOF vector), with progress and interruption.
 
+use crate::contact::element::ContactElement;
+use crate::contact::ContactEngine;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::output::{write_atomic, Frame, OutputWriter};
 use crate::probe::ProbeContext;
-use crate::contact::element::ContactElement;
-use crate::contact::ContactEngine;
 use crate::scenario::{load, Loaded};
 use crate::solver::{self, IterationInfoRef, Monitor, StepRecord};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -179,7 +179,13 @@ impl Monitor for RunMonitor<'_> {
             "  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"
         ));
     }
-    fn converged(&mut self, rec: &StepRecord, q: &[f64], reactions: &[f64], contact: &[ContactElement]) -> Result<()> {
+    fn converged(
+        &mut self,
+        rec: &StepRecord,
+        q: &[f64],
+        reactions: &[f64],
+        contact: &[ContactElement],
+    ) -> Result<()> {
         let cx = ProbeContext {
             model: self.model,
             q,
@@ -197,7 +203,14 @@ impl Monitor for RunMonitor<'_> {
         self.records.push(rec.clone());
         self.last_reactions = reactions.to_vec();
         self.last_contact = contact.to_vec();
-        let frame = Frame { model: self.model, record: rec, q, reactions, contact, last: false };
+        let frame = Frame {
+            model: self.model,
+            record: rec,
+            q,
+            reactions,
+            contact,
+            last: false,
+        };
         for w in &mut self.writers {
             w.write(&frame)?;
         }
@@ -240,7 +253,12 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         hash,
         ..
     } = loaded;
-    let crate::scenario::Prepared { model, stages, columns, tool_labels } = scenario.prepare().map_err(|e| e.in_file(&path))?;
+    let crate::scenario::Prepared {
+        model,
+        stages,
+        columns,
+        tool_labels,
+    } = scenario.prepare().map_err(|e| e.in_file(&path))?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let mut writers = Vec::new();
     for o in &scenario.outputs {
@@ -274,7 +292,10 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let mut engine = match &scenario.contact {
         Some(c) => {
             let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-            Some(ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names).map_err(|e| e.in_file(&path))?)
+            Some(
+                ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names)
+                    .map_err(|e| e.in_file(&path))?,
+            )
         }
         None => None,
     };
@@ -294,7 +315,14 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     if let Some(rec) = monitor.records.last().cloned() {
         let reactions = monitor.last_reactions.clone();
         let contact = monitor.last_contact.clone();
-        let frame = Frame { model: &model, record: &rec, q: &outcome.q, reactions: &reactions, contact: &contact, last: true };
+        let frame = Frame {
+            model: &model,
+            record: &rec,
+            q: &outcome.q,
+            reactions: &reactions,
+            contact: &contact,
+            last: true,
+        };
         for w in &mut monitor.writers {
             w.write(&frame)?;
         }

@@ -127,7 +127,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
         message: format!("solver: {e}"),
     })?;
     if let Some(c) = &scenario.contact {
-        c.validate().map_err(|e| Error::Model { file: path.to_path_buf(), message: format!("contact: {e}") })?;
+        c.validate().map_err(|e| Error::Model {
+            file: path.to_path_buf(),
+            message: format!("contact: {e}"),
+        })?;
     }
     Ok(scenario)
 }
@@ -191,7 +194,10 @@ impl Scenario {
             .iter()
             .flat_map(|c| c.tools.iter().map(|t| t.label().map(str::to_string)))
             .collect();
-        let names = crate::probe::Names { conditions: &labels, tools: &tool_labels };
+        let names = crate::probe::Names {
+            conditions: &labels,
+            tools: &tool_labels,
+        };
         let mut columns = Vec::new();
         for (i, p) in self.probes.iter().enumerate() {
             let cols = p.columns(&model, &names).map_err(|e| {
@@ -199,7 +205,12 @@ impl Scenario {
             })?;
             columns.extend(cols);
         }
-        Ok(Prepared { model, stages, columns, tool_labels })
+        Ok(Prepared {
+            model,
+            stages,
+            columns,
+            tool_labels,
+        })
     }
 
     /// Serialises back to RON (the resolved scenario, defaults filled in).

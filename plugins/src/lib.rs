@@ -28,6 +28,7 @@ pub fn link() -> &'static [&'static str] {
         "Force",
         "Moment",
         "Ramp",
+        "Sequence",
         "NodePosition",
         "NodeDisplacement",
         "NodeRotation",

@@ -39,7 +39,11 @@ impl Centreline<'_> {
         let e = (s.floor().max(0.0) as usize).min(ne - 1);
         let nodes = self.model.elements[self.f].nodes(e);
         let first = self.model.filaments[self.f].first_node;
-        (first + nodes[0], first + nodes[1], (s - e as f64).clamp(0.0, 1.0))
+        (
+            first + nodes[0],
+            first + nodes[1],
+            (s - e as f64).clamp(0.0, 1.0),
+        )
     }
     pub fn position(&self, s: f64) -> Vector3<f64> {
         let (a, b, xi) = self.locate(s);
@@ -57,7 +61,9 @@ impl Centreline<'_> {
     /// Reference length of the element containing s.
     pub fn element_length(&self, s: f64) -> f64 {
         let (a, b, _) = self.locate(s);
-        (self.model.position(&self.model.reference, b) - self.model.position(&self.model.reference, a)).norm()
+        (self.model.position(&self.model.reference, b)
+            - self.model.position(&self.model.reference, a))
+        .norm()
     }
     /// The particle on the section contour at s facing direction `n`.
     pub fn particle(&self, s: f64, n: &Vector3<f64>) -> Particle {
@@ -67,21 +73,39 @@ impl Centreline<'_> {
         // a = Gᵀn / |Gᵀn|, G = [d₁ d₂].
         let (g1, g2) = (d1.dot(n), d2.dot(n));
         let norm = g1.hypot(g2);
-        let (a1, a2) = if norm > 1e-300 { (g1 / norm, g2 / norm) } else { (1.0, 0.0) };
+        let (a1, a2) = if norm > 1e-300 {
+            (g1 / norm, g2 / norm)
+        } else {
+            (1.0, 0.0)
+        };
         let (na, nb, xi) = self.locate(s);
         let p = m.layout.per_node;
-        let (o, o1, o2) = (m.layout.position, m.layout.directors[0], m.layout.directors[1]);
+        let (o, o1, o2) = (
+            m.layout.position,
+            m.layout.directors[0],
+            m.layout.directors[1],
+        );
         let mut terms = Vec::with_capacity(6);
         for (node, w) in [(na, 1.0 - xi), (nb, xi)] {
             terms.push((node * p + o, w));
             terms.push((node * p + o1, w * r * a1));
             terms.push((node * p + o2, w * r * a2));
         }
-        Particle { constant: Vector3::zeros(), terms }
+        Particle {
+            constant: Vector3::zeros(),
+            terms,
+        }
     }
     /// The abscissa in [lo, hi] where the centreline crosses the plane through `x` normal to
     /// `t`, the crossing nearest to `guess`; `guess` itself when there is none.
-    fn plane_crossing(&self, x: &Vector3<f64>, t: &Vector3<f64>, lo: f64, hi: f64, guess: f64) -> f64 {
+    fn plane_crossing(
+        &self,
+        x: &Vector3<f64>,
+        t: &Vector3<f64>,
+        lo: f64,
+        hi: f64,
+        guess: f64,
+    ) -> f64 {
         let f = |s: f64| (self.position(s) - x).dot(t);
         let (e0, e1) = (lo.floor() as i64, hi.ceil() as i64);
         let mut best: Option<(f64, f64)> = None;
@@ -92,7 +116,11 @@ impl Centreline<'_> {
             }
             let (fa, fb) = (f(a), f(b));
             if fa == 0.0 || fa * fb < 0.0 || fb == 0.0 {
-                let s = if fa == fb { a } else { a + (b - a) * fa / (fa - fb) };
+                let s = if fa == fb {
+                    a
+                } else {
+                    a + (b - a) * fa / (fa - fb)
+                };
                 let dist = (s - guess).abs();
                 if best.is_none_or(|(_, d)| dist < d) {
                     best = Some((s, dist));
@@ -104,7 +132,12 @@ impl Centreline<'_> {
 }
 
 /// Closest points of segments p0–p1 and q0–q1: parameters (s, t) in [0, 1]² (Ericson §5.1.9).
-pub fn closest_points(p0: &Vector3<f64>, p1: &Vector3<f64>, q0: &Vector3<f64>, q1: &Vector3<f64>) -> (f64, f64) {
+pub fn closest_points(
+    p0: &Vector3<f64>,
+    p1: &Vector3<f64>,
+    q0: &Vector3<f64>,
+    q1: &Vector3<f64>,
+) -> (f64, f64) {
     let d1 = p1 - p0;
     let d2 = q1 - q0;
     let r = p0 - q0;
@@ -121,7 +154,11 @@ pub fn closest_points(p0: &Vector3<f64>, p1: &Vector3<f64>, q0: &Vector3<f64>, q
     }
     let b = d1.dot(&d2);
     let denom = a * e - b * b;
-    let mut s = if denom > 1e-14 * a * e { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+    let mut s = if denom > 1e-14 * a * e {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let mut t = (b * s + f) / e;
     if t < 0.0 {
         t = 0.0;
@@ -160,14 +197,20 @@ impl BeamDetection<'_> {
         let mut segs = Vec::new();
         for f in 0..m.filaments.len() {
             let r = m.filaments[f].section.radius;
-            let cl = Centreline { model: m, f, q: self.q };
+            let cl = Centreline {
+                model: m,
+                f,
+                q: self.q,
+            };
             for e in 0..cl.n_elements() {
                 let (a, b) = (cl.position(e as f64), cl.position(e as f64 + 1.0));
                 segs.push((f, e, a, b, r));
             }
         }
-        let boxes: Vec<Aabb> =
-            segs.iter().map(|s| Aabb::segment(&s.2, &s.3, s.4 * (1.0 + 0.5 * self.margin))).collect();
+        let boxes: Vec<Aabb> = segs
+            .iter()
+            .map(|s| Aabb::segment(&s.2, &s.3, s.4 * (1.0 + 0.5 * self.margin)))
+            .collect();
         let pairs = candidate_pairs(&boxes, |i, j| {
             let (a, b) = (&segs[i], &segs[j]);
             if a.0 != b.0 {
@@ -188,7 +231,12 @@ impl BeamDetection<'_> {
                 let (s, t) = closest_points(&a.2, &a.3, &b.2, &b.3);
                 let d = ((a.2 + (a.3 - a.2) * s) - (b.2 + (b.3 - b.2) * t)).norm();
                 let reach = a.4 + b.4 + self.margin * a.4.min(b.4);
-                (d < reach).then(|| Hit { fa: a.0, fb: b.0, sa: a.1 as f64 + s, sb: b.1 as f64 + t })
+                (d < reach).then(|| Hit {
+                    fa: a.0,
+                    fb: b.0,
+                    sa: a.1 as f64 + s,
+                    sb: b.1 as f64 + t,
+                })
             })
             .collect();
         // Group by filament pair, ordered along the first filament.
@@ -213,16 +261,28 @@ impl BeamDetection<'_> {
                 start = i;
             }
         }
-        let per_zone: Vec<Vec<ContactElement>> = zones.par_iter().map(|z| self.zone_elements(z)).collect();
+        let per_zone: Vec<Vec<ContactElement>> =
+            zones.par_iter().map(|z| self.zone_elements(z)).collect();
         per_zone.into_iter().flatten().collect()
     }
 
     fn zone_elements(&self, zone: &[Hit]) -> Vec<ContactElement> {
         let m = self.model;
         let (fa, fb) = (zone[0].fa, zone[0].fb);
-        let ca = Centreline { model: m, f: fa, q: self.q };
-        let cb = Centreline { model: m, f: fb, q: self.q };
-        let (ra, rb) = (m.filaments[fa].section.radius, m.filaments[fb].section.radius);
+        let ca = Centreline {
+            model: m,
+            f: fa,
+            q: self.q,
+        };
+        let cb = Centreline {
+            model: m,
+            f: fb,
+            q: self.q,
+        };
+        let (ra, rb) = (
+            m.filaments[fa].section.radius,
+            m.filaments[fb].section.radius,
+        );
         let rmin = ra.min(rb);
         let reach = ra + rb + self.margin * rmin;
         let (mut a0, mut a1) = (f64::MAX, f64::MIN);
@@ -242,15 +302,29 @@ impl BeamDetection<'_> {
         // Extend by the proximity distance (in element units) and clamp to the filaments.
         let ext_a = reach / ca.element_length(zone[0].sa).max(1e-300);
         let ext_b = reach / cb.element_length(zone[0].sb).max(1e-300);
-        let (a0, a1) = ((a0 - ext_a).max(0.0), (a1 + ext_a).min(ca.n_elements() as f64));
-        let (b0, b1) = ((b0 - ext_b).max(0.0), (b1 + ext_b).min(cb.n_elements() as f64));
+        let (a0, a1) = (
+            (a0 - ext_a).max(0.0),
+            (a1 + ext_a).min(ca.n_elements() as f64),
+        );
+        let (b0, b1) = (
+            (b0 - ext_b).max(0.0),
+            (b1 + ext_b).min(cb.n_elements() as f64),
+        );
         let sa = |z: f64| a0 + z * (a1 - a0);
-        let sb = |z: f64| if forward { b0 + z * (b1 - b0) } else { b1 - z * (b1 - b0) };
+        let sb = |z: f64| {
+            if forward {
+                b0 + z * (b1 - b0)
+            } else {
+                b1 - z * (b1 - b0)
+            }
+        };
         let x_int = |z: f64| (ca.position(sa(z)) + cb.position(sb(z))) * 0.5;
         // Length of the intermediate geometry, and the elements along it.
         let samples = 16;
         let len: f64 = (0..samples)
-            .map(|i| (x_int((i + 1) as f64 / samples as f64) - x_int(i as f64 / samples as f64)).norm())
+            .map(|i| {
+                (x_int((i + 1) as f64 / samples as f64) - x_int(i as f64 / samples as f64)).norm()
+            })
             .sum();
         let spacing = self.spacing * rmin;
         let n = ((len / spacing).ceil() as usize).max(1);
@@ -261,7 +335,11 @@ impl BeamDetection<'_> {
             let x = x_int(z);
             let h = 0.5 / n as f64;
             let dt = x_int((z + h).min(1.0)) - x_int((z - h).max(0.0));
-            let t = if dt.norm() > 1e-300 { dt.normalize() } else { ca.tangent(sa(z)) };
+            let t = if dt.norm() > 1e-300 {
+                dt.normalize()
+            } else {
+                ca.tangent(sa(z))
+            };
             let s_a = ca.plane_crossing(&x, &t, a0, a1, sa(z));
             let s_b = cb.plane_crossing(&x, &t, b0, b1, sb(z));
             let geom = ContactElementGeometry {
@@ -284,7 +362,10 @@ impl BeamDetection<'_> {
                 continue;
             }
             let pair = Pair::Filaments { a: fa, b: fb };
-            let key = (pair, (s_a * ca.element_length(s_a) / spacing).round() as i64);
+            let key = (
+                pair,
+                (s_a * ca.element_length(s_a) / spacing).round() as i64,
+            );
             out.push(ContactElement {
                 pair,
                 key,
@@ -292,7 +373,10 @@ impl BeamDetection<'_> {
                 b: pb,
                 normal,
                 weight,
-                scale: LawScale { modulus: self.modulus, radius: rmin },
+                scale: LawScale {
+                    modulus: self.modulus,
+                    radius: rmin,
+                },
                 start: rel,
                 g_initial: gap,
                 friction: FrictionState::default(),
@@ -300,6 +384,7 @@ impl BeamDetection<'_> {
                 normal_force: 0.0,
                 friction_force: Vector3::zeros(),
                 sticking: false,
+                violation: 0.0,
             });
         }
         out
@@ -312,9 +397,19 @@ mod tests {
 
     #[test]
     fn closest_points_of_crossing_and_parallel_segments() {
-        let (s, t) = closest_points(&Vector3::new(-1.0, 0.0, 0.0), &Vector3::new(1.0, 0.0, 0.0), &Vector3::new(0.2, -1.0, 1.0), &Vector3::new(0.2, 1.0, 1.0));
+        let (s, t) = closest_points(
+            &Vector3::new(-1.0, 0.0, 0.0),
+            &Vector3::new(1.0, 0.0, 0.0),
+            &Vector3::new(0.2, -1.0, 1.0),
+            &Vector3::new(0.2, 1.0, 1.0),
+        );
         assert!((s - 0.6).abs() < 1e-12 && (t - 0.5).abs() < 1e-12);
-        let (s, t) = closest_points(&Vector3::zeros(), &Vector3::x(), &Vector3::new(2.0, 1.0, 0.0), &Vector3::new(3.0, 1.0, 0.0));
+        let (s, t) = closest_points(
+            &Vector3::zeros(),
+            &Vector3::x(),
+            &Vector3::new(2.0, 1.0, 0.0),
+            &Vector3::new(3.0, 1.0, 0.0),
+        );
         assert!((s - 1.0).abs() < 1e-12 && t.abs() < 1e-12);
     }
 }

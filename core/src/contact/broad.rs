@@ -18,7 +18,10 @@ impl Aabb {
     /// Box of the segment a–b inflated by `pad`.
     pub fn segment(a: &Vector3<f64>, b: &Vector3<f64>, pad: f64) -> Self {
         let p = Vector3::repeat(pad);
-        Self { min: a.inf(b) - p, max: a.sup(b) + p }
+        Self {
+            min: a.inf(b) - p,
+            max: a.sup(b) + p,
+        }
     }
     pub fn overlaps(&self, o: &Aabb) -> bool {
         (0..3).all(|i| self.min[i] <= o.max[i] && o.min[i] <= self.max[i])
@@ -26,15 +29,26 @@ impl Aabb {
 }
 
 fn cell_of(x: &Vector3<f64>, h: f64) -> [i64; 3] {
-    [(x.x / h).floor() as i64, (x.y / h).floor() as i64, (x.z / h).floor() as i64]
+    [
+        (x.x / h).floor() as i64,
+        (x.y / h).floor() as i64,
+        (x.z / h).floor() as i64,
+    ]
 }
 
 /// All pairs (i, j), i < j, of overlapping boxes for which `accept(i, j)` holds, sorted.
-pub fn candidate_pairs(boxes: &[Aabb], accept: impl Fn(usize, usize) -> bool + Sync) -> Vec<(usize, usize)> {
+pub fn candidate_pairs(
+    boxes: &[Aabb],
+    accept: impl Fn(usize, usize) -> bool + Sync,
+) -> Vec<(usize, usize)> {
     if boxes.len() < 2 {
         return Vec::new();
     }
-    let h = boxes.iter().map(|b| (b.max - b.min).max()).fold(0.0f64, f64::max).max(1e-300);
+    let h = boxes
+        .iter()
+        .map(|b| (b.max - b.min).max())
+        .fold(0.0f64, f64::max)
+        .max(1e-300);
     let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     for (i, b) in boxes.iter().enumerate() {
         let (lo, hi) = (cell_of(&b.min, h), cell_of(&b.max, h));
@@ -55,7 +69,9 @@ pub fn candidate_pairs(boxes: &[Aabb], accept: impl Fn(usize, usize) -> bool + S
             for x in lo[0]..=hi[0] {
                 for y in lo[1]..=hi[1] {
                     for z in lo[2]..=hi[2] {
-                        let Some(list) = grid.get(&[x, y, z]) else { continue };
+                        let Some(list) = grid.get(&[x, y, z]) else {
+                            continue;
+                        };
                         for &j in list {
                             if j <= i || !b.overlaps(&boxes[j]) {
                                 continue;
@@ -89,7 +105,9 @@ mod tests {
         // Pseudo-random segments in a box.
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let boxes: Vec<Aabb> = (0..400)

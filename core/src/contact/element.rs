@@ -64,6 +64,8 @@ pub struct ContactElement {
     pub normal_force: f64,
     pub friction_force: Vector3<f64>,
     pub sticking: bool,
+    /// Violation of a frozen stick/slip status at the last evaluation (relative to μ f_N).
+    pub violation: f64,
 }
 
 impl ContactElement {
@@ -93,6 +95,7 @@ impl ContactElement {
         self.normal_force = f_n;
         self.friction_force = fr.traction;
         self.sticking = fr.state.sticking;
+        self.violation = fr.violation;
         // D: +w on b's terms, −w on a's.
         let terms: Vec<(usize, f64)> = self
             .b
@@ -127,7 +130,13 @@ impl ContactElement {
 
     /// Nodes (DOF bases divided by `per_node`) the element couples.
     pub fn nodes(&self, per_node: usize) -> Vec<usize> {
-        let mut v: Vec<usize> = self.a.terms.iter().chain(&self.b.terms).map(|&(d, _)| d / per_node).collect();
+        let mut v: Vec<usize> = self
+            .a
+            .terms
+            .iter()
+            .chain(&self.b.terms)
+            .map(|&(d, _)| d / per_node)
+            .collect();
         v.sort_unstable();
         v.dedup();
         v

@@ -3,7 +3,10 @@
 
 use super::beams::{BeamDetection, Centreline};
 use super::element::{ContactElement, Pair, Particle};
-use super::{ContactLaw, FrictionState, GapReduction, LawScale, NormalDirectionPolicy, NoReduction, RigidTool, Standard};
+use super::{
+    ContactLaw, FrictionState, GapReduction, LawScale, NoReduction, NormalDirectionPolicy,
+    RigidTool, Standard,
+};
 use crate::bc::{LoadState, TangentSink};
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -93,9 +96,16 @@ pub struct ContactEngine<'s> {
 }
 
 impl<'s> ContactEngine<'s> {
-    pub fn new(settings: &'s ContactSettings, modulus: f64, model: &Model, stages: &[String]) -> Result<Self> {
+    pub fn new(
+        settings: &'s ContactSettings,
+        modulus: f64,
+        model: &Model,
+        stages: &[String],
+    ) -> Result<Self> {
         if model.layout.directors.len() < 2 {
-            return Err(Error::model("contact needs a beam model with two directors per node"));
+            return Err(Error::model(
+                "contact needs a beam model with two directors per node",
+            ));
         }
         if model.elements.iter().any(|s| s.nodes_per_element() != 2) {
             return Err(Error::model("contact needs two-node elements"));
@@ -103,7 +113,14 @@ impl<'s> ContactEngine<'s> {
         for t in &settings.tools {
             t.check(stages)?;
         }
-        Ok(Self { settings, modulus, elements: Vec::new(), history: HashMap::new(), pending: Vec::new(), detection_s: 0.0 })
+        Ok(Self {
+            settings,
+            modulus,
+            elements: Vec::new(),
+            history: HashMap::new(),
+            pending: Vec::new(),
+            detection_s: 0.0,
+        })
     }
 
     pub fn symmetric(&self) -> bool {
@@ -112,7 +129,14 @@ impl<'s> ContactEngine<'s> {
 
     /// Builds the contact elements of the increment from `q` (the last converged state), for the
     /// increment that ends at load state `target` and starts at `start`.
-    pub fn detect(&mut self, model: &Model, q: &[f64], start: &LoadState, target: &LoadState, stages: &[String]) {
+    pub fn detect(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        start: &LoadState,
+        target: &LoadState,
+        stages: &[String],
+    ) {
         let t0 = std::time::Instant::now();
         let s = self.settings;
         let mut elements = Vec::new();
@@ -141,12 +165,20 @@ impl<'s> ContactEngine<'s> {
                         let sk = e as f64 + (k as f64 + 0.5) / n as f64;
                         let x0 = cl.position(sk);
                         // The tool where it will be at the end of the increment.
-                        let Some((p, normal_out)) = tool.nearest(&x0, reach, target, stages) else { continue };
+                        let Some((p, normal_out)) = tool.nearest(&x0, reach, target, stages) else {
+                            continue;
+                        };
                         let normal = -normal_out;
                         let a = cl.particle(sk, &normal);
-                        let b = Particle { constant: p, terms: Vec::new() };
+                        let b = Particle {
+                            constant: p,
+                            terms: Vec::new(),
+                        };
                         let gap = normal.dot(&(p - a.position(q)));
-                        let pair = Pair::Tool { filament: f, tool: ti };
+                        let pair = Pair::Tool {
+                            filament: f,
+                            tool: ti,
+                        };
                         elements.push(ContactElement {
                             pair,
                             key: (pair, (sk * n as f64).round() as i64),
@@ -155,13 +187,17 @@ impl<'s> ContactEngine<'s> {
                             b,
                             normal,
                             weight: le / n as f64,
-                            scale: LawScale { modulus: self.modulus, radius: r },
+                            scale: LawScale {
+                                modulus: self.modulus,
+                                radius: r,
+                            },
                             g_initial: gap,
                             friction: FrictionState::default(),
                             gap,
                             normal_force: 0.0,
                             friction_force: Vector3::zeros(),
                             sticking: false,
+                            violation: 0.0,
                         });
                     }
                 }
@@ -172,7 +208,11 @@ impl<'s> ContactEngine<'s> {
         for el in &mut elements {
             if let Some(h) = self.history.get(&el.key) {
                 let t = h.traction - el.normal * el.normal.dot(&h.traction);
-                el.friction = FrictionState { traction: t, sticking: h.sticking };
+                el.friction = FrictionState {
+                    traction: t,
+                    sticking: h.sticking,
+                    frozen: None,
+                };
             }
         }
         self.pending = elements.iter().map(|e| e.friction).collect();
@@ -200,11 +240,40 @@ impl<'s> ContactEngine<'s> {
 
     /// Adds the contact forces to `r` (internal-force convention) and their derivative to the
     /// tangent.
-    pub fn assemble<'t>(&mut self, q: &[f64], r: &mut [f64], mut tangent: Option<&mut (dyn TangentSink + 't)>) {
+    pub fn assemble<'t>(
+        &mut self,
+        q: &[f64],
+        r: &mut [f64],
+        mut tangent: Option<&mut (dyn TangentSink + 't)>,
+    ) {
         let (law, gap) = (&*self.settings.law, &*self.settings.gap);
         for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
             *pending = el.evaluate(q, law, gap, r, tangent.as_deref_mut());
         }
+    }
+
+    /// Freezes every element's stick/slip status at its last evaluation, for the rest of the
+    /// increment (against cycling of the status between Newton iterations).
+    pub fn freeze(&mut self) {
+        for el in &mut self.elements {
+            el.friction.frozen = Some(el.sticking);
+        }
+    }
+
+    /// Lets the laws choose stick or slip again.
+    pub fn unfreeze(&mut self) {
+        for el in &mut self.elements {
+            el.friction.frozen = None;
+        }
+    }
+
+    /// Largest violation of a frozen status among loaded elements (0 when nothing is frozen).
+    pub fn frozen_violation(&self) -> f64 {
+        self.elements
+            .iter()
+            .filter(|e| e.normal_force > 0.0)
+            .map(|e| e.violation)
+            .fold(0.0, f64::max)
     }
 
     /// The increment converged: its friction states become the history.
@@ -219,7 +288,12 @@ impl<'s> ContactEngine<'s> {
     }
 
     pub fn report(&self, step: usize, model: &Model) -> ContactReport {
-        let mut rep = ContactReport { step, elements: self.elements.len(), detection_s: self.detection_s, ..Default::default() };
+        let mut rep = ContactReport {
+            step,
+            elements: self.elements.len(),
+            detection_s: self.detection_s,
+            ..Default::default()
+        };
         for el in &self.elements {
             if el.normal_force > 0.0 {
                 rep.active += 1;

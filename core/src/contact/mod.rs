@@ -72,6 +72,9 @@ pub struct FrictionState {
     /// Tangential force at the end of the increment (on particle b).
     pub traction: Vector3<f64>,
     pub sticking: bool,
+    /// Stick (`Some(true)`) or slip (`Some(false)`) imposed by the solver for the rest of the
+    /// increment, when the status keeps switching between iterations (laws must honour it).
+    pub frozen: Option<bool>,
 }
 
 /// The tangential response of a contact element.
@@ -84,11 +87,20 @@ pub struct Friction {
     /// ∂traction/∂f_N.
     pub d_normal: Vector3<f64>,
     pub state: FrictionState,
+    /// How far a frozen status is from the one the law would choose, relative to μ f_N
+    /// (0 when not frozen or consistent).
+    pub violation: f64,
 }
 
 impl Friction {
     pub fn none() -> Self {
-        Self { traction: Vector3::zeros(), d_slip: Matrix3::zeros(), d_normal: Vector3::zeros(), state: FrictionState::default() }
+        Self {
+            traction: Vector3::zeros(),
+            d_slip: Matrix3::zeros(),
+            d_normal: Vector3::zeros(),
+            state: FrictionState::default(),
+            violation: 0.0,
+        }
     }
 }
 
@@ -98,7 +110,13 @@ pub trait ContactLaw: PluginObject {
     fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64);
     /// Tangential force from the tangential slip of the increment `slip` (b relative to a),
     /// the element's normal force `f_n`, the state at the start of the increment and the scale.
-    fn friction(&self, slip: Vector3<f64>, f_n: f64, start: &FrictionState, scale: &LawScale) -> Friction;
+    fn friction(
+        &self,
+        slip: Vector3<f64>,
+        f_n: f64,
+        start: &FrictionState,
+        scale: &LawScale,
+    ) -> Friction;
     /// Whether the tangent is symmetric (frictionless laws).
     fn symmetric(&self) -> bool {
         true
@@ -113,7 +131,13 @@ pub trait RigidTool: PluginObject {
     }
     /// The point of the tool's surface nearest to `x` and the unit outward normal there, at load
     /// state `ls`, when `x` lies outside the surface at less than `reach` from it or inside it.
-    fn nearest(&self, x: &Vector3<f64>, reach: f64, ls: &LoadState, stages: &[String]) -> Option<(Vector3<f64>, Vector3<f64>)>;
+    fn nearest(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        ls: &LoadState,
+        stages: &[String],
+    ) -> Option<(Vector3<f64>, Vector3<f64>)>;
     /// The tool's rigid translation at `ls` (from its reference position).
     fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64>;
     /// Checks stage names and parameters against the run.

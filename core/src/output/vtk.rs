@@ -170,7 +170,11 @@ fn to_vtk(frame: &Frame) -> Vtk {
     let mut connectivity = Vec::with_capacity(nn);
     let mut offsets = Vec::with_capacity(m.filaments.len());
     let mut types = Vec::with_capacity(m.filaments.len());
-    let names = m.elements.first().map(|s| s.field_names()).unwrap_or_default();
+    let names = m
+        .elements
+        .first()
+        .map(|s| s.field_names())
+        .unwrap_or_default();
     let mut node_fields: Vec<Vec<f64>> = vec![vec![0.0; nn]; names.len()];
     let mut counts = vec![0u32; nn];
     let mut cell_filament = Vec::with_capacity(m.filaments.len());
@@ -221,7 +225,10 @@ fn to_vtk(frame: &Frame) -> Vtk {
     for (name, v) in names.iter().zip(node_fields) {
         point.push(scalars(name, v));
     }
-    let cell = vec![scalars("filament", cell_filament), scalars("bundle", cell_bundle)];
+    let cell = vec![
+        scalars("filament", cell_filament),
+        scalars("bundle", cell_bundle),
+    ];
     Vtk {
         version: Version::new((1, 0)),
         title: format!(

@@ -34,6 +34,12 @@ fn d_cut() -> usize {
 fn d_growth() -> f64 {
     1.5
 }
+fn d_freeze() -> usize {
+    8
+}
+fn d_status_tol() -> f64 {
+    1e-3
+}
 fn d_refine() -> usize {
     2
 }
@@ -77,6 +83,20 @@ pub struct Newton {
     /// not used with contact).
     #[serde(default = "yes")]
     pub predictor: bool,
+    /// Halve a Newton correction that increased the residual (up to 4 times) before the next.
+    #[serde(default)]
+    pub line_search: bool,
+    /// Iteration after which the stick/slip status of frictional contacts is frozen for the
+    /// rest of the increment (it must then agree with Coulomb's law at convergence).
+    #[serde(default = "d_freeze")]
+    pub freeze_friction_after: usize,
+    /// Largest admissible disagreement of a frozen status with Coulomb's law, × μ f_N.
+    #[serde(default = "d_status_tol")]
+    pub friction_status_tolerance: f64,
+    /// Largest centroid displacement of one Newton correction, × the smallest filament radius
+    /// (the correction is scaled down as a whole beyond it); unbounded if absent.
+    #[serde(default)]
+    pub max_correction: Option<f64>,
     /// Iterative-refinement steps after each linear solve (0 to disable).
     #[serde(default = "d_refine")]
     pub refinement_steps: usize,
@@ -97,6 +117,10 @@ impl Default for Newton {
             easy_iterations: d_easy(),
             predictor: true,
             refinement_steps: d_refine(),
+            line_search: false,
+            max_correction: None,
+            freeze_friction_after: d_freeze(),
+            friction_status_tolerance: d_status_tol(),
             linear: default_linear(),
         }
     }

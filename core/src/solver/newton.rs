@@ -3,11 +3,11 @@
 use super::assembly::{DofMap, System};
 use super::Newton;
 use crate::bc::{BcContext, BoundaryCondition, LoadState};
+use crate::contact::element::ContactElement;
+use crate::contact::{ContactEngine, ContactReport};
 use crate::error::{Error, Result};
 use crate::linear::LinearStats;
 use crate::load::Stage;
-use crate::contact::element::ContactElement;
-use crate::contact::{ContactEngine, ContactReport};
 use crate::model::Model;
 use std::time::Instant;
 
@@ -48,7 +48,13 @@ pub trait Monitor {
     fn iteration(&mut self, _info: &IterationInfo) {}
     fn cutback(&mut self, _stage: &str, _from: f64, _to: f64, _reason: &str) {}
     /// Called at each converged increment with the state, reactions and DOF map.
-    fn converged(&mut self, _rec: &StepRecord, _q: &[f64], _reactions: &[f64], _contact: &[ContactElement]) -> Result<()> {
+    fn converged(
+        &mut self,
+        _rec: &StepRecord,
+        _q: &[f64],
+        _reactions: &[f64],
+        _contact: &[ContactElement],
+    ) -> Result<()> {
         Ok(())
     }
     /// Polled between iterations; `true` stops the solve keeping the last converged state.
@@ -166,7 +172,8 @@ pub fn solve(
     let base_extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
     let mut contact_pairs: Vec<[usize; 2]> = Vec::new();
     let mut system = System::new(model, dofmap.clone(), &base_extra);
-    let symmetric = conditions.iter().all(|c| c.symmetric()) && contact.as_ref().is_none_or(|c| c.symmetric());
+    let symmetric =
+        conditions.iter().all(|c| c.symmetric()) && contact.as_ref().is_none_or(|c| c.symmetric());
     let mut timings = Timings::default();
     let mut linear = settings.linear.instantiate();
     let t = Instant::now();
@@ -221,7 +228,11 @@ pub fn solve(
                 lambda: target,
             };
             if let Some(c) = contact.as_deref_mut() {
-                let start = LoadState { stage: si, stage_name: &stage.name, lambda };
+                let start = LoadState {
+                    stage: si,
+                    stage_name: &stage.name,
+                    lambda,
+                };
                 c.detect(model, &outcome.q, &start, &ls, &cx.stage_names);
                 let new = c.couplings(model.layout.per_node);
                 if !system.contains(&new) {
@@ -230,15 +241,18 @@ pub fn solve(
                     contact_pairs.extend(new);
                     contact_pairs.sort_unstable();
                     contact_pairs.dedup();
-                    let all: Vec<[usize; 2]> = base_extra.iter().chain(&contact_pairs).copied().collect();
+                    let all: Vec<[usize; 2]> =
+                        base_extra.iter().chain(&contact_pairs).copied().collect();
                     let t = Instant::now();
                     system = System::new(model, dofmap.clone(), &all);
-                    linear.analyse(&system.k, symmetric).map_err(|e| Error::Solver {
-                        stage: stage.name.clone(),
-                        step: step + 1,
-                        lambda: target,
-                        message: format!("linear solver analysis: {e}"),
-                    })?;
+                    linear
+                        .analyse(&system.k, symmetric)
+                        .map_err(|e| Error::Solver {
+                            stage: stage.name.clone(),
+                            step: step + 1,
+                            lambda: target,
+                            message: format!("linear solver analysis: {e}"),
+                        })?;
                     timings.analysis += t.elapsed().as_secs_f64();
                     outcome.analyses += 1;
                     outcome.nnz = system.k.nnz();
@@ -384,6 +398,17 @@ fn newton(
     let mut work = vec![0.0; nf];
     let mut history: Vec<(usize, usize)> = Vec::new();
     let mut round_off = 0.0;
+    let mut last_residual = f64::INFINITY;
+    let mut last_correction: Option<Vec<f64>> = None;
+    let mut backtracks = 0;
+    let (mut frozen, mut refrozen) = (false, false);
+    let rmin = cx
+        .model
+        .filaments
+        .iter()
+        .map(|f| f.section.radius)
+        .fold(f64::INFINITY, f64::min);
+    let max_move = s.max_correction.map(|m| m * rmin);
     for it in 0..=s.max_iterations {
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
@@ -403,12 +428,28 @@ fn newton(
         if let Some(c) = contact.as_deref() {
             // Chatter: the active set keeps changing late in the iterations.
             let active = c.elements.iter().filter(|e| e.normal_force > 0.0).count();
-            let sticking = c.elements.iter().filter(|e| e.normal_force > 0.0 && e.sticking).count();
+            let sticking = c
+                .elements
+                .iter()
+                .filter(|e| e.normal_force > 0.0 && e.sticking)
+                .count();
             history.push((active, sticking));
+            if std::env::var_os("TELA_DEBUG_CONTACT").is_some() {
+                let worst = c
+                    .elements
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0usize, 0.0f64),
+                        |m, (i, e)| if -e.gap > m.1 { (i, -e.gap) } else { m },
+                    );
+                let el = &c.elements[worst.0.min(c.elements.len().saturating_sub(1))];
+                eprintln!("      contact: active {active} sticking {sticking} deepest {:.3e} at {:?} f_n {:.3e} friction {:.3e}", worst.1, el.key, el.normal_force, el.friction_force.norm());
+            }
             let n = history.len();
-            if n > 8 && (n - 4..n).all(|i| history[i] != history[i - 1]) {
+            if n > 12 && (n - 6..n).all(|i| history[i] != history[i - 1]) {
                 return Err(StepError::Failed(format!(
-                    "contact status chatters (active/sticking elements changed in each of the last 4 iterations, now {active}/{sticking})"
+                    "contact status chatters (active/sticking elements changed in each of the last 6 iterations, now {active}/{sticking})"
                 )));
             }
         }
@@ -422,6 +463,21 @@ fn newton(
             }
         }
         let residual = norm(rhs.iter().copied());
+        // Backtracking: a correction that increased the residual is halved (up to four times)
+        // before a new one is computed — this damps the cycling of stick/slip and contact
+        // status, and the over-shoot of flexible filaments.
+        if s.line_search && residual.is_finite() && residual > last_residual && backtracks < 4 {
+            if let Some(step) = last_correction.as_mut() {
+                for (fi, &d) in system.dofs.free.iter().enumerate() {
+                    step[fi] *= 0.5;
+                    q[d] -= step[fi];
+                }
+                backtracks += 1;
+                continue;
+            }
+        }
+        backtracks = 0;
+        last_residual = residual;
         let reference = norm(f_ext.iter().copied()).max(reaction_sq.sqrt());
         if !residual.is_finite() || !energy.is_finite() {
             return Err(StepError::Failed(format!(
@@ -440,7 +496,11 @@ fn newton(
             let kmax = (0..nf)
                 .filter_map(|j| system.k.slot(j, j))
                 .fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
-            let qmax = system.dofs.free.iter().fold(0.0f64, |m, &d| m.max(q[d].abs()));
+            let qmax = system
+                .dofs
+                .free
+                .iter()
+                .fold(0.0f64, |m, &d| m.max(q[d].abs()));
             round_off = f64::EPSILON * (nf as f64).sqrt() * kmax * qmax;
         }
         let floor = if it > 0 { round_off } else { 0.0 };
@@ -456,7 +516,22 @@ fn newton(
             energy_norm: e0,
         });
         if force_ok && (it == 0 || energy_ok) || residual <= floor {
-            return Ok((it, residual, energy));
+            // A frozen stick/slip status must agree with Coulomb's law at the solution.
+            let violation = contact.as_deref().map_or(0.0, |c| c.frozen_violation());
+            if violation <= s.friction_status_tolerance {
+                return Ok((it, residual, energy));
+            }
+            if let Some(c) = contact.as_deref_mut() {
+                c.unfreeze();
+                frozen = false;
+                refrozen = true;
+            }
+        }
+        if !frozen && !refrozen && it + 1 == s.freeze_friction_after {
+            if let Some(c) = contact.as_deref_mut() {
+                c.freeze();
+                frozen = true;
+            }
         }
         if it == s.max_iterations {
             break;
@@ -506,9 +581,28 @@ fn newton(
             e0 = e;
         }
         energy_ok = e <= s.energy_tolerance * e0 || e == 0.0;
+        // Bounded corrections: no centroid moves by more than `max_correction` (× the smallest
+        // radius) in one iteration, so that a soft mode cannot throw filaments deep into
+        // contact. The correction is scaled as a whole (its direction is kept).
+        if let Some(limit) = max_move {
+            let p = cx.model.layout.per_node;
+            let pos = cx.model.layout.position;
+            let largest = system
+                .dofs
+                .free
+                .iter()
+                .enumerate()
+                .filter(|(_, &d)| (d % p).wrapping_sub(pos) < 3)
+                .fold(0.0f64, |m, (fi, _)| m.max(rhs[fi].abs()));
+            if largest > limit {
+                let f = limit / largest;
+                rhs.iter_mut().for_each(|v| *v *= f);
+            }
+        }
         for (fi, &d) in system.dofs.free.iter().enumerate() {
             q[d] += rhs[fi];
         }
+        last_correction = Some(rhs.clone());
     }
     Err(StepError::Failed(format!(
         "no convergence in {} Newton iterations",

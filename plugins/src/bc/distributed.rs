@@ -32,7 +32,14 @@ impl BoundaryCondition for DistributedLoad {
     fn check(&self, cx: &BcContext) -> Result<()> {
         resolve_filament(cx, &self.filament, &self.stage).map(|_| ())
     }
-    fn loads(&self, cx: &BcContext, ls: &LoadState, _q: &[f64], f: &mut [f64], _t: Option<&mut dyn TangentSink>) {
+    fn loads(
+        &self,
+        cx: &BcContext,
+        ls: &LoadState,
+        _q: &[f64],
+        f: &mut [f64],
+        _t: Option<&mut dyn TangentSink>,
+    ) {
         let m = cx.model;
         let (fi, fil) = m.filament(&self.filament).expect("checked");
         let a = ls.ramp(self.stage.as_deref(), cx.stages);
@@ -40,7 +47,10 @@ impl BoundaryCondition for DistributedLoad {
         let set = &m.elements[fi];
         for e in 0..set.len() {
             let nodes = set.nodes(e);
-            let (na, nb) = (fil.first_node + nodes[0], fil.first_node + nodes[nodes.len() - 1]);
+            let (na, nb) = (
+                fil.first_node + nodes[0],
+                fil.first_node + nodes[nodes.len() - 1],
+            );
             let le = (m.position(&m.reference, nb) - m.position(&m.reference, na)).norm();
             for n in [na, nb] {
                 for c in 0..3 {

@@ -34,11 +34,18 @@ pub(crate) fn resolve(cx: &BcContext, node: &NodeRef, stage: &Option<String>) ->
 }
 
 /// Checks a filament name and a stage name.
-pub(crate) fn resolve_filament(cx: &BcContext, filament: &str, stage: &Option<String>) -> Result<usize> {
+pub(crate) fn resolve_filament(
+    cx: &BcContext,
+    filament: &str,
+    stage: &Option<String>,
+) -> Result<usize> {
     let (i, _) = cx.model.filament(filament)?;
     if let Some(s) = stage {
         if !cx.stages.iter().any(|x| x == s) {
-            return Err(Error::model(format!("no stage named '{s}' (the load case has: {})", cx.stages.join(", "))));
+            return Err(Error::model(format!(
+                "no stage named '{s}' (the load case has: {})",
+                cx.stages.join(", ")
+            )));
         }
     }
     Ok(i)

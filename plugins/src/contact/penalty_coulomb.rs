@@ -87,7 +87,13 @@ pub fn regularised_penalty(g: f64, eps: f64, g0: f64) -> (f64, f64) {
 }
 
 /// Coulomb friction with elastic slip: the return mapping and its exact derivatives.
-pub fn coulomb(mu: f64, delta: f64, slip: Vector3<f64>, f_n: f64, start: &FrictionState) -> Friction {
+pub fn coulomb(
+    mu: f64,
+    delta: f64,
+    slip: Vector3<f64>,
+    f_n: f64,
+    start: &FrictionState,
+) -> Friction {
     if mu == 0.0 || f_n <= 0.0 {
         return Friction::none();
     }
@@ -96,12 +102,23 @@ pub fn coulomb(mu: f64, delta: f64, slip: Vector3<f64>, f_n: f64, start: &Fricti
     let d_trial_dfn = -slip * (mu / delta);
     let norm = trial.norm();
     let limit = mu * f_n;
-    if norm <= limit {
+    let stick = start.frozen.unwrap_or(norm <= limit);
+    let violation = if stick {
+        (norm - limit).max(0.0)
+    } else {
+        (limit - norm).max(0.0)
+    } / limit;
+    if stick || norm == 0.0 {
         Friction {
             traction: trial,
             d_slip: -Matrix3::identity() * kt,
             d_normal: d_trial_dfn,
-            state: FrictionState { traction: trial, sticking: true },
+            state: FrictionState {
+                traction: trial,
+                sticking: true,
+                frozen: None,
+            },
+            violation,
         }
     } else {
         let u = trial / norm;
@@ -111,17 +128,38 @@ pub fn coulomb(mu: f64, delta: f64, slip: Vector3<f64>, f_n: f64, start: &Fricti
             traction: t,
             d_slip: proj * (-kt),
             d_normal: u * mu + proj * d_trial_dfn,
-            state: FrictionState { traction: t, sticking: false },
+            state: FrictionState {
+                traction: t,
+                sticking: false,
+                frozen: None,
+            },
+            violation,
         }
     }
 }
 
 impl ContactLaw for PenaltyCoulomb {
     fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64) {
-        regularised_penalty(g, self.penalty.value(scale), self.regularisation * scale.radius)
+        regularised_penalty(
+            g,
+            self.penalty.value(scale),
+            self.regularisation * scale.radius,
+        )
     }
-    fn friction(&self, slip: Vector3<f64>, f_n: f64, start: &FrictionState, scale: &LawScale) -> Friction {
-        coulomb(self.friction, self.slip_length * scale.radius, slip, f_n, start)
+    fn friction(
+        &self,
+        slip: Vector3<f64>,
+        f_n: f64,
+        start: &FrictionState,
+        scale: &LawScale,
+    ) -> Friction {
+        coulomb(
+            self.friction,
+            self.slip_length * scale.radius,
+            slip,
+            f_n,
+            start,
+        )
     }
     fn symmetric(&self) -> bool {
         self.friction == 0.0
@@ -142,15 +180,27 @@ mod tests {
         assert_eq!(regularised_penalty(1e-3, eps, g0), (0.0, 0.0));
         for g in [-0.05, -0.011, -0.009, -0.002] {
             let h = 1e-7;
-            let fd = (regularised_penalty(g + h, eps, g0).0 - regularised_penalty(g - h, eps, g0).0) / (2.0 * h);
-            assert!((fd - regularised_penalty(g, eps, g0).1).abs() < 1e-5 * eps, "g = {g}");
+            let fd = (regularised_penalty(g + h, eps, g0).0
+                - regularised_penalty(g - h, eps, g0).0)
+                / (2.0 * h);
+            assert!(
+                (fd - regularised_penalty(g, eps, g0).1).abs() < 1e-5 * eps,
+                "g = {g}"
+            );
         }
     }
 
     #[test]
     fn friction_tangents_match_finite_differences_in_stick_and_slip() {
-        let start = FrictionState { traction: Vector3::new(0.3, -0.1, 0.0), sticking: true };
-        for (slip, f_n) in [(Vector3::new(1e-4, 2e-4, 0.0), 10.0), (Vector3::new(0.02, -0.01, 0.0), 10.0)] {
+        let start = FrictionState {
+            traction: Vector3::new(0.3, -0.1, 0.0),
+            sticking: true,
+            frozen: None,
+        };
+        for (slip, f_n) in [
+            (Vector3::new(1e-4, 2e-4, 0.0), 10.0),
+            (Vector3::new(0.02, -0.01, 0.0), 10.0),
+        ] {
             let f = coulomb(0.3, 1e-3, slip, f_n, &start);
             let h = 1e-9;
             for j in 0..3 {
@@ -158,15 +208,33 @@ mod tests {
                 sp[j] += h;
                 let mut sm = slip;
                 sm[j] -= h;
-                let fd = (coulomb(0.3, 1e-3, sp, f_n, &start).traction - coulomb(0.3, 1e-3, sm, f_n, &start).traction) / (2.0 * h);
-                assert!((fd - f.d_slip.column(j)).norm() < 1e-4 * (1.0 + f.d_slip.norm()), "slip {j}: {fd} vs {}", f.d_slip.column(j));
+                let fd = (coulomb(0.3, 1e-3, sp, f_n, &start).traction
+                    - coulomb(0.3, 1e-3, sm, f_n, &start).traction)
+                    / (2.0 * h);
+                assert!(
+                    (fd - f.d_slip.column(j)).norm() < 1e-4 * (1.0 + f.d_slip.norm()),
+                    "slip {j}: {fd} vs {}",
+                    f.d_slip.column(j)
+                );
             }
             let hf = 1e-6;
-            let fd = (coulomb(0.3, 1e-3, slip, f_n + hf, &start).traction - coulomb(0.3, 1e-3, slip, f_n - hf, &start).traction) / (2.0 * hf);
-            assert!((fd - f.d_normal).norm() < 1e-6 * (1.0 + f.d_normal.norm()), "{fd} vs {}", f.d_normal);
+            let fd = (coulomb(0.3, 1e-3, slip, f_n + hf, &start).traction
+                - coulomb(0.3, 1e-3, slip, f_n - hf, &start).traction)
+                / (2.0 * hf);
+            assert!(
+                (fd - f.d_normal).norm() < 1e-6 * (1.0 + f.d_normal.norm()),
+                "{fd} vs {}",
+                f.d_normal
+            );
         }
         // Slip is bounded by μ f_N, stick is elastic.
-        let far = coulomb(0.3, 1e-3, Vector3::new(1.0, 0.0, 0.0), 10.0, &FrictionState::default());
+        let far = coulomb(
+            0.3,
+            1e-3,
+            Vector3::new(1.0, 0.0, 0.0),
+            10.0,
+            &FrictionState::default(),
+        );
         assert!((far.traction.norm() - 3.0).abs() < 1e-12 && !far.state.sticking);
     }
 }

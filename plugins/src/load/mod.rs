@@ -1,3 +1,3 @@
 //! Load cases.
 pub mod ramp;
-pub use ramp::Ramp;
+pub use ramp::{Ramp, Sequence};

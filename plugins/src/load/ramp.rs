@@ -62,3 +62,69 @@ impl LoadCase for Ramp {
         }]
     }
 }
+
+/// One stage of a [`Sequence`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageDef {
+    /// Name (conditions and tools refer to it with `stage: "…"`).
+    pub name: String,
+    /// Nominal number of increments.
+    #[serde(default = "ten")]
+    pub increments: usize,
+    /// Smallest increment (fraction of the stage).
+    #[serde(default = "min_inc")]
+    pub min_increment: f64,
+    /// Largest increment (fraction of the stage).
+    #[serde(default = "max_inc")]
+    pub max_increment: f64,
+}
+
+/// Several stages in order, each ramping the conditions that name it (a condition without a
+/// `stage` ramps in the first one and then holds).
+#[derive(Debug, Clone, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct Sequence {
+    /// The stages: `[(name: "tension", increments: 5), (name: "slide", increments: 20)]`.
+    pub stages: Vec<StageDef>,
+}
+
+impl Validate for Sequence {
+    fn validate(&self) -> Result<(), ParamError> {
+        if self.stages.is_empty() {
+            return Err(ParamError::new("stages", "needs at least one stage"));
+        }
+        for (i, s) in self.stages.iter().enumerate() {
+            let r = Ramp {
+                increments: s.increments,
+                min_increment: s.min_increment,
+                max_increment: s.max_increment,
+                name: s.name.clone(),
+            };
+            r.validate()
+                .map_err(|e| ParamError::new(format!("stages[{i}].{}", e.field), e.message))?;
+            if self.stages[..i].iter().any(|o| o.name == s.name) {
+                return Err(ParamError::new(
+                    format!("stages[{i}].name"),
+                    format!("'{}' is used twice", s.name),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+register_plugin!(tela_core::load::LoadCase, Sequence);
+
+impl LoadCase for Sequence {
+    fn stages(&self) -> Vec<Stage> {
+        self.stages
+            .iter()
+            .map(|s| Stage {
+                name: s.name.clone(),
+                increments: s.increments,
+                min_increment: s.min_increment,
+                max_increment: s.max_increment,
+            })
+            .collect()
+    }
+}

@@ -26,7 +26,9 @@ register_plugin!(tela_core::probe::Probe, ToolReaction);
 
 impl ToolReaction {
     fn index(&self, tools: &[Option<String>]) -> Option<usize> {
-        tools.iter().position(|t| t.as_deref() == Some(self.tool.as_str()))
+        tools
+            .iter()
+            .position(|t| t.as_deref() == Some(self.tool.as_str()))
     }
 }
 
@@ -37,10 +39,17 @@ impl Probe for ToolReaction {
             return Err(Error::model(format!(
                 "no tool named '{}' (named tools: {})",
                 self.tool,
-                if known.is_empty() { "none".into() } else { known.join(", ") }
+                if known.is_empty() {
+                    "none".into()
+                } else {
+                    known.join(", ")
+                }
             )));
         }
-        let mut c: Vec<String> = ["Fx", "Fy", "Fz"].iter().map(|s| format!("{}.{s}", self.tool)).collect();
+        let mut c: Vec<String> = ["Fx", "Fy", "Fz"]
+            .iter()
+            .map(|s| format!("{}.{s}", self.tool))
+            .collect();
         if self.area.is_some() {
             c.push(format!("{}.pressure", self.tool));
         }
@@ -70,11 +79,19 @@ register_plugin!(tela_core::probe::Probe, ContactForces, unit);
 
 impl Probe for ContactForces {
     fn columns(&self, _: &Model, _: &tela_core::probe::Names) -> Result<Vec<String>> {
-        Ok(vec!["contact.normal_force".into(), "contact.active".into(), "contact.max_penetration".into()])
+        Ok(vec![
+            "contact.normal_force".into(),
+            "contact.active".into(),
+            "contact.max_penetration".into(),
+        ])
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {
         let (mut f, mut n, mut p) = (0.0, 0.0, 0.0f64);
-        for el in cx.contact.iter().filter(|e| matches!(e.pair, Pair::Filaments { .. })) {
+        for el in cx
+            .contact
+            .iter()
+            .filter(|e| matches!(e.pair, Pair::Filaments { .. }))
+        {
             if el.normal_force > 0.0 {
                 f += el.normal_force;
                 n += 1.0;

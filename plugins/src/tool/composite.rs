@@ -44,7 +44,13 @@ impl RigidTool for Composite {
     fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
         translation(&self.translation, &self.stage, ls, stages)
     }
-    fn nearest(&self, x: &Vector3<f64>, reach: f64, ls: &LoadState, stages: &[String]) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    fn nearest(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        ls: &LoadState,
+        stages: &[String],
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let shift = self.translation(ls, stages);
         let local = x - shift;
         self.parts

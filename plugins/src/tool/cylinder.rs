@@ -56,7 +56,13 @@ impl RigidTool for RigidCylinder {
     fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
         translation(&self.translation, &self.stage, ls, stages)
     }
-    fn nearest(&self, x: &Vector3<f64>, reach: f64, ls: &LoadState, stages: &[String]) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    fn nearest(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        ls: &LoadState,
+        stages: &[String],
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let e = Vector3::from(self.axis).normalize();
         let c = Vector3::from(self.point) + self.translation(ls, stages);
         let v = x - c;
@@ -70,7 +76,11 @@ impl RigidTool for RigidCylinder {
             return None;
         }
         let radial = rho / d;
-        let (n, dist) = if self.inside { (-radial, self.radius - d) } else { (radial, d - self.radius) };
+        let (n, dist) = if self.inside {
+            (-radial, self.radius - d)
+        } else {
+            (radial, d - self.radius)
+        };
         (dist < reach).then(|| (c + e * h + radial * self.radius, n))
     }
 }
@@ -91,14 +101,32 @@ mod tests {
             translation: [0.0; 3],
             stage: None,
         };
-        let ls = LoadState { stage: 0, stage_name: "s", lambda: 0.0 };
+        let ls = LoadState {
+            stage: 0,
+            stage_name: "s",
+            lambda: 0.0,
+        };
         let st = vec!["s".to_string()];
-        let (p, n) = c.nearest(&Vector3::new(0.0, 1.0, 2.5), 1.0, &ls, &st).unwrap();
-        assert!((p - Vector3::new(0.0, 1.0, 2.0)).norm() < 1e-12 && (n - Vector3::z()).norm() < 1e-12);
-        assert!(c.nearest(&Vector3::new(0.0, 6.0, 2.5), 1.0, &ls, &st).is_none(), "beyond the end");
-        assert!(c.nearest(&Vector3::new(0.0, 1.0, 4.0), 1.0, &ls, &st).is_none(), "out of reach");
+        let (p, n) = c
+            .nearest(&Vector3::new(0.0, 1.0, 2.5), 1.0, &ls, &st)
+            .unwrap();
+        assert!(
+            (p - Vector3::new(0.0, 1.0, 2.0)).norm() < 1e-12 && (n - Vector3::z()).norm() < 1e-12
+        );
+        assert!(
+            c.nearest(&Vector3::new(0.0, 6.0, 2.5), 1.0, &ls, &st)
+                .is_none(),
+            "beyond the end"
+        );
+        assert!(
+            c.nearest(&Vector3::new(0.0, 1.0, 4.0), 1.0, &ls, &st)
+                .is_none(),
+            "out of reach"
+        );
         c.inside = true;
-        let (_, n) = c.nearest(&Vector3::new(0.0, 1.0, 1.5), 1.0, &ls, &st).unwrap();
+        let (_, n) = c
+            .nearest(&Vector3::new(0.0, 1.0, 1.5), 1.0, &ls, &st)
+            .unwrap();
         assert!((n + Vector3::z()).norm() < 1e-12);
     }
 }

@@ -12,15 +12,21 @@ use tela_core::bc::LoadState;
 use tela_core::prelude::*;
 
 /// The common motion of a tool: `translation` reached at the end of `stage` (first by default).
-pub(crate) fn translation(t: &[f64; 3], stage: &Option<String>, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
+pub(crate) fn translation(
+    t: &[f64; 3],
+    stage: &Option<String>,
+    ls: &LoadState,
+    stages: &[String],
+) -> Vector3<f64> {
     Vector3::from(*t) * ls.ramp(stage.as_deref(), stages)
 }
 
 pub(crate) fn check_stage(stage: &Option<String>, stages: &[String]) -> Result<()> {
     match stage {
-        Some(s) if !stages.iter().any(|x| x == s) => {
-            Err(Error::model(format!("tool: no stage named '{s}' (the load case has: {})", stages.join(", "))))
-        }
+        Some(s) if !stages.iter().any(|x| x == s) => Err(Error::model(format!(
+            "tool: no stage named '{s}' (the load case has: {})",
+            stages.join(", ")
+        ))),
         _ => Ok(()),
     }
 }

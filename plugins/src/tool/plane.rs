@@ -42,7 +42,13 @@ impl RigidTool for RigidPlane {
     fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
         translation(&self.translation, &self.stage, ls, stages)
     }
-    fn nearest(&self, x: &Vector3<f64>, reach: f64, ls: &LoadState, stages: &[String]) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    fn nearest(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        ls: &LoadState,
+        stages: &[String],
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let n = Vector3::from(self.normal).normalize();
         let p = Vector3::from(self.point) + self.translation(ls, stages);
         let d = n.dot(&(x - p));

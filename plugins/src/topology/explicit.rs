@@ -6,16 +6,87 @@ fn one() -> f64 {
     1.0
 }
 
-/// One straight filament: `(name: "beam", from: (0, 0, 0), to: (100, 0, 0), elements: 40,
-/// radius: 1.0)`.
+/// A helical filament (a wrap on a drum, a strand of a twisted pair), with optional straight
+/// tangent leads at both ends.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Helix {
+    /// A point of the helix axis [length].
+    pub centre: [f64; 3],
+    /// Axis direction.
+    pub axis: [f64; 3],
+    /// Radius of the helix (of the filament's centreline) [length].
+    pub radius: f64,
+    /// Axial advance per turn [length] (0: a plane circular arc).
+    #[serde(default)]
+    pub pitch: f64,
+    /// Direction from the axis to the first point of the helix (projected normal to the axis).
+    pub start: [f64; 3],
+    /// Angle swept [rad] (right-handed about the axis).
+    pub angle: f64,
+    /// Length of the straight tangent lead before and after the helix [length].
+    #[serde(default)]
+    pub lead: f64,
+}
+
+impl Helix {
+    /// Points and tangents along the whole filament at `n + 1` nodes equally spaced in length.
+    fn sample(&self, n: usize) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let e = Vector3::from(self.axis).normalize();
+        let s0 = Vector3::from(self.start);
+        let u = (s0 - e * e.dot(&s0)).normalize();
+        let v = e.cross(&u);
+        let c = Vector3::from(self.centre);
+        let k = self.pitch / (2.0 * std::f64::consts::PI);
+        let point = |phi: f64| c + (u * phi.cos() + v * phi.sin()) * self.radius + e * (k * phi);
+        let tangent =
+            |phi: f64| ((v * phi.cos() - u * phi.sin()) * self.radius + e * k).normalize();
+        let radial = |phi: f64| -(u * phi.cos() + v * phi.sin());
+        let arc = self.angle * (self.radius * self.radius + k * k).sqrt();
+        let total = arc + 2.0 * self.lead;
+        let (mut x, mut t, mut d) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..=n {
+            let s = total * i as f64 / n as f64;
+            let (p, tt, dd) = if s < self.lead {
+                (
+                    point(0.0) - tangent(0.0) * (self.lead - s),
+                    tangent(0.0),
+                    radial(0.0),
+                )
+            } else if s > self.lead + arc {
+                let a = self.angle;
+                (
+                    point(a) + tangent(a) * (s - self.lead - arc),
+                    tangent(a),
+                    radial(a),
+                )
+            } else {
+                let phi = (s - self.lead) / arc * self.angle;
+                (point(phi), tangent(phi), radial(phi))
+            };
+            x.push(p);
+            t.push(tt);
+            d.push(dd);
+        }
+        (x, t, d)
+    }
+}
+
+/// One filament: straight, `(name: "beam", from: (0, 0, 0), to: (100, 0, 0), elements: 40,
+/// radius: 1.0)`, or helical, `(name: "wrap", helix: (…), elements: 100, radius: 0.1)`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Line {
     pub name: String,
-    /// First node [length].
-    pub from: [f64; 3],
-    /// Last node [length].
-    pub to: [f64; 3],
+    /// First node of a straight filament [length].
+    #[serde(default)]
+    pub from: Option<[f64; 3]>,
+    /// Last node of a straight filament [length].
+    #[serde(default)]
+    pub to: Option<[f64; 3]>,
+    /// A helical filament instead of a straight one.
+    #[serde(default)]
+    pub helix: Option<Helix>,
     /// Number of elements (≥ 1).
     pub elements: usize,
     /// (Macro-)filament radius r [length].
@@ -29,13 +100,15 @@ pub struct Line {
     pub d1: Option<[f64; 3]>,
 }
 
-/// Filaments given explicitly in the scenario, each a straight line.
+/// Filaments given explicitly in the scenario, each a straight line or a helix.
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct Explicit {
     /// The filaments, each `(name: "a", from: (x, y, z), to: (x, y, z), elements: n, radius: r)`
-    /// [lengths in the scenario units], optionally with `bundle: N_f` (filaments per
-    /// macro-filament, default 1) and `d1: (x, y, z)` (direction of the first director).
+    /// [lengths in the scenario units] or `(name: "b", helix: (centre:, axis:, radius:, pitch:,
+    /// start:, angle:, lead:), elements: n, radius: r)`, optionally with `bundle: N_f`
+    /// (filaments per macro-filament, default 1) and `d1: (x, y, z)` (direction of the first
+    /// director; for a helix, the inward radial direction by default).
     pub filaments: Vec<Line>,
 }
 
@@ -61,9 +134,37 @@ impl Validate for Explicit {
                     format!("must be ≥ 1, got {}", f.bundle),
                 ));
             }
-            let len = (Vector3::from(f.to) - Vector3::from(f.from)).norm();
-            if !(len > 0.0) {
-                return Err(ParamError::new(field("to"), "must differ from `from`"));
+            match (&f.from, &f.to, &f.helix) {
+                (Some(a), Some(b), None) => {
+                    if !((Vector3::from(*b) - Vector3::from(*a)).norm() > 0.0) {
+                        return Err(ParamError::new(field("to"), "must differ from `from`"));
+                    }
+                }
+                (None, None, Some(h)) => {
+                    if !(h.radius > 0.0) || !(h.angle > 0.0) || h.lead < 0.0 {
+                        return Err(ParamError::new(
+                            field("helix"),
+                            "needs radius > 0, angle > 0 and lead ≥ 0",
+                        ));
+                    }
+                    let e = Vector3::from(h.axis);
+                    let s = Vector3::from(h.start);
+                    if e.norm() == 0.0
+                        || (s - e * (e.dot(&s) / e.norm_squared())).norm()
+                            < 1e-12 * s.norm().max(1e-300)
+                    {
+                        return Err(ParamError::new(
+                            field("helix"),
+                            "`start` must not be parallel to `axis`",
+                        ));
+                    }
+                }
+                _ => {
+                    return Err(ParamError::new(
+                        field("from"),
+                        "give either `from` and `to`, or `helix`",
+                    ))
+                }
             }
         }
         Ok(())
@@ -76,17 +177,43 @@ impl Topology for Explicit {
         self.filaments
             .iter()
             .map(|f| {
-                FilamentSpec::straight(
-                    f.name.clone(),
-                    Vector3::from(f.from),
-                    Vector3::from(f.to),
-                    f.elements,
-                    Section {
-                        radius: f.radius,
-                        bundle: f.bundle,
-                    },
-                    f.d1.map(Vector3::from),
-                )
+                let section = Section {
+                    radius: f.radius,
+                    bundle: f.bundle,
+                };
+                match (&f.from, &f.to, &f.helix) {
+                    (Some(a), Some(b), _) => FilamentSpec::straight(
+                        f.name.clone(),
+                        Vector3::from(*a),
+                        Vector3::from(*b),
+                        f.elements,
+                        section,
+                        f.d1.map(Vector3::from),
+                    ),
+                    (_, _, Some(h)) => {
+                        let (nodes, tangents, inward) = h.sample(f.elements);
+                        let directors = tangents
+                            .iter()
+                            .zip(&inward)
+                            .map(|(t, d)| {
+                                let hint = f.d1.map(Vector3::from).unwrap_or(*d);
+                                let (d1, d2) = tela_core::model::frame_normal_to(*t, Some(hint));
+                                [d1, d2]
+                            })
+                            .collect();
+                        Ok(FilamentSpec {
+                            name: f.name.clone(),
+                            nodes,
+                            directors,
+                            section,
+                            path: Vec::new(),
+                        })
+                    }
+                    _ => Err(Error::model(format!(
+                        "filament '{}': give `from` and `to`, or `helix`",
+                        f.name
+                    ))),
+                }
             })
             .collect()
     }

@@ -1,0 +1,105 @@
+//! Verification of contact with rigid tools against computed oracles: load balance and
+//! penetration on a plane; the capstan equation e^{μθ} for θ = π/2, π, 2π; the frictionless
+//! cases; swapping the law in the scenario alone.
+
+mod common;
+use common::*;
+use std::f64::consts::PI;
+
+fn contact_summary(r: &tela::core::run::RunResult) -> &tela::core::contact::ContactReport {
+    r.summary
+        .contact
+        .last()
+        .expect("contact figures in the summary")
+}
+
+/// The plane carries the whole distributed load within 0.5 %, and the penetration stays below
+/// 1 % of the radius.
+#[test]
+fn filament_pressed_on_a_plane_is_carried_by_it() {
+    let r = run("scenarios/verification/contact_plane.ron");
+    let load = 1.0 * 10.0;
+    let fz = -last(&r, "floor.Fz");
+    assert!(
+        (fz / load - 1.0).abs() < 0.005,
+        "plane reaction {fz} vs load {load}"
+    );
+    let c = contact_summary(&r);
+    assert!(
+        c.max_penetration_ratio < 0.01,
+        "penetration {} r",
+        c.max_penetration_ratio
+    );
+    assert!(c.active > 0 && (c.normal_force / load - 1.0).abs() < 0.005);
+}
+
+/// The capstan scenario with the wrap angle θ: nodes placed so that the chords of length ≈ 0.2
+/// touch the cylinder, the pulled end moved along its lead.
+fn capstan(theta: f64, law: Option<&str>, tag: &str) -> (f64, tela::core::run::RunResult) {
+    let (r_cyl, r_fil, lead) = (10.0f64, 0.1f64, 5.0f64);
+    let elements = ((theta * (r_cyl + r_fil) + 2.0 * lead) / 0.2).round() as usize;
+    // The pulled end leaves along the tangent of the wrap at θ: (−sin θ, 0, −cos θ) for a wrap
+    // starting at (R, 0, 0) and turning about +y.
+    let t = [-theta.sin(), 0.0, -theta.cos()];
+    let clean = |v: f64| if v.abs() < 1e-12 { 0.0 } else { v };
+    let pull = format!(
+        "x: {:e}, y: 0, z: {:e}, stage: \"slide\"",
+        clean(0.3 * t[0]),
+        clean(0.3 * t[2])
+    );
+    let elements_s = format!("elements: {elements}, radius: 0.1");
+    let angle_s = format!("angle: {theta:e}");
+    let mut subs: Vec<(&str, &str)> = vec![
+        ("elements: 209, radius: 0.1", &elements_s),
+        ("angle: 3.141592653589793", &angle_s),
+        ("x: 0, y: 0, z: 0.3, stage: \"slide\"", &pull),
+    ];
+    if let Some(l) = law {
+        subs.push((
+            "PenaltyCoulomb(penalty: Auto, regularisation: 0.01, friction: 0.3, slip_length: 0.01)",
+            l,
+        ));
+    }
+    let r = run_modified("scenarios/verification/capstan.ron", &subs, tag);
+    let t_out = last(&r, "pull.Fx") * t[0] + last(&r, "pull.Fz") * t[2];
+    let t_in = last(&r, "hold.Fz");
+    let _ = r_fil;
+    (t_out / t_in, r)
+}
+
+#[test]
+fn capstan_ratio_is_exp_mu_theta() {
+    for theta in [PI / 2.0, PI, 2.0 * PI] {
+        let (ratio, r) = capstan(theta, None, &format!("theta{:.0}", theta * 100.0));
+        let expect = (0.3 * theta).exp();
+        println!("θ = {theta:.4}: T_out/T_in = {ratio:.4} (e^μθ = {expect:.4})");
+        assert!(
+            (ratio / expect - 1.0).abs() < 0.03,
+            "θ = {theta}: ratio {ratio} vs {expect}"
+        );
+        let c = contact_summary(&r);
+        assert_eq!(c.sticking, 0, "the whole wrap must slide");
+        assert!(
+            c.max_penetration_ratio < 0.01,
+            "penetration {} r",
+            c.max_penetration_ratio
+        );
+    }
+}
+
+/// Without friction the tension is the same on both sides (within 1 %), whichever law: the
+/// regularised penalty with μ = 0 or the linear penalty — chosen in the scenario alone.
+#[test]
+fn frictionless_capstan_transmits_the_tension_unchanged() {
+    for (law, tag) in [
+        (
+            "PenaltyCoulomb(penalty: Auto, regularisation: 0.01, friction: 0)",
+            "mu0",
+        ),
+        ("LinearPenalty(penalty: Auto)", "linear"),
+    ] {
+        let (ratio, _) = capstan(PI, Some(law), tag);
+        println!("{law}: T_out/T_in = {ratio:.5}");
+        assert!((ratio - 1.0).abs() < 0.01, "{law}: ratio {ratio}");
+    }
+}

@@ -219,15 +219,19 @@ fn walk(d: &std::path::Path) -> Vec<std::path::PathBuf> {
 #[test]
 fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
     let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap();
-    // Five Newton iterations and a single cut-back follow the first part of the large
-    // deflection (2 % increments), not the whole of it.
+    // A first stage with a small load converges; the second applies the full load in one
+    // increment, which four Newton iterations and one cut-back cannot follow.
     let text = text
-        .replace("load: Ramp(increments: 10)", "load: Ramp(increments: 50, max_increment: 0.02)")
         .replace(
-            "solver: Newton(force_tolerance: 1e-9, linear: Auto)",
-            "solver: Newton(force_tolerance: 1e-9, max_iterations: 5, max_cutbacks: 1, growth: 1.0)",
-        );
-    assert!(text.contains("max_iterations: 5"));
+            "Force(node: (filament: \"macro_filament\", at: End), force: (0, 0, -0.0008115)),",
+            "Force(node: (filament: \"macro_filament\", at: End), force: (0, 0, -0.00001), stage: \"small\"),\n        Force(node: (filament: \"macro_filament\", at: End), force: (0, 0, -0.0008), stage: \"big\"),",
+        )
+        .replace(
+            "load: Ramp(increments: 10)",
+            "load: Sequence(stages: [(name: \"small\", increments: 2), (name: \"big\", increments: 1, min_increment: 0.4)])",
+        )
+        .replace("solver: Newton(force_tolerance: 1e-9, linear: Auto)", "solver: Newton(force_tolerance: 1e-9, max_iterations: 4)");
+    assert!(text.contains("max_iterations: 4") && text.contains("\"big\""));
     let dir = out_dir("cli_diverging");
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("hard.ron");
@@ -241,7 +245,7 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
     ]);
     assert_eq!(code, 3, "{err}");
     assert!(
-        err.contains("solve failed in stage 'load' at step"),
+        err.contains("solve failed in stage 'big' at step 3"),
         "{err}"
     );
     let summary: serde_json::Value =
@@ -249,7 +253,7 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
     assert_eq!(summary["status"], "failed");
     assert!(summary["message"].as_str().unwrap().contains("cut-backs"));
     let steps = summary["steps"].as_u64().unwrap();
-    assert!(steps >= 1, "some steps converge before the failure");
+    assert_eq!(steps, 2, "the first stage converges before the failure");
     let state = std::fs::read(dir.join("state.bin")).unwrap();
     assert_eq!(&state[..8], b"TELASTAT");
     assert_eq!(u64::from_le_bytes(state[8..16].try_into().unwrap()), steps);

@@ -56,6 +56,15 @@ pub trait ElementSet: Send + Sync {
     /// Energy, internal force and (optionally) tangent of element `e` at DOFs `q`
     /// (the element's nodes' DOFs, concatenated in the order of [`ElementSet::nodes`]).
     fn evaluate(&self, e: usize, q: &[f64], out: &mut ElementOutput);
+    /// Applies a Newton correction `dq` to the DOFs `q` of one node; `free[k]` says which DOFs
+    /// the correction may change (prescribed ones get a zero correction and must keep their
+    /// value). The default adds it; a model may map it onto its configuration space instead
+    /// (a finite rotation of directors), as long as the first-order change is `dq`.
+    fn update_node(&self, q: &mut [f64], dq: &[f64], _free: &[bool]) {
+        for (a, b) in q.iter_mut().zip(dq) {
+            *a += b;
+        }
+    }
     /// Names of the per-element fields written to the outputs.
     fn field_names(&self) -> Vec<&'static str> {
         Vec::new()

@@ -48,6 +48,8 @@ fn element(start_traction: Vector3<f64>) -> ContactElement {
         friction_force: Vector3::zeros(),
         sticking: false,
         violation: 0.0,
+        frozen_active: None,
+        status_violation: 0.0,
     }
 }
 

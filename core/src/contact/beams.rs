@@ -253,7 +253,9 @@ impl BeamDetection<'_> {
             let split = i == hits.len()
                 || (hits[i].fa, hits[i].fb) != (hits[start].fa, hits[start].fb)
                 || hits[i].sa - hits[i - 1].sa > 1.5
-                || (hits[i].sb - hits[i - 1].sb).abs() > 1.5;
+                // Closest points of near-parallel segments are degenerate and wander by an
+                // element or two along J: only a far jump along J starts a new zone.
+                || (hits[i].sb - hits[i - 1].sb).abs() > 4.0;
             if split {
                 if i > start {
                     zones.push(&hits[start..i]);
@@ -327,7 +329,9 @@ impl BeamDetection<'_> {
             })
             .sum();
         let spacing = self.spacing * rmin;
-        let n = ((len / spacing).ceil() as usize).max(1);
+        // An odd count puts an element at ζ = ½, where the two ranges (extended symmetrically
+        // about the closest points) pair the closest sections: the crossing point.
+        let n = ((len / spacing).ceil() as usize).max(1) | 1;
         let weight = len.max(spacing) / n as f64;
         let mut out = Vec::new();
         for k in 0..n {
@@ -385,6 +389,8 @@ impl BeamDetection<'_> {
                 friction_force: Vector3::zeros(),
                 sticking: false,
                 violation: 0.0,
+                frozen_active: None,
+                status_violation: 0.0,
             });
         }
         out

@@ -66,6 +66,11 @@ pub struct ContactElement {
     pub sticking: bool,
     /// Violation of a frozen stick/slip status at the last evaluation (relative to μ f_N).
     pub violation: f64,
+    /// Contact status (closed / open) imposed for the rest of the increment, if frozen.
+    pub frozen_active: Option<bool>,
+    /// Violation of a frozen contact status (gap of a closed element, penetration of an open
+    /// one), relative to the radius.
+    pub status_violation: f64,
 }
 
 impl ContactElement {
@@ -83,7 +88,22 @@ impl ContactElement {
         let rel = self.b.position(q) - self.a.position(q);
         let g = n.dot(&rel);
         let g_star = gap.adjusted_gap(g, self.g_initial);
-        let (fn_unit, dfn_unit) = law.normal_force(g_star, &self.scale);
+        let (fn_unit, dfn_unit) = match self.frozen_active {
+            // Frozen open: no force whatever the gap.
+            Some(false) => (0.0, 0.0),
+            // Frozen closed beyond zero gap: the law's branch at 0⁻ extended linearly.
+            Some(true) if g_star >= 0.0 => {
+                let g_e = -1e-9 * self.scale.radius;
+                let (f_e, d_e) = law.normal_force(g_e, &self.scale);
+                (f_e + d_e * (g_star - g_e), d_e)
+            }
+            _ => law.normal_force(g_star, &self.scale),
+        };
+        self.status_violation = match self.frozen_active {
+            Some(true) => g_star.max(0.0) / self.scale.radius,
+            Some(false) => (-g_star).max(0.0) / self.scale.radius,
+            None => 0.0,
+        };
         let (f_n, df_n) = (fn_unit * self.weight, dfn_unit * self.weight);
         let pt = Matrix3::identity() - n * n.transpose();
         let slip = pt * (rel - self.start);

@@ -198,6 +198,8 @@ impl<'s> ContactEngine<'s> {
                             friction_force: Vector3::zeros(),
                             sticking: false,
                             violation: 0.0,
+                            frozen_active: None,
+                            status_violation: 0.0,
                         });
                     }
                 }
@@ -257,6 +259,20 @@ impl<'s> ContactEngine<'s> {
     pub fn freeze(&mut self) {
         for el in &mut self.elements {
             el.friction.frozen = Some(el.sticking);
+            el.frozen_active = Some(el.normal_force > 0.0);
+        }
+    }
+
+    /// Re-freezes the elements whose frozen status the current state contradicts with the
+    /// status the law would give them (one step of an active-set iteration).
+    pub fn refreeze(&mut self) {
+        for el in &mut self.elements {
+            if el.status_violation > 0.0 {
+                el.frozen_active = el.frozen_active.map(|a| !a);
+            }
+            if el.violation > 0.0 {
+                el.friction.frozen = el.friction.frozen.map(|s| !s);
+            }
         }
     }
 
@@ -264,16 +280,24 @@ impl<'s> ContactEngine<'s> {
     pub fn unfreeze(&mut self) {
         for el in &mut self.elements {
             el.friction.frozen = None;
+            el.frozen_active = None;
         }
     }
 
-    /// Largest violation of a frozen status among loaded elements (0 when nothing is frozen).
-    pub fn frozen_violation(&self) -> f64 {
-        self.elements
+    /// Largest violations of frozen statuses: (friction, × μ f_N; contact, × radius).
+    pub fn frozen_violation(&self) -> (f64, f64) {
+        let friction = self
+            .elements
             .iter()
             .filter(|e| e.normal_force > 0.0)
             .map(|e| e.violation)
-            .fold(0.0, f64::max)
+            .fold(0.0, f64::max);
+        let status = self
+            .elements
+            .iter()
+            .map(|e| e.status_violation)
+            .fold(0.0, f64::max);
+        (friction, status)
     }
 
     /// The increment converged: its friction states become the history.

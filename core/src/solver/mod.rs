@@ -86,17 +86,24 @@ pub struct Newton {
     /// Halve a Newton correction that increased the residual (up to 4 times) before the next.
     #[serde(default)]
     pub line_search: bool,
-    /// Iteration after which the stick/slip status of frictional contacts is frozen for the
-    /// rest of the increment (it must then agree with Coulomb's law at convergence).
+    /// Iteration after which the contact status (open/closed) and the stick/slip status are
+    /// frozen for the rest of the increment (they must then agree with the law at convergence).
     #[serde(default = "d_freeze")]
     pub freeze_friction_after: usize,
-    /// Largest admissible disagreement of a frozen status with Coulomb's law, × μ f_N.
+    /// Largest admissible disagreement of a frozen status with the law: × μ f_N for friction,
+    /// × the radius for the gap of a frozen contact status.
     #[serde(default = "d_status_tol")]
     pub friction_status_tolerance: f64,
     /// Largest centroid displacement of one Newton correction, × the smallest filament radius
-    /// (the correction is scaled down as a whole beyond it); unbounded if absent.
+    /// (the correction is scaled down as a whole beyond it). Default: 0.5 with contact (no
+    /// iteration throws a filament deeper than half a radius into another), unbounded without.
     #[serde(default)]
     pub max_correction: Option<f64>,
+    /// Apply Newton corrections through the beam model's node update (for the director beam:
+    /// the rotational part of the director increments applied as a finite rotation), instead
+    /// of adding them.
+    #[serde(default = "yes")]
+    pub geometric_update: bool,
     /// Iterative-refinement steps after each linear solve (0 to disable).
     #[serde(default = "d_refine")]
     pub refinement_steps: usize,
@@ -118,6 +125,7 @@ impl Default for Newton {
             predictor: true,
             refinement_steps: d_refine(),
             line_search: false,
+            geometric_update: true,
             max_correction: None,
             freeze_friction_after: d_freeze(),
             friction_status_tolerance: d_status_tol(),

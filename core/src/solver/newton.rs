@@ -396,19 +396,23 @@ fn newton(
     let nf = system.dofs.n_free();
     let mut rhs = vec![0.0; nf];
     let mut work = vec![0.0; nf];
+    let mut node_scratch = Vec::new();
     let mut history: Vec<(usize, usize)> = Vec::new();
     let mut round_off = 0.0;
     let mut last_residual = f64::INFINITY;
     let mut last_correction: Option<Vec<f64>> = None;
     let mut backtracks = 0;
-    let (mut frozen, mut refrozen) = (false, false);
+    let mut frozen = false;
     let rmin = cx
         .model
         .filaments
         .iter()
         .map(|f| f.section.radius)
         .fold(f64::INFINITY, f64::min);
-    let max_move = s.max_correction.map(|m| m * rmin);
+    let max_move = s
+        .max_correction
+        .or(contact.is_some().then_some(0.5))
+        .map(|m| m * rmin);
     for it in 0..=s.max_iterations {
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
@@ -447,7 +451,7 @@ fn newton(
                 eprintln!("      contact: active {active} sticking {sticking} deepest {:.3e} at {:?} f_n {:.3e} friction {:.3e}", worst.1, el.key, el.normal_force, el.friction_force.norm());
             }
             let n = history.len();
-            if n > 12 && (n - 6..n).all(|i| history[i] != history[i - 1]) {
+            if !frozen && n > 12 && (n - 6..n).all(|i| history[i] != history[i - 1]) {
                 return Err(StepError::Failed(format!(
                     "contact status chatters (active/sticking elements changed in each of the last 6 iterations, now {active}/{sticking})"
                 )));
@@ -517,17 +521,19 @@ fn newton(
         });
         if force_ok && (it == 0 || energy_ok) || residual <= floor {
             // A frozen stick/slip status must agree with Coulomb's law at the solution.
-            let violation = contact.as_deref().map_or(0.0, |c| c.frozen_violation());
-            if violation <= s.friction_status_tolerance {
+            let (vf, vs) = contact
+                .as_deref()
+                .map_or((0.0, 0.0), |c| c.frozen_violation());
+            if vf <= s.friction_status_tolerance && vs <= s.friction_status_tolerance {
                 return Ok((it, residual, energy));
             }
+            // Active-set update: the elements whose frozen status the solution contradicts take
+            // the status the law gives them now, and Newton goes on with the new set.
             if let Some(c) = contact.as_deref_mut() {
-                c.unfreeze();
-                frozen = false;
-                refrozen = true;
+                c.refreeze();
             }
         }
-        if !frozen && !refrozen && it + 1 == s.freeze_friction_after {
+        if !frozen && it + 1 == s.freeze_friction_after {
             if let Some(c) = contact.as_deref_mut() {
                 c.freeze();
                 frozen = true;
@@ -599,8 +605,12 @@ fn newton(
                 rhs.iter_mut().for_each(|v| *v *= f);
             }
         }
-        for (fi, &d) in system.dofs.free.iter().enumerate() {
-            q[d] += rhs[fi];
+        if s.geometric_update {
+            apply_correction(cx.model, &system.dofs, q, &rhs, &mut node_scratch);
+        } else {
+            for (fi, &d) in system.dofs.free.iter().enumerate() {
+                q[d] += rhs[fi];
+            }
         }
         last_correction = Some(rhs.clone());
     }
@@ -608,4 +618,30 @@ fn newton(
         "no convergence in {} Newton iterations",
         s.max_iterations
     )))
+}
+
+/// Applies a Newton correction through the beam model's node update (e.g. the rotational update
+/// of directors), node by node; prescribed DOFs receive no correction. `scratch` is reused.
+fn apply_correction(
+    model: &Model,
+    dofs: &super::assembly::DofMap,
+    q: &mut [f64],
+    dq_free: &[f64],
+    scratch: &mut Vec<f64>,
+) {
+    let p = model.layout.per_node;
+    scratch.clear();
+    scratch.resize(p, 0.0);
+    for (f, fil) in model.filaments.iter().enumerate() {
+        let set = &model.elements[f];
+        for n in fil.first_node..fil.first_node + fil.n_nodes {
+            let mut free = [true; 32];
+            for k in 0..p {
+                let fi = dofs.free_of[n * p + k];
+                free[k] = fi != usize::MAX;
+                scratch[k] = if free[k] { dq_free[fi] } else { 0.0 };
+            }
+            set.update_node(&mut q[n * p..(n + 1) * p], &scratch[..p], &free[..p]);
+        }
+    }
 }

@@ -23,6 +23,16 @@ pub struct Rotation {
     /// Leave the centroid free (only the directors are prescribed).
     #[serde(default)]
     pub free_position: bool,
+    /// Rotate the centroid too, about the axis through this point (a rigid rotation of the end
+    /// about an axis off the filament: twisting a pair or a yarn); otherwise the centroid is held.
+    #[serde(default)]
+    pub centre: Option<[f64; 3]>,
+    /// A translation of the centroid added to the rotation [length] …
+    #[serde(default)]
+    pub translation: [f64; 3],
+    /// … ramped during this stage (the first stage by default).
+    #[serde(default)]
+    pub translation_stage: Option<String>,
     /// Stage during which it ramps (first stage by default).
     #[serde(default)]
     pub stage: Option<String>,
@@ -48,6 +58,12 @@ impl BoundaryCondition for Rotation {
     }
     fn check(&self, cx: &BcContext) -> Result<()> {
         resolve(cx, &self.node, &self.stage)?;
+        resolve(cx, &self.node, &self.translation_stage)?;
+        if self.free_position && (self.centre.is_some() || self.translation != [0.0; 3]) {
+            return Err(Error::model(
+                "Rotation: `free_position` excludes `centre` and `translation`",
+            ));
+        }
         cx.model.require_directors("Rotation")
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
@@ -57,9 +73,14 @@ impl BoundaryCondition for Rotation {
         let axis = Vector3::from(self.axis).normalize();
         let r = nalgebra::Rotation3::from_scaled_axis(axis * (a * self.angle));
         if !self.free_position {
+            let x0 = m.position(&m.reference, n);
+            let x = match self.centre {
+                Some(c) => Vector3::from(c) + r * (x0 - Vector3::from(c)),
+                None => x0,
+            } + Vector3::from(self.translation)
+                * ls.ramp(self.translation_stage.as_deref(), cx.stages);
             for c in 0..3 {
-                let d = m.dof(n, m.layout.position + c);
-                out.push((d, m.reference[d]));
+                out.push((m.dof(n, m.layout.position + c), x[c]));
             }
         }
         for i in 0..2 {

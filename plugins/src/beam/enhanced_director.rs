@@ -319,6 +319,49 @@ impl ElementSet for DirectorElements {
         out.tangent[..324].copy_from_slice(k.as_slice());
     }
 
+    /// Directors: the increments (Δd₁, Δd₂) are split into the rotation ω that best explains
+    /// them, Δd_α ≈ ω × d_α in the least-squares sense (Σ_α (|d_α|² I − d_α d_αᵀ)) ω =
+    /// Σ_α d_α × Δd_α, and a remainder; the rotation is applied exactly, d_α ← R(ω) d_α +
+    /// (Δd_α − ω × d_α). To first order this is the additive update, but a rotating section
+    /// no longer picks up the spurious stretch |d|² = 1 + |ω|² that makes Newton overshoot on
+    /// flexible (macro-)filaments. Nodes with a prescribed director component are updated
+    /// additively.
+    fn update_node(&self, q: &mut [f64], dq: &[f64], free: &[bool]) {
+        for k in 0..3 {
+            q[k] += dq[k];
+        }
+        if !free[3..9].iter().all(|&f| f) {
+            for k in 3..9 {
+                q[k] += dq[k];
+            }
+            return;
+        }
+        let d = [
+            Vector3::new(q[3], q[4], q[5]),
+            Vector3::new(q[6], q[7], q[8]),
+        ];
+        let dd = [
+            Vector3::new(dq[3], dq[4], dq[5]),
+            Vector3::new(dq[6], dq[7], dq[8]),
+        ];
+        let a: Matrix3<f64> = d
+            .iter()
+            .map(|v| Matrix3::identity() * v.norm_squared() - v * v.transpose())
+            .sum();
+        let b: Vector3<f64> = d.iter().zip(&dd).map(|(v, w)| v.cross(w)).sum();
+        let Some(omega) = a.try_inverse().map(|inv| inv * b) else {
+            for k in 3..9 {
+                q[k] += dq[k];
+            }
+            return;
+        };
+        let r = nalgebra::Rotation3::from_scaled_axis(omega);
+        for i in 0..2 {
+            let new = r * d[i] + (dd[i] - omega.cross(&d[i]));
+            q[3 + 3 * i..6 + 3 * i].copy_from_slice(new.as_slice());
+        }
+    }
+
     fn field_names(&self) -> Vec<&'static str> {
         vec!["axial_strain", "section_area_strain", "energy_per_length"]
     }

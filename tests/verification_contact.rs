@@ -103,3 +103,50 @@ fn frictionless_capstan_transmits_the_tension_unchanged() {
         assert!((ratio - 1.0).abs() < 0.01, "{law}: ratio {ratio}");
     }
 }
+
+/// Crossed simply-supported filaments pushed together by δ at the ends of the upper one: each
+/// carries the contact force F_c at mid-span, δ = 2 F_c L³/(48 EI), so F_c = 24 EI δ / L³
+/// (within 1 %); the pins and the pushed ends share it equally; penetration below 1 % r.
+#[test]
+fn crossing_filaments_share_the_load_as_crossed_beams() {
+    let r = run("scenarios/verification/crossing_filaments.ron");
+    let ei = 276000.0 * PI * 0.1f64.powi(4) / 4.0;
+    let fc = 24.0 * ei * 0.1 / 1000.0;
+    let total = last(&r, "contact.normal_force");
+    assert!(
+        (total / fc - 1.0).abs() < 0.01,
+        "contact force {total} vs crossed-beam theory {fc}"
+    );
+    let (la, lb) = (last(&r, "lower_a.Fz"), last(&r, "lower_b.Fz"));
+    let (ua, ub) = (-last(&r, "upper_a.Fz"), -last(&r, "upper_b.Fz"));
+    for v in [la, lb, ua, ub] {
+        assert!(
+            (v / (total / 2.0) - 1.0).abs() < 1e-3,
+            "asymmetric: {la} {lb} {ua} {ub} vs {}",
+            total / 2.0
+        );
+    }
+    assert!(last(&r, "contact.max_penetration") < 0.01);
+}
+
+/// Parallel filaments pressed together by a line load on the upper one: the whole load goes
+/// through contact (within 0.5 %), contact is active along the whole length (one element per
+/// radius of length), penetration below 1 % r.
+#[test]
+fn parallel_filaments_carry_the_load_along_their_length() {
+    let r = run("scenarios/verification/parallel_filaments.ron");
+    let load = 0.01 * 10.0;
+    let f = last(&r, "contact.normal_force");
+    assert!(
+        (f / load - 1.0).abs() < 0.005,
+        "contact force {f} vs load {load}"
+    );
+    assert!((last(&r, "lower_a.Fz") + last(&r, "lower_b.Fz") - load).abs() < 1e-6 * load);
+    let c = contact_summary(&r);
+    assert!(
+        c.active as f64 >= 0.95 * 10.0 / 0.1,
+        "{} active elements over a length of 100 radii",
+        c.active
+    );
+    assert!(c.max_penetration_ratio < 0.01);
+}

@@ -65,6 +65,7 @@ impl Output for ParaView {
             params: self.clone(),
             dir: dir.to_path_buf(),
             written: Vec::new(),
+            contacts: Vec::new(),
             last_step: 0,
         }))
     }
@@ -74,6 +75,8 @@ struct PvdWriter {
     params: ParaView,
     dir: PathBuf,
     written: Vec<(f64, PathBuf)>,
+    /// Contact-element files, one series of their own (`<name>_contacts.pvd`).
+    contacts: Vec<(f64, PathBuf)>,
     last_step: usize,
 }
 
@@ -94,31 +97,120 @@ impl OutputWriter for PvdWriter {
         // "time" of the series: cumulative load (stage index + λ), monotone across stages.
         let time = frame.record.stage as f64 + frame.record.lambda;
         self.written.push((time, rel));
+        if !frame.contact.is_empty() {
+            let crel = PathBuf::from(&self.params.name).join(format!("contacts_{:06}.vtu", step));
+            let mut bytes = Vec::new();
+            contacts_vtk(frame)
+                .write_xml(&mut bytes)
+                .map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
+            write_atomic(&self.dir.join(&crel), &bytes)?;
+            self.contacts.push((time, crel));
+        }
         self.write_pvd()
     }
     fn files(&self) -> Vec<PathBuf> {
-        let mut v: Vec<PathBuf> = self.written.iter().map(|w| w.1.clone()).collect();
+        let mut v: Vec<PathBuf> = self
+            .written
+            .iter()
+            .chain(&self.contacts)
+            .map(|w| w.1.clone())
+            .collect();
         v.push(PathBuf::from(format!("{}.pvd", self.params.name)));
+        if !self.contacts.is_empty() {
+            v.push(PathBuf::from(format!("{}_contacts.pvd", self.params.name)));
+        }
         v
     }
 }
 
 impl PvdWriter {
     fn write_pvd(&self) -> Result<()> {
+        write_collection(
+            &self.dir.join(format!("{}.pvd", self.params.name)),
+            &self.written,
+        )?;
+        if !self.contacts.is_empty() {
+            write_collection(
+                &self.dir.join(format!("{}_contacts.pvd", self.params.name)),
+                &self.contacts,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn write_collection(path: &Path, files: &[(f64, PathBuf)]) -> Result<()> {
+    {
         let mut s = String::from(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
         );
-        for (t, f) in &self.written {
+        for (t, f) in files {
             s.push_str(&format!(
                 "    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
                 f.display()
             ));
         }
         s.push_str("  </Collection>\n</VTKFile>\n");
-        write_atomic(
-            &self.dir.join(format!("{}.pvd", self.params.name)),
-            s.as_bytes(),
-        )
+        write_atomic(path, s.as_bytes())
+    }
+}
+
+/// Contact elements as vertices at the midpoint of their two particles, with the gap, the
+/// normal and friction forces, the normal, and stick (1) / slip (0).
+fn contacts_vtk(frame: &Frame) -> Vtk {
+    let n = frame.contact.len();
+    let mut pts = Vec::with_capacity(3 * n);
+    let (mut gap, mut fnorm, mut ffric, mut normal, mut stick, mut tool) = (
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+    );
+    for el in frame.contact {
+        let x = (el.a.position(frame.q) + el.b.position(frame.q)) * 0.5;
+        pts.extend_from_slice(x.as_slice());
+        gap.push(el.gap);
+        fnorm.push(el.normal_force);
+        ffric.extend_from_slice(el.friction_force.as_slice());
+        normal.extend_from_slice(el.normal.as_slice());
+        stick.push(if el.normal_force > 0.0 && el.sticking {
+            1.0
+        } else {
+            0.0
+        });
+        tool.push(match el.pair {
+            crate::contact::element::Pair::Filaments { .. } => 0.0,
+            crate::contact::element::Pair::Tool { .. } => 1.0,
+        });
+    }
+    Vtk {
+        version: Version::new((1, 0)),
+        title: format!("tela contacts, step {}", frame.record.step),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: IOBuffer::F64(pts),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: (0..n as u64).collect(),
+                    offsets: (1..=n as u64).collect(),
+                },
+                types: vec![CellType::Vertex; n],
+            },
+            data: Attributes {
+                point: vec![
+                    scalars("gap", gap),
+                    scalars("normal_force", fnorm),
+                    vectors("friction_force", ffric),
+                    vectors("normal", normal),
+                    scalars("sticking", stick),
+                    scalars("with_tool", tool),
+                ],
+                cell: vec![],
+            },
+        }),
     }
 }
 

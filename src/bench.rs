@@ -7,6 +7,16 @@ use tela::core::solver::assembly::{DofMap, System};
 
 #[derive(Subcommand, Clone)]
 pub enum Which {
+    /// Contact detection (broad phase, proximity zones, contact elements) on a fabric-like
+    /// packing of yarns of 25 filaments, crossing in two layers.
+    Contact {
+        /// Numbers of filaments.
+        #[arg(long, value_delimiter = ',', default_value = "64,400,1600")]
+        filaments: Vec<usize>,
+        /// Elements per filament.
+        #[arg(long, default_value_t = 80)]
+        elements: usize,
+    },
     /// One Newton iteration (assembly + symbolic analysis + factorisation + solve) on straight
     /// clamped filaments laid on a square grid, loaded by a transverse end force.
     Newton {
@@ -17,6 +27,94 @@ pub enum Which {
         #[arg(long, default_value_t = 80)]
         elements: usize,
     },
+}
+
+#[derive(Serialize)]
+struct ContactBench {
+    filaments: usize,
+    yarns: usize,
+    elements_per_filament: usize,
+    threads: usize,
+    segments: usize,
+    contact_elements: usize,
+    detection_s: f64,
+}
+
+/// A fabric-like packing: yarns of 25 macro-filaments (5 × 5, hexagonally staggered, touching),
+/// half along x in the lower layer, half along y in the upper one, so that filaments of a yarn
+/// are in quasi-parallel contact and the two layers cross.
+pub fn fabric_scenario(n: usize, elements: usize) -> String {
+    let r = 0.1095f64;
+    let yarns = n.div_ceil(25);
+    let per_dir = yarns.div_ceil(2);
+    let width = 10.0 * r + 0.2;
+    let length = per_dir as f64 * width;
+    let height = 5.0 * r * 3f64.sqrt() + 2.0 * r * (1.0 - 3f64.sqrt() / 2.0);
+    let mut fils = String::new();
+    for k in 0..n {
+        let (yarn, f) = (k / 25, k % 25);
+        let (row, col) = ((f / 5) as f64, (f % 5) as f64);
+        // Hexagonal staggering: odd rows shifted by r, rows √3 r apart.
+        let u = col * 2.0 * r + if (f / 5) % 2 == 1 { r } else { 0.0 } - 4.0 * r;
+        let w = r + row * 3f64.sqrt() * r;
+        let slot = (yarn / 2) as f64 * width + width / 2.0;
+        let (from, to) = if yarn % 2 == 0 {
+            ((0.0, slot + u, w), (length, slot + u, w))
+        } else {
+            ((slot + u, 0.0, height + w), (slot + u, length, height + w))
+        };
+        fils.push_str(&format!(
+            "(name: \"f{k}\", from: ({}, {}, {}), to: ({}, {}, {}), elements: {elements}, radius: {r}, bundle: 1920),\n",
+            from.0, from.1, from.2, to.0, to.1, to.2
+        ));
+    }
+    format!(
+        "Scenario(title: \"contact bench\", topology: Explicit(filaments: [{fils}]),
+          material: StVenantKirchhoff(young: 276000, poisson: 0.3), beam: EnhancedDirectorBeam(),
+          contact: (law: PenaltyCoulomb(friction: 0.2)), load: Ramp(increments: 1), outputs: [])"
+    )
+}
+
+fn contact_detection(n: usize, elements: usize) -> tela::core::Result<ContactBench> {
+    use tela::core::bc::LoadState;
+    let text = fabric_scenario(n, elements);
+    let sc = tela::core::scenario::parse(&text, std::path::Path::new("<bench>"))?;
+    let model = sc.build()?;
+    let settings = sc.contact.as_ref().expect("contact settings");
+    let stages = vec!["load".to_string()];
+    let mut engine = tela::core::contact::ContactEngine::new(
+        settings,
+        sc.material.axial_modulus(),
+        &model,
+        &stages,
+    )?;
+    let ls0 = LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda: 0.0,
+    };
+    let ls1 = LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda: 1.0,
+    };
+    // Warm up once, then time the best of three.
+    engine.detect(&model, &model.reference, &ls0, &ls1, &stages);
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        engine.detect(&model, &model.reference, &ls0, &ls1, &stages);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(ContactBench {
+        filaments: n,
+        yarns: n.div_ceil(25),
+        elements_per_filament: elements,
+        threads: rayon::current_num_threads(),
+        segments: n * elements,
+        contact_elements: engine.elements.len(),
+        detection_s: best,
+    })
 }
 
 #[derive(Serialize)]
@@ -74,6 +172,16 @@ pub fn grid_scenario(n: usize, elements: usize) -> String {
 
 pub fn run(which: Which) -> Result<(), String> {
     match which {
+        Which::Contact {
+            filaments,
+            elements,
+        } => {
+            for n in filaments {
+                let r = contact_detection(n, elements).map_err(|e| e.to_string())?;
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            }
+            Ok(())
+        }
         Which::Newton {
             filaments,
             elements,

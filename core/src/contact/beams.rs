@@ -107,6 +107,9 @@ impl Centreline<'_> {
         guess: f64,
     ) -> f64 {
         let f = |s: f64| (self.position(s) - x).dot(t);
+        // Search a few elements around the guess only: the cost per contact element stays
+        // constant however long the zone is.
+        let (lo, hi) = (lo.max(guess - 3.0), hi.min(guess + 3.0));
         let (e0, e1) = (lo.floor() as i64, hi.ceil() as i64);
         let mut best: Option<(f64, f64)> = None;
         for e in e0..e1 {
@@ -188,6 +191,10 @@ struct Hit {
     fb: usize,
     sa: f64,
     sb: f64,
+    /// Element lengths on both sides and the proximity distance.
+    la: f64,
+    lb: f64,
+    reach: f64,
 }
 
 impl BeamDetection<'_> {
@@ -236,6 +243,9 @@ impl BeamDetection<'_> {
                     fb: b.0,
                     sa: a.1 as f64 + s,
                     sb: b.1 as f64 + t,
+                    la: (a.3 - a.2).norm(),
+                    lb: (b.3 - b.2).norm(),
+                    reach,
                 })
             })
             .collect();
@@ -244,18 +254,22 @@ impl BeamDetection<'_> {
             if h.fa > h.fb || (h.fa == h.fb && h.sa > h.sb) {
                 std::mem::swap(&mut h.fa, &mut h.fb);
                 std::mem::swap(&mut h.sa, &mut h.sb);
+                std::mem::swap(&mut h.la, &mut h.lb);
             }
         }
         hits.sort_by(|x, y| (x.fa, x.fb).cmp(&(y.fa, y.fb)).then(x.sa.total_cmp(&y.sa)));
         let mut zones: Vec<&[Hit]> = Vec::new();
         let mut start = 0;
         for i in 1..=hits.len() {
-            let split = i == hits.len()
-                || (hits[i].fa, hits[i].fb) != (hits[start].fa, hits[start].fb)
-                || hits[i].sa - hits[i - 1].sa > 1.5
-                // Closest points of near-parallel segments are degenerate and wander by an
-                // element or two along J: only a far jump along J starts a new zone.
-                || (hits[i].sb - hits[i - 1].sb).abs() > 4.0;
+            // A zone ends where the hits stop being contiguous along I, or jump far along J
+            // (closest points of near-parallel segments are degenerate and wander by an element
+            // or so along J). Distances in length, so that short elements behave as long ones.
+            let split = i == hits.len() || {
+                let (h, p) = (&hits[i], &hits[i - 1]);
+                (h.fa, h.fb) != (hits[start].fa, hits[start].fb)
+                    || (h.sa - p.sa) * h.la > 1.5 * h.la + h.reach
+                    || (h.sb - p.sb).abs() * h.lb > 4.0 * h.lb + 2.0 * h.reach
+            };
             if split {
                 if i > start {
                     zones.push(&hits[start..i]);

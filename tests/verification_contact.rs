@@ -150,3 +150,40 @@ fn parallel_filaments_carry_the_load_along_their_length() {
     );
     assert!(c.max_penetration_ratio < 0.01);
 }
+
+/// A twisted pair (one full turn, then pulled): the strands' axes never come closer than
+/// 2r (1 % tolerance) and touch (within 1 % of 2r) along at least 80 % of the length — read
+/// off the centrelines, independently of the contact engine's own figures.
+#[test]
+fn twisted_pair_stays_in_contact_without_interpenetration() {
+    let r = run("scenarios/verification/twisted_pair.ron");
+    let m = &r.model;
+    let (a, b) = (&m.filaments[0], &m.filaments[1]);
+    let radius = a.section.radius;
+    // Distance from each node of strand a to the polyline of strand b.
+    let nb: Vec<_> = (0..b.n_nodes).map(|i| m.position(&r.q, b.first_node + i)).collect();
+    let mut touching = 0;
+    let mut closest = f64::INFINITY;
+    for i in 0..a.n_nodes {
+        let x = m.position(&r.q, a.first_node + i);
+        let d = nb
+            .windows(2)
+            .map(|s| {
+                let e = s[1] - s[0];
+                let t = ((x - s[0]).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+                (x - (s[0] + e * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        closest = closest.min(d);
+        if (d / (2.0 * radius) - 1.0).abs() < 0.01 {
+            touching += 1;
+        }
+    }
+    println!("twisted pair: closest axes {closest:.6} (2r = {}), touching at {touching} of {} nodes", 2.0 * radius, a.n_nodes);
+    assert!(closest > 2.0 * radius * 0.99, "axes {closest} apart: interpenetration beyond 1 % r");
+    assert!(touching as f64 >= 0.8 * a.n_nodes as f64, "in contact at {touching} of {} nodes", a.n_nodes);
+    let c = contact_summary(&r);
+    assert!(c.max_penetration_ratio < 0.01 && c.active > 80, "{c:?}");
+    // The pull stage ended with both strands in tension.
+    assert!(last(&r, "end_a.Fx") > 0.0 && last(&r, "end_b.Fx") > 0.0);
+}

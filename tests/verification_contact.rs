@@ -161,7 +161,9 @@ fn twisted_pair_stays_in_contact_without_interpenetration() {
     let (a, b) = (&m.filaments[0], &m.filaments[1]);
     let radius = a.section.radius;
     // Distance from each node of strand a to the polyline of strand b.
-    let nb: Vec<_> = (0..b.n_nodes).map(|i| m.position(&r.q, b.first_node + i)).collect();
+    let nb: Vec<_> = (0..b.n_nodes)
+        .map(|i| m.position(&r.q, b.first_node + i))
+        .collect();
     let mut touching = 0;
     let mut closest = f64::INFINITY;
     for i in 0..a.n_nodes {
@@ -179,11 +181,65 @@ fn twisted_pair_stays_in_contact_without_interpenetration() {
             touching += 1;
         }
     }
-    println!("twisted pair: closest axes {closest:.6} (2r = {}), touching at {touching} of {} nodes", 2.0 * radius, a.n_nodes);
-    assert!(closest > 2.0 * radius * 0.99, "axes {closest} apart: interpenetration beyond 1 % r");
-    assert!(touching as f64 >= 0.8 * a.n_nodes as f64, "in contact at {touching} of {} nodes", a.n_nodes);
+    println!(
+        "twisted pair: closest axes {closest:.6} (2r = {}), touching at {touching} of {} nodes",
+        2.0 * radius,
+        a.n_nodes
+    );
+    assert!(
+        closest > 2.0 * radius * 0.99,
+        "axes {closest} apart: interpenetration beyond 1 % r"
+    );
+    assert!(
+        touching as f64 >= 0.8 * a.n_nodes as f64,
+        "in contact at {touching} of {} nodes",
+        a.n_nodes
+    );
     let c = contact_summary(&r);
     assert!(c.max_penetration_ratio < 0.01 && c.active > 80, "{c:?}");
     // The pull stage ended with both strands in tension.
     assert!(last(&r, "end_a.Fx") > 0.0 && last(&r, "end_b.Fx") > 0.0);
+}
+
+/// Transverse compression between a fixed floor and a moving rigid plane: the planes carry equal
+/// and opposite forces, and the force follows the affine flattening of the section in series
+/// with the two contacts: F = (π L E / 4)(δ − 2 g(F/L)), uniaxial stress across the section and
+/// g the penetration the law gives for the line load F/L (solved here by fixed point).
+#[test]
+fn compression_between_planes_flattens_the_section() {
+    let r = run("scenarios/verification/compression_between_planes.ron");
+    let (e, len, radius) = (276000.0f64, 2.0f64, 0.1f64);
+    let (eps, g0) = (10.0 * e, 0.01 * radius);
+    let gap_for = |p: f64| {
+        let g = (2.0 * g0 * p / eps).sqrt();
+        if g < g0 {
+            g
+        } else {
+            p / eps + g0 / 2.0
+        }
+    };
+    let floor = r.probe("floor.Fz").unwrap();
+    let press = r.probe("press.Fz").unwrap();
+    let mut previous = 0.0;
+    for (i, rec) in r.records.iter().enumerate() {
+        // Initial interpenetrations of 10⁻⁵ on each side add to the imposed δ.
+        let delta = 0.004 * rec.lambda + 2e-5;
+        let mut f = PI * len * e * delta / 4.0;
+        for _ in 0..200 {
+            f = PI * len * e * (delta - 2.0 * gap_for(f / len)) / 4.0;
+        }
+        let got = press[i];
+        println!("λ = {:.2}: F = {got:.3} (oracle {f:.3})", rec.lambda);
+        assert!(
+            (got / f - 1.0).abs() < 0.02,
+            "λ = {}: F = {got} vs {f}",
+            rec.lambda
+        );
+        assert!(
+            (floor[i] + press[i]).abs() < 1e-9 * got,
+            "planes out of balance"
+        );
+        assert!(got > previous, "force must grow with the compression");
+        previous = got;
+    }
 }

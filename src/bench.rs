@@ -16,6 +16,10 @@ pub enum Which {
         /// Elements per filament.
         #[arg(long, default_value_t = 80)]
         elements: usize,
+        /// Yarns per direction in each layer; larger samples then stack layers at a fixed
+        /// filament length (default: a single layer pair growing in extent).
+        #[arg(long)]
+        yarns_per_layer: Option<usize>,
     },
     /// One Newton iteration (assembly + symbolic analysis + factorisation + solve) on straight
     /// clamped filaments laid on a square grid, loaded by a transverse end force.
@@ -32,6 +36,7 @@ pub enum Which {
 #[derive(Serialize)]
 struct ContactBench {
     filaments: usize,
+    yarns_per_layer: Option<usize>,
     yarns: usize,
     elements_per_filament: usize,
     threads: usize,
@@ -43,10 +48,12 @@ struct ContactBench {
 /// A fabric-like packing: yarns of 25 macro-filaments (5 × 5, hexagonally staggered, touching),
 /// half along x in the lower layer, half along y in the upper one, so that filaments of a yarn
 /// are in quasi-parallel contact and the two layers cross.
-pub fn fabric_scenario(n: usize, elements: usize) -> String {
+/// With `per_layer = Some(k)`, each layer holds k yarns per direction and larger samples stack
+/// more layers (the filament length stays fixed); otherwise one layer pair grows in extent.
+pub fn fabric_scenario(n: usize, elements: usize, per_layer: Option<usize>) -> String {
     let r = 0.1095f64;
     let yarns = n.div_ceil(25);
-    let per_dir = yarns.div_ceil(2);
+    let per_dir = per_layer.unwrap_or(yarns.div_ceil(2));
     let width = 10.0 * r + 0.2;
     let length = per_dir as f64 * width;
     let height = 5.0 * r * 3f64.sqrt() + 2.0 * r * (1.0 - 3f64.sqrt() / 2.0);
@@ -57,11 +64,15 @@ pub fn fabric_scenario(n: usize, elements: usize) -> String {
         // Hexagonal staggering: odd rows shifted by r, rows √3 r apart.
         let u = col * 2.0 * r + if (f / 5) % 2 == 1 { r } else { 0.0 } - 4.0 * r;
         let w = r + row * 3f64.sqrt() * r;
-        let slot = (yarn / 2) as f64 * width + width / 2.0;
+        let slot = ((yarn / 2) % per_dir) as f64 * width + width / 2.0;
+        let base = (yarn / (2 * per_dir)) as f64 * 2.0 * height;
         let (from, to) = if yarn % 2 == 0 {
-            ((0.0, slot + u, w), (length, slot + u, w))
+            ((0.0, slot + u, base + w), (length, slot + u, base + w))
         } else {
-            ((slot + u, 0.0, height + w), (slot + u, length, height + w))
+            (
+                (slot + u, 0.0, base + height + w),
+                (slot + u, length, base + height + w),
+            )
         };
         fils.push_str(&format!(
             "(name: \"f{k}\", from: ({}, {}, {}), to: ({}, {}, {}), elements: {elements}, radius: {r}, bundle: 1920),\n",
@@ -75,9 +86,13 @@ pub fn fabric_scenario(n: usize, elements: usize) -> String {
     )
 }
 
-fn contact_detection(n: usize, elements: usize) -> tela::core::Result<ContactBench> {
+fn contact_detection(
+    n: usize,
+    elements: usize,
+    per_layer: Option<usize>,
+) -> tela::core::Result<ContactBench> {
     use tela::core::bc::LoadState;
-    let text = fabric_scenario(n, elements);
+    let text = fabric_scenario(n, elements, per_layer);
     let sc = tela::core::scenario::parse(&text, std::path::Path::new("<bench>"))?;
     let model = sc.build()?;
     let settings = sc.contact.as_ref().expect("contact settings");
@@ -108,6 +123,7 @@ fn contact_detection(n: usize, elements: usize) -> tela::core::Result<ContactBen
     }
     Ok(ContactBench {
         filaments: n,
+        yarns_per_layer: per_layer,
         yarns: n.div_ceil(25),
         elements_per_filament: elements,
         threads: rayon::current_num_threads(),
@@ -175,9 +191,11 @@ pub fn run(which: Which) -> Result<(), String> {
         Which::Contact {
             filaments,
             elements,
+            yarns_per_layer,
         } => {
             for n in filaments {
-                let r = contact_detection(n, elements).map_err(|e| e.to_string())?;
+                let r =
+                    contact_detection(n, elements, yarns_per_layer).map_err(|e| e.to_string())?;
                 println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
             }
             Ok(())

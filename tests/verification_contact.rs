@@ -243,3 +243,61 @@ fn compression_between_planes_flattens_the_section() {
         previous = got;
     }
 }
+
+/// Smallest distance between the axis of the coil at each node and the axis one turn further
+/// (nodes `turn ± turn/4` ahead), and how many nodes are within 1 % of touching.
+fn coil_clearance(r: &tela::core::run::RunResult, turn: usize) -> (f64, usize) {
+    let m = &r.model;
+    let f = &m.filaments[0];
+    let x: Vec<_> = (0..f.n_nodes)
+        .map(|i| m.position(&r.q, f.first_node + i))
+        .collect();
+    let radius = f.section.radius;
+    let (mut closest, mut touching) = (f64::INFINITY, 0);
+    for i in 0..x.len() {
+        let lo = i + turn - turn / 4;
+        let hi = (i + turn + turn / 4).min(x.len() - 1);
+        if lo >= hi {
+            continue;
+        }
+        let d = (lo..hi)
+            .map(|j| {
+                let e = x[j + 1] - x[j];
+                let t = ((x[i] - x[j]).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+                (x[i] - (x[j] + e * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        closest = closest.min(d);
+        if d < 2.0 * radius * 1.01 {
+            touching += 1;
+        }
+    }
+    (closest, touching)
+}
+
+/// Self-contact: a three-turn spring compressed beyond the closing of its clearance. With
+/// self-contact its turns touch without interpenetrating (axes ≥ 2r − 1 % r apart); without it,
+/// the same compression drives them into each other — so it is self-contact that holds them.
+#[test]
+fn compressed_coil_turns_are_held_apart_by_self_contact() {
+    let r = run("scenarios/verification/coil_self_contact.ron");
+    let (closest, touching) = coil_clearance(&r, 80);
+    println!("coil with self-contact: closest axes {closest:.5}, {touching} nodes touching");
+    assert!(
+        closest > 0.2 * 0.99,
+        "turns interpenetrate: axes {closest} apart"
+    );
+    assert!(touching > 0, "the turns must touch");
+    assert!(contact_summary(&r).active > 0);
+    let free = run_modified(
+        "scenarios/verification/coil_self_contact.ron",
+        &[("self_contact: true", "self_contact: false")],
+        "noself",
+    );
+    let (closest_free, _) = coil_clearance(&free, 80);
+    println!("coil without self-contact: closest axes {closest_free:.5}");
+    assert!(
+        closest_free < 0.2 * 0.99,
+        "without self-contact the turns should interpenetrate ({closest_free})"
+    );
+}

@@ -25,32 +25,28 @@ fn element(start_traction: Vector3<f64>) -> ContactElement {
         terms: vec![(9, 0.6), (12, 0.4)],
     };
     let pair = Pair::Filaments { a: 0, b: 1 };
-    ContactElement {
+    let scale = LawScale {
+        modulus: 1000.0,
+        radius: 0.1,
+    };
+    let normal = Vector3::new(0.1, -0.2, 1.0).normalize();
+    let mut el = ContactElement::new(
         pair,
-        key: (pair, 0),
+        0,
         a,
         b,
-        normal: Vector3::new(0.1, -0.2, 1.0).normalize(),
-        weight: 0.3,
-        scale: LawScale {
-            modulus: 1000.0,
-            radius: 0.1,
-        },
-        start: Vector3::new(0.01, -0.02, 0.0),
-        g_initial: -0.001,
-        friction: FrictionState {
-            traction: start_traction,
-            sticking: true,
-            frozen: None,
-        },
-        gap: 0.0,
-        normal_force: 0.0,
-        friction_force: Vector3::zeros(),
-        sticking: false,
-        violation: 0.0,
-        frozen_active: None,
-        status_violation: 0.0,
-    }
+        normal,
+        0.3,
+        scale,
+        Vector3::new(0.01, -0.02, 0.0),
+    );
+    el.g_initial = -0.001;
+    el.friction = FrictionState {
+        traction: start_traction,
+        sticking: true,
+        frozen: None,
+    };
+    el
 }
 
 fn check(law: &PenaltyCoulomb, q: &[f64], start: Vector3<f64>) -> (f64, bool) {

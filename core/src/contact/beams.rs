@@ -17,7 +17,7 @@
 
 use super::broad::{candidate_pairs, Aabb};
 use super::element::{ContactElement, Pair, Particle};
-use super::{ContactElementGeometry, FrictionState, LawScale, NormalDirectionPolicy};
+use super::{ContactElementGeometry, LawScale, NormalDirectionPolicy};
 use crate::model::Model;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -380,32 +380,14 @@ impl BeamDetection<'_> {
                 continue;
             }
             let pair = Pair::Filaments { a: fa, b: fb };
-            let key = (
-                pair,
-                (s_a * ca.element_length(s_a) / spacing).round() as i64,
-            );
-            out.push(ContactElement {
-                pair,
-                key,
-                a: pa,
-                b: pb,
-                normal,
-                weight,
-                scale: LawScale {
-                    modulus: self.modulus,
-                    radius: rmin,
-                },
-                start: rel,
-                g_initial: gap,
-                friction: FrictionState::default(),
-                gap,
-                normal_force: 0.0,
-                friction_force: Vector3::zeros(),
-                sticking: false,
-                violation: 0.0,
-                frozen_active: None,
-                status_violation: 0.0,
-            });
+            let key = (s_a * ca.element_length(s_a) / spacing).round() as i64;
+            let scale = LawScale {
+                modulus: self.modulus,
+                radius: rmin,
+            };
+            out.push(ContactElement::new(
+                pair, key, pa, pb, normal, weight, scale, rel,
+            ));
         }
         out
     }

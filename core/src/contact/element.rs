@@ -74,6 +74,42 @@ pub struct ContactElement {
 }
 
 impl ContactElement {
+    /// A new element at the start of an increment: particles, normal (fixed for the
+    /// increment), weight, law scale, and the relative position x_b − x_a now (`start`);
+    /// the gap at the start follows.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        pair: Pair,
+        key: i64,
+        a: Particle,
+        b: Particle,
+        normal: Vector3<f64>,
+        weight: f64,
+        scale: LawScale,
+        start: Vector3<f64>,
+    ) -> Self {
+        let gap = normal.dot(&start);
+        Self {
+            pair,
+            key: (pair, key),
+            a,
+            b,
+            normal,
+            weight,
+            scale,
+            start,
+            g_initial: gap,
+            friction: FrictionState::default(),
+            gap,
+            normal_force: 0.0,
+            friction_force: Vector3::zeros(),
+            sticking: false,
+            violation: 0.0,
+            frozen_active: None,
+            status_violation: 0.0,
+        }
+    }
+
     /// Evaluates the element at q: adds −DᵀF to `r` and −Dᵀ M D to the tangent. Returns the
     /// new friction state (committed by the engine when the increment converges).
     pub fn evaluate<'t>(

@@ -11,7 +11,6 @@ use crate::bc::{LoadState, TangentSink};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::registry::{positive, ParamError, Validate};
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -179,28 +178,27 @@ impl<'s> ContactEngine<'s> {
                             filament: f,
                             tool: ti,
                         };
-                        elements.push(ContactElement {
+                        let key = (sk * n as f64).round() as i64;
+                        // The tool point at the start of the increment, for the slip; the gap
+                        // is measured against the tool where it will be.
+                        let start = (p - shift) - a.position(q);
+                        let scale = LawScale {
+                            modulus: self.modulus,
+                            radius: r,
+                        };
+                        let mut el = ContactElement::new(
                             pair,
-                            key: (pair, (sk * n as f64).round() as i64),
-                            start: (p - shift) - a.position(q),
+                            key,
                             a,
                             b,
                             normal,
-                            weight: le / n as f64,
-                            scale: LawScale {
-                                modulus: self.modulus,
-                                radius: r,
-                            },
-                            g_initial: gap,
-                            friction: FrictionState::default(),
-                            gap,
-                            normal_force: 0.0,
-                            friction_force: Vector3::zeros(),
-                            sticking: false,
-                            violation: 0.0,
-                            frozen_active: None,
-                            status_violation: 0.0,
-                        });
+                            le / n as f64,
+                            scale,
+                            start,
+                        );
+                        el.g_initial = gap;
+                        el.gap = gap;
+                        elements.push(el);
                     }
                 }
             }

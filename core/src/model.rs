@@ -41,6 +41,8 @@ pub struct FilamentSpec {
     pub section: Section,
     /// Place in the hierarchy, outermost first, e.g. `["weft", "column 3", "yarn 12"]`.
     pub path: Vec<String>,
+    /// Index of the yarn the filament belongs to (for the stacking order), if any.
+    pub yarn: Option<usize>,
 }
 
 impl FilamentSpec {
@@ -72,6 +74,7 @@ impl FilamentSpec {
             directors: vec![[d1, d2]; elements + 1],
             section,
             path: Vec::new(),
+            yarn: None,
         })
     }
 }
@@ -120,6 +123,7 @@ pub struct Filament {
     pub n_nodes: usize,
     pub section: Section,
     pub path: Vec<String>,
+    pub yarn: Option<usize>,
 }
 
 pub struct Model {
@@ -129,6 +133,8 @@ pub struct Model {
     pub reference: Vec<f64>,
     /// One element set per filament, same order.
     pub elements: Vec<Box<dyn ElementSet>>,
+    /// The weave pattern of the topology, if it has one.
+    pub stacking: Option<std::sync::Arc<dyn crate::topology::StackingOrder>>,
 }
 
 impl Model {
@@ -186,6 +192,17 @@ impl Model {
         let off = *self.layout.directors.get(i)?;
         let o = self.dof(n, off);
         Some(Vector3::new(q[o], q[o + 1], q[o + 2]))
+    }
+    /// The centroid of filament `f` at abscissa `s` ∈ [0, elements] (element index + local
+    /// coordinate, linear between the element's end nodes) in the DOF vector `q`.
+    pub fn point_at(&self, q: &[f64], f: usize, s: f64) -> Vector3<f64> {
+        let set = &self.elements[f];
+        let e = (s.floor().max(0.0) as usize).min(set.len() - 1);
+        let nodes = set.nodes(e);
+        let first = self.filaments[f].first_node;
+        let xi = (s - e as f64).clamp(0.0, 1.0);
+        self.position(q, first + nodes[0]) * (1.0 - xi)
+            + self.position(q, first + nodes[nodes.len() - 1]) * xi
     }
     /// DOF range of filament `f`.
     pub fn dof_range(&self, f: usize) -> std::ops::Range<usize> {

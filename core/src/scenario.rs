@@ -253,6 +253,7 @@ impl Scenario {
                 n_nodes: s.nodes.len(),
                 section: s.section,
                 path: s.path.clone(),
+                yarn: s.yarn,
             });
             first_node += s.nodes.len();
         }
@@ -261,6 +262,7 @@ impl Scenario {
             filaments,
             reference,
             elements,
+            stacking: self.topology.stacking(),
         })
     }
 }

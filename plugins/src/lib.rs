@@ -42,5 +42,8 @@ pub fn link() -> &'static [&'static str] {
         "Composite",
         "ToolReaction",
         "ContactForces",
+        "Gradual",
+        "WeaveDriven",
+        "PlainWeave",
     ]
 }

@@ -46,8 +46,7 @@ impl Centreline<'_> {
         )
     }
     pub fn position(&self, s: f64) -> Vector3<f64> {
-        let (a, b, xi) = self.locate(s);
-        self.model.position(self.q, a) * (1.0 - xi) + self.model.position(self.q, b) * xi
+        self.model.point_at(self.q, self.f, s)
     }
     pub fn director(&self, s: f64, i: usize) -> Vector3<f64> {
         let (a, b, xi) = self.locate(s);

@@ -20,7 +20,7 @@ pub mod engine;
 mod standard;
 
 pub use engine::{ContactEngine, ContactReport, ContactSettings};
-pub use standard::{NoReduction, Standard};
+pub use standard::{standard_normal, NoReduction, Standard};
 
 use crate::bc::LoadState;
 use crate::registry::PluginObject;

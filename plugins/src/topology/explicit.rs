@@ -207,6 +207,7 @@ impl Topology for Explicit {
                             directors,
                             section,
                             path: Vec::new(),
+                            yarn: None,
                         })
                     }
                     _ => Err(Error::model(format!(

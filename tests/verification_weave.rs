@@ -5,11 +5,11 @@
 mod common;
 use common::*;
 
-/// Every crossing ends in its stacking order with the yarns separated (axes at least 2r − 2 % r
-/// apart vertically) and no contact element penetrating beyond 2 % r. (With vertical normals
-/// the elements beside a crossing keep pushing after the crossing itself has separated, so the
-/// yarns end a little apart there; the paper's final relaxation with standard normals, a stage
-/// of the initial-configuration load case, brings them back into contact.)
+/// After the separation (weave-driven normals, gradual reduction) and the relaxation with
+/// standard contact, every crossing is in its stacking order with the yarns touching (axes 2r
+/// apart within 2 % r), and no contact element penetrates beyond 2 % r. (Before the
+/// relaxation the yarns end a little apart at the crossings: with vertical normals the elements
+/// beside a crossing keep pushing after the crossing itself has separated.)
 #[test]
 fn plain_weave_separates_in_its_stacking_order() {
     let r = run("scenarios/verification/weave_separation.ron");

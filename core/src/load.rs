@@ -14,6 +14,35 @@ pub struct Stage {
     pub min_increment: f64,
     /// Largest increment after growth, as a fraction of the stage.
     pub max_increment: f64,
+    /// Which contact formulation the stage uses.
+    pub contact: StageContact,
+}
+
+/// The contact formulation of a stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StageContact {
+    /// The scenario's normal policy and gap reduction (e.g. weave-driven and gradual during the
+    /// separation of the initial configuration).
+    #[default]
+    AsConfigured,
+    /// Standard contact whatever the scenario says: normals from the sections' relative
+    /// position, the full penalty response (the relaxation that ends the initial
+    /// configuration).
+    Standard,
+}
+
+impl Stage {
+    /// A stage of `increments` equal increments that may be cut back but never grow.
+    pub fn fixed(name: &str, increments: usize, contact: StageContact) -> Self {
+        let inc = 1.0 / increments.max(1) as f64;
+        Stage {
+            name: name.into(),
+            increments,
+            min_increment: 1e-6,
+            max_increment: inc,
+            contact,
+        }
+    }
 }
 
 pub trait LoadCase: PluginObject {

@@ -45,5 +45,6 @@ pub fn link() -> &'static [&'static str] {
         "Gradual",
         "WeaveDriven",
         "PlainWeave",
+        "InitialConfiguration",
     ]
 }

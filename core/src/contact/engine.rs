@@ -87,6 +87,9 @@ pub struct ContactReport {
 
 pub struct ContactEngine<'s> {
     pub settings: &'s ContactSettings,
+    /// Standard contact (normal from the sections, no gap reduction) instead of the scenario's
+    /// policies, for stages that ask for it.
+    standard: bool,
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
@@ -114,12 +117,19 @@ impl<'s> ContactEngine<'s> {
         }
         Ok(Self {
             settings,
+            standard: false,
             modulus,
             elements: Vec::new(),
             history: HashMap::new(),
             pending: Vec::new(),
             detection_s: 0.0,
         })
+    }
+
+    /// Use standard contact (true) or the scenario's normal policy and gap reduction (false)
+    /// from the next detection on.
+    pub fn set_standard(&mut self, standard: bool) {
+        self.standard = standard;
     }
 
     pub fn symmetric(&self) -> bool {
@@ -143,7 +153,7 @@ impl<'s> ContactEngine<'s> {
             elements = BeamDetection {
                 model,
                 q,
-                policy: &*s.normal,
+                policy: if self.standard { &Standard } else { &*s.normal },
                 modulus: self.modulus,
                 margin: s.margin,
                 spacing: s.spacing,
@@ -246,7 +256,12 @@ impl<'s> ContactEngine<'s> {
         r: &mut [f64],
         mut tangent: Option<&mut (dyn TangentSink + 't)>,
     ) {
-        let (law, gap) = (&*self.settings.law, &*self.settings.gap);
+        let gap: &dyn GapReduction = if self.standard {
+            &NoReduction
+        } else {
+            &*self.settings.gap
+        };
+        let law = &*self.settings.law;
         for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
             *pending = el.evaluate(q, law, gap, r, tangent.as_deref_mut());
         }

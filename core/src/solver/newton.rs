@@ -228,6 +228,7 @@ pub fn solve(
                 lambda: target,
             };
             if let Some(c) = contact.as_deref_mut() {
+                c.set_standard(stage.contact == crate::load::StageContact::Standard);
                 let start = LoadState {
                     stage: si,
                     stage_name: &stage.name,

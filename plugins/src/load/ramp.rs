@@ -59,6 +59,7 @@ impl LoadCase for Ramp {
             increments: self.increments,
             min_increment: self.min_increment,
             max_increment: self.max_increment,
+            contact: Default::default(),
         }]
     }
 }
@@ -124,6 +125,7 @@ impl LoadCase for Sequence {
                 increments: s.increments,
                 min_increment: s.min_increment,
                 max_increment: s.max_increment,
+                contact: Default::default(),
             })
             .collect()
     }

@@ -1,0 +1,71 @@
+//! The load case of the paper's initial configuration (§3–4.2): optionally a stage in which the
+//! yarns are twisted (by conditions that name the stage "twist"), then `separation_steps`
+//! equal increments of the separation — contact with the scenario's policies, normally the
+//! weave-driven normal (eq. 10) and the gradual gap reduction (eq. 11), each increment removing
+//! at most Δg_red of every penetration — then a relaxation with standard contact to static
+//! equilibrium.
+
+use tela_core::load::StageContact;
+use tela_core::prelude::*;
+
+fn twenty() -> usize {
+    20
+}
+fn three() -> usize {
+    3
+}
+
+/// Initial configuration from the weave pattern: [twist], separation in equal steps with the
+/// scenario's contact policies, relaxation with standard contact.
+#[derive(Debug, Clone, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConfiguration {
+    /// Increments of the twist stage "twist" (0: no twist stage); conditions that twist the
+    /// yarns name it in their `stage` field.
+    #[serde(default)]
+    pub twist_steps: usize,
+    /// Increments of the separation stage "separation" (20 in the paper); each reduces every
+    /// penetration by at most the gap reduction's Δg_red.
+    #[serde(default = "twenty")]
+    pub separation_steps: usize,
+    /// Increments of the relaxation stage "relaxation", with standard contact.
+    #[serde(default = "three")]
+    pub relaxation_steps: usize,
+}
+
+impl Validate for InitialConfiguration {
+    fn validate(&self) -> Result<(), ParamError> {
+        if self.separation_steps == 0 {
+            return Err(ParamError::new("separation_steps", "must be at least 1"));
+        }
+        if self.relaxation_steps == 0 {
+            return Err(ParamError::new("relaxation_steps", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+register_plugin!(tela_core::load::LoadCase, InitialConfiguration);
+
+impl LoadCase for InitialConfiguration {
+    fn stages(&self) -> Vec<Stage> {
+        let mut v = Vec::new();
+        if self.twist_steps > 0 {
+            v.push(Stage::fixed(
+                "twist",
+                self.twist_steps,
+                StageContact::AsConfigured,
+            ));
+        }
+        v.push(Stage::fixed(
+            "separation",
+            self.separation_steps,
+            StageContact::AsConfigured,
+        ));
+        v.push(Stage::fixed(
+            "relaxation",
+            self.relaxation_steps,
+            StageContact::Standard,
+        ));
+        v
+    }
+}

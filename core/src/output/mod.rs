@@ -2,8 +2,10 @@
 //! the atomic file writing every output uses (write to a temporary file, then rename), so that
 //! an interrupted run never leaves a half-written file.
 
+mod sections;
 mod vtk;
 
+pub use sections::{CrossSections, CutAxis};
 pub use vtk::ParaView;
 
 use crate::error::{Error, Result};

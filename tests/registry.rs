@@ -62,6 +62,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("normal", "Standard"),
     ("normal", "WeaveDriven"),
     ("gap", "Gradual(max_reduction: 0.01)"),
+    ("topology", "AngleInterlock(weft_columns: 4, warp_columns: 2, filaments_per_yarn: 7)"),
     ("load", "InitialConfiguration(twist_steps: 5, separation_steps: 20, relaxation_steps: 3)"),
     ("topology", "PlainWeave(warp: 2, weft: 3, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("gap", "NoReduction"),

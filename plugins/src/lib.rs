@@ -45,6 +45,7 @@ pub fn link() -> &'static [&'static str] {
         "Gradual",
         "WeaveDriven",
         "PlainWeave",
+        "AngleInterlock",
         "InitialConfiguration",
     ]
 }

@@ -1,0 +1,318 @@
+//! The 5-layer angle-interlock unit cell of the paper (§4.1, Table 1), as its separation starts:
+//! every yarn straight in the plane z = 0, the yarns of a column superimposed, each yarn a
+//! hexagonal bundle of macro-filaments; the weave is the stacking order.
+//!
+//! **Pattern** (one layout consistent with the paper's counts; `../shared/THEORY.md` §5).
+//! Heights in half-layers. Weft yarns run along y in 8 columns i along x: columns with even i
+//! hold wefts at heights {0, 2, 4, 6, 8} (5 yarns), odd i at {1, 3, 5, 7} (4 yarns): 36 wefts.
+//! Warp yarns run along x in 8 columns j along y; each warp alternates between two heights with
+//! period 2 along x, (height over even i, height over odd i): even j carries (−1, 2), (1, 4),
+//! (3, 6), (5, 8) (4 yarns), odd j carries (3, 0), (7, 4), (9, 6) (3 yarns): 28 warps, 64 yarns.
+//! At the crossing of warp w (height h over column i) with weft (i, z): the warp stays above
+//! when h = z + 1, below when h = z − 1, and no order is prescribed otherwise — the weft and warp
+//! are then not neighbours in that column.
+
+use super::hex::hexagonal;
+use std::sync::Arc;
+use tela_core::prelude::*;
+use tela_core::topology::{CrossingTable, StackingOrder};
+
+fn d8() -> usize {
+    8
+}
+fn d25() -> usize {
+    25
+}
+fn d_r() -> f64 {
+    0.1095
+}
+fn d_nf() -> f64 {
+    1920.0
+}
+fn d_spacing() -> f64 {
+    2.5
+}
+fn d_el() -> f64 {
+    0.25
+}
+
+/// The paper's 5-layer angle-interlock unit cell (36 weft + 28 warp yarns, 1600 macro-filaments
+/// by default), all yarns straight in z = 0, with its stacking order.
+#[derive(Debug, Clone, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct AngleInterlock {
+    /// Weft columns along x (even; 8 in the paper).
+    #[serde(default = "d8")]
+    pub weft_columns: usize,
+    /// Warp columns along y (even; 8 in the paper).
+    #[serde(default = "d8")]
+    pub warp_columns: usize,
+    /// Macro-filaments per yarn (25 in the paper), in a hexagonal arrangement.
+    #[serde(default = "d25")]
+    pub filaments_per_yarn: usize,
+    /// Radius r_M of the macro-filaments [length] (0.1095 mm = √1920 · 2.5 µm).
+    #[serde(default = "d_r")]
+    pub filament_radius: f64,
+    /// Filaments per macro-filament N_f (48 000 / 25 = 1920).
+    #[serde(default = "d_nf")]
+    pub bundle: f64,
+    /// Distance between weft columns (along x) [length].
+    #[serde(default = "d_spacing")]
+    pub weft_spacing: f64,
+    /// Distance between warp columns (along y) [length].
+    #[serde(default = "d_spacing")]
+    pub warp_spacing: f64,
+    /// Target element length [length].
+    #[serde(default = "d_el")]
+    pub element_length: f64,
+}
+
+impl Default for AngleInterlock {
+    fn default() -> Self {
+        Self {
+            weft_columns: d8(),
+            warp_columns: d8(),
+            filaments_per_yarn: d25(),
+            filament_radius: d_r(),
+            bundle: d_nf(),
+            weft_spacing: d_spacing(),
+            warp_spacing: d_spacing(),
+            element_length: d_el(),
+        }
+    }
+}
+
+impl Validate for AngleInterlock {
+    fn validate(&self) -> Result<(), ParamError> {
+        for (f, v) in [
+            ("weft_columns", self.weft_columns),
+            ("warp_columns", self.warp_columns),
+        ] {
+            if v == 0 || v % 2 != 0 {
+                return Err(ParamError::new(
+                    f,
+                    "must be even and positive (the pattern has period 2)",
+                ));
+            }
+        }
+        if self.filaments_per_yarn == 0 {
+            return Err(ParamError::new("filaments_per_yarn", "must be at least 1"));
+        }
+        positive("filament_radius", self.filament_radius)?;
+        positive("weft_spacing", self.weft_spacing)?;
+        positive("warp_spacing", self.warp_spacing)?;
+        positive("element_length", self.element_length)?;
+        if !(self.bundle >= 1.0) {
+            return Err(ParamError::new("bundle", "must be ≥ 1"));
+        }
+        Ok(())
+    }
+}
+register_plugin!(tela_core::topology::Topology, AngleInterlock);
+
+/// A yarn of the pattern.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Yarn {
+    /// Weft in column `i` (along x) at height `z`.
+    Weft { column: usize, height: i32 },
+    /// Warp in column `j` (along y) alternating between `heights` (over even, odd weft columns).
+    Warp { column: usize, heights: (i32, i32) },
+}
+
+impl AngleInterlock {
+    /// The yarns, wefts first, in the order of their indices.
+    pub fn yarns(&self) -> Vec<Yarn> {
+        let mut v = Vec::new();
+        for i in 0..self.weft_columns {
+            let heights: &[i32] = if i % 2 == 0 {
+                &[0, 2, 4, 6, 8]
+            } else {
+                &[1, 3, 5, 7]
+            };
+            v.extend(heights.iter().map(|&z| Yarn::Weft {
+                column: i,
+                height: z,
+            }));
+        }
+        for j in 0..self.warp_columns {
+            let pairs: &[(i32, i32)] = if j % 2 == 0 {
+                &[(-1, 2), (1, 4), (3, 6), (5, 8)]
+            } else {
+                &[(3, 0), (7, 4), (9, 6)]
+            };
+            v.extend(pairs.iter().map(|&h| Yarn::Warp {
+                column: j,
+                heights: h,
+            }));
+        }
+        v
+    }
+    fn x(&self, i: usize) -> f64 {
+        (i as f64 + 0.5) * self.weft_spacing
+    }
+    fn y(&self, j: usize) -> f64 {
+        (j as f64 + 0.5) * self.warp_spacing
+    }
+}
+
+impl Topology for AngleInterlock {
+    fn filaments(&self) -> Result<Vec<FilamentSpec>> {
+        let r = self.filament_radius;
+        let section = Section {
+            radius: r,
+            bundle: self.bundle,
+        };
+        let offsets = hexagonal(self.filaments_per_yarn, r);
+        let (lx, ly) = (
+            self.weft_columns as f64 * self.weft_spacing,
+            self.warp_columns as f64 * self.warp_spacing,
+        );
+        let mut out = Vec::new();
+        for (yi, yarn) in self.yarns().into_iter().enumerate() {
+            let (family, column, level, len) = match yarn {
+                Yarn::Weft { column, height } => ("weft", column, format!("height {height}"), ly),
+                Yarn::Warp { column, heights } => (
+                    "warp",
+                    column,
+                    format!("heights {}/{}", heights.0, heights.1),
+                    lx,
+                ),
+            };
+            let elements = ((len / self.element_length).ceil() as usize).max(1);
+            for (k, &(u, w)) in offsets.iter().enumerate() {
+                let (a, b) = match yarn {
+                    Yarn::Weft { column, .. } => (
+                        Vector3::new(self.x(column) + u, 0.0, w),
+                        Vector3::new(self.x(column) + u, ly, w),
+                    ),
+                    Yarn::Warp { column, .. } => (
+                        Vector3::new(0.0, self.y(column) + u, w),
+                        Vector3::new(lx, self.y(column) + u, w),
+                    ),
+                };
+                let name = format!("{family}{column}.{yi}.f{k}");
+                let mut s =
+                    FilamentSpec::straight(name, a, b, elements, section, Some(Vector3::z()))?;
+                s.path = vec![family.into(), format!("column {column}"), level.clone()];
+                s.yarn = Some(yi);
+                out.push(s);
+            }
+        }
+        Ok(out)
+    }
+
+    fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
+        let yarns = self.yarns();
+        let mut t = CrossingTable::new(0.5 * self.weft_spacing.min(self.warp_spacing));
+        for (wi, w) in yarns.iter().enumerate() {
+            let Yarn::Warp { column: j, heights } = *w else {
+                continue;
+            };
+            for (fi, f) in yarns.iter().enumerate() {
+                let Yarn::Weft {
+                    column: i,
+                    height: z,
+                } = *f
+                else {
+                    continue;
+                };
+                let h = if i % 2 == 0 { heights.0 } else { heights.1 };
+                let order = if h == z + 1 {
+                    1
+                } else if h == z - 1 {
+                    -1
+                } else {
+                    0
+                };
+                if order != 0 {
+                    t.insert(wi, fi, Vector3::new(self.x(i), self.y(j), 0.0), order);
+                }
+            }
+        }
+        Some(Arc::new(t))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_unit_cell_counts() {
+        let a = AngleInterlock::default();
+        let yarns = a.yarns();
+        let wefts = yarns
+            .iter()
+            .filter(|y| matches!(y, Yarn::Weft { .. }))
+            .count();
+        assert_eq!(
+            (wefts, yarns.len() - wefts, yarns.len()),
+            (36, 28, 64),
+            "Table 1: 36 weft, 28 warp, 64 yarns"
+        );
+        let f = a.filaments().unwrap();
+        assert_eq!(f.len(), 1600, "Table 1: 1600 macro-filaments");
+        assert!(f
+            .iter()
+            .all(|s| (s.section.radius - 0.1095).abs() < 1e-12 && s.section.bundle == 1920.0));
+        // Columns: 8 weft columns of 5 and 4 yarns, 8 warp columns of 4 and 3.
+        for i in 0..8 {
+            let n = yarns
+                .iter()
+                .filter(|y| matches!(y, Yarn::Weft { column, .. } if *column == i))
+                .count();
+            assert_eq!(n, if i % 2 == 0 { 5 } else { 4 });
+            let m = yarns
+                .iter()
+                .filter(|y| matches!(y, Yarn::Warp { column, .. } if *column == i))
+                .count();
+            assert_eq!(m, if i % 2 == 0 { 4 } else { 3 });
+        }
+        // All yarns start straight in the plane z = 0 (within a yarn's half-thickness).
+        let h = f
+            .iter()
+            .flat_map(|s| s.nodes.iter())
+            .fold(0.0f64, |m, x| m.max(x.z.abs()));
+        assert!(h < 5.0 * 0.1095);
+    }
+
+    #[test]
+    fn every_warp_is_held_between_neighbouring_wefts_in_every_column() {
+        let a = AngleInterlock {
+            filaments_per_yarn: 1,
+            ..Default::default()
+        };
+        let s = a.stacking().unwrap();
+        let yarns = a.yarns();
+        for (wi, w) in yarns.iter().enumerate() {
+            let Yarn::Warp { column: j, .. } = *w else {
+                continue;
+            };
+            for i in 0..a.weft_columns {
+                let at = Vector3::new(a.x(i), a.y(j), 0.0);
+                let orders: Vec<i8> = yarns
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, f)| matches!(f, Yarn::Weft { column, .. } if *column == i))
+                    .map(|(fi, _)| s.order(wi, fi, &at))
+                    .filter(|o| *o != 0)
+                    .collect();
+                // Between two wefts (one above, one below) or outside the stack (one only).
+                assert!(
+                    !orders.is_empty() && orders.len() <= 2,
+                    "warp {wi} at column {i}: {orders:?}"
+                );
+                if orders.len() == 2 {
+                    assert!(orders.contains(&1) && orders.contains(&-1));
+                }
+                for (fi, _) in yarns
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, f)| matches!(f, Yarn::Weft { column, .. } if *column == i))
+                {
+                    assert_eq!(s.order(fi, wi, &at), -s.order(wi, fi, &at));
+                }
+            }
+        }
+    }
+}

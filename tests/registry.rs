@@ -55,6 +55,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("probes", "Energy"),
     ("probes", r#"ToolReaction(tool: "floor", area: 4.0)"#),
     ("probes", "ContactForces"),
+    ("conditions", r#"YarnTwist(name: "twist", turns_per_length: 0.2, stage: "twist")"#),
     ("conditions", r#"DistributedLoad(filament: "a", load: (0, 0, -1))"#),
     ("load", r#"Sequence(stages: [(name: "tension", increments: 5), (name: "slide", increments: 20, max_increment: 0.1)])"#),
     ("law", "PenaltyCoulomb(penalty: Relative(10.0), regularisation: 0.02, friction: 0.2, slip_length: 0.01)"),

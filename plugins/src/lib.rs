@@ -46,6 +46,7 @@ pub fn link() -> &'static [&'static str] {
         "WeaveDriven",
         "PlainWeave",
         "AngleInterlock",
+        "YarnTwist",
         "InitialConfiguration",
     ]
 }

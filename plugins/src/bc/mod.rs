@@ -8,6 +8,7 @@ pub mod distributed;
 pub mod force;
 pub mod moment;
 pub mod rotation;
+pub mod yarn_twist;
 
 pub use clamp::Clamp;
 pub use displacement::Displacement;
@@ -15,6 +16,7 @@ pub use distributed::DistributedLoad;
 pub use force::Force;
 pub use moment::Moment;
 pub use rotation::Rotation;
+pub use yarn_twist::YarnTwist;
 
 use tela_core::bc::BcContext;
 use tela_core::prelude::*;
@@ -22,14 +24,7 @@ use tela_core::prelude::*;
 /// Resolves the node and checks the stage name: what every condition checks first.
 pub(crate) fn resolve(cx: &BcContext, node: &NodeRef, stage: &Option<String>) -> Result<usize> {
     let n = cx.model.node(node)?;
-    if let Some(s) = stage {
-        if !cx.stages.iter().any(|x| x == s) {
-            return Err(Error::model(format!(
-                "no stage named '{s}' (the load case has: {})",
-                cx.stages.join(", ")
-            )));
-        }
-    }
+    resolve_stage(cx, stage)?;
     Ok(n)
 }
 
@@ -40,15 +35,24 @@ pub(crate) fn resolve_filament(
     stage: &Option<String>,
 ) -> Result<usize> {
     let (i, _) = cx.model.filament(filament)?;
-    if let Some(s) = stage {
-        if !cx.stages.iter().any(|x| x == s) {
-            return Err(Error::model(format!(
-                "no stage named '{s}' (the load case has: {})",
-                cx.stages.join(", ")
-            )));
-        }
-    }
+    resolve_stage(cx, stage)?;
     Ok(i)
+}
+
+/// Checks a stage name.
+pub(crate) fn resolve_stage(cx: &BcContext, stage: &Option<String>) -> Result<()> {
+    check_stage(stage, cx.stages)
+}
+
+/// A stage name given in a plugin's `stage` field must be one of the load case's.
+pub(crate) fn check_stage(stage: &Option<String>, stages: &[String]) -> Result<()> {
+    match stage {
+        Some(s) if !stages.iter().any(|x| x == s) => Err(Error::model(format!(
+            "no stage named '{s}' (the load case has: {})",
+            stages.join(", ")
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// Node index without error (after `check` has passed).

@@ -21,15 +21,7 @@ pub(crate) fn translation(
     Vector3::from(*t) * ls.ramp(stage.as_deref(), stages)
 }
 
-pub(crate) fn check_stage(stage: &Option<String>, stages: &[String]) -> Result<()> {
-    match stage {
-        Some(s) if !stages.iter().any(|x| x == s) => Err(Error::model(format!(
-            "tool: no stage named '{s}' (the load case has: {})",
-            stages.join(", ")
-        ))),
-        _ => Ok(()),
-    }
-}
+pub(crate) use crate::bc::check_stage;
 
 pub(crate) fn unit(field: &str, v: &[f64; 3]) -> Result<(), ParamError> {
     let n = Vector3::from(*v).norm();

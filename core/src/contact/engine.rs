@@ -324,7 +324,7 @@ impl<'s> ContactEngine<'s> {
         }
     }
 
-    pub fn report(&self, step: usize, model: &Model) -> ContactReport {
+    pub fn report(&self, step: usize) -> ContactReport {
         let mut rep = ContactReport {
             step,
             elements: self.elements.len(),
@@ -342,7 +342,6 @@ impl<'s> ContactEngine<'s> {
             }
             rep.max_penetration_ratio = rep.max_penetration_ratio.max(-el.gap / el.scale.radius);
         }
-        let _ = model;
         rep
     }
 }

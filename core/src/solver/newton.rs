@@ -317,7 +317,7 @@ pub fn solve(
                     let elements: &[ContactElement] = match contact.as_deref_mut() {
                         Some(c) => {
                             c.commit();
-                            outcome.contact.push(c.report(step, model));
+                            outcome.contact.push(c.report(step));
                             &c.elements
                         }
                         None => &[],

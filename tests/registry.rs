@@ -41,6 +41,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("linear", "SparseLdlt(ordering: Natural)"),
     ("linear", "SparseLu()"),
     ("outputs", r#"ParaView(every: 5, name: "fibres")"#),
+    ("outputs", "FabricReport"),
     ("outputs", "CrossSections(at: [0.25, 0.5], axis: Y, every: 5, width: 600)"),
     (
         "probes",

@@ -49,3 +49,32 @@ fn plain_weave_separates_in_its_stacking_order() {
         c.max_penetration_ratio
     );
 }
+
+/// The fabric report of the same run agrees with the geometry: all four crossings respected,
+/// thickness two yarn diameters (4r, less the remaining penetration), crimp positive and the
+/// same for both families (the 2 × 2 weave is symmetric under swapping them).
+#[test]
+fn fabric_report_reads_the_weave() {
+    let dir = out_dir("scenarios_verification_weave_separation_ron_report");
+    let r = tela::run_file(
+        &path("scenarios/verification/weave_separation.ron"),
+        &dir,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(r.converged());
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(rep["crossings_checked"], 4);
+    assert_eq!(rep["crossings_in_order"], 4);
+    let t = rep["thickness"].as_f64().unwrap();
+    assert!((t / 0.4 - 1.0).abs() < 0.02, "thickness {t}");
+    let (cw, cf) = (
+        rep["crimp"]["warp"].as_f64().unwrap(),
+        rep["crimp"]["weft"].as_f64().unwrap(),
+    );
+    assert!(cw > 0.0 && (cw - cf).abs() < 1e-6 * cw, "crimp {cw} {cf}");
+    assert!(std::fs::read_to_string(dir.join("report.txt"))
+        .unwrap()
+        .contains("4 of 4 crossings respected"));
+}

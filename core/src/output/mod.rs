@@ -2,9 +2,11 @@
 //! the atomic file writing every output uses (write to a temporary file, then rename), so that
 //! an interrupted run never leaves a half-written file.
 
+mod report;
 mod sections;
 mod vtk;
 
+pub use report::FabricReport;
 pub use sections::{CrossSections, CutAxis};
 pub use vtk::ParaView;
 

@@ -1,0 +1,245 @@
+//! The results a textile researcher reads off a fabric (issue 4, "results a user reads"):
+//! thickness, crimp of each yarn family, yarn section sizes, fibre volume fractions, the largest
+//! remaining penetration, and whether every crossing respects its stacking order — written at
+//! the end of the run to `report.json` and `report.txt`.
+//!
+//! Definitions (z is the thickness direction):
+//! * thickness: extent in z of the filament surfaces (z ± r over all nodes);
+//! * crimp of a filament: its centreline length over its end-to-end distance, minus 1; per
+//!   family (first element of the filaments' `path`), the mean over its filaments;
+//! * yarn section at mid-length: width (across the yarn, in the plane) and height (z) of the
+//!   box around its filaments' sections there;
+//! * fibre volume fraction in a yarn: filament area / (π/4 · width · height) (elliptical
+//!   envelope); in the cell: filament volume / (cell area × thickness);
+//! * stacking check: for each pair of yarns with a prescribed order at the crossing of their
+//!   reference axes, the sign of the difference of their current mean heights there.
+
+use super::{write_atomic, Frame, Output, OutputWriter};
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::registry::Validate;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Fabric report at the end of the run (`report.json`, `report.txt`): thickness, crimp per
+/// family, yarn sections, volume fractions, largest penetration, stacking-order check.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, crate::Params)]
+pub struct FabricReport;
+impl Validate for FabricReport {}
+crate::register_plugin!(crate::output::Output, FabricReport, unit);
+
+impl Output for FabricReport {
+    fn open(&self, dir: &Path, _model: &Model) -> Result<Box<dyn OutputWriter>> {
+        Ok(Box::new(ReportWriter {
+            dir: dir.to_path_buf(),
+            written: false,
+        }))
+    }
+}
+
+struct ReportWriter {
+    dir: PathBuf,
+    written: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct YarnSection {
+    yarn: usize,
+    family: String,
+    width: f64,
+    height: f64,
+    fibre_volume_fraction: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    step: usize,
+    thickness: f64,
+    crimp: BTreeMap<String, f64>,
+    yarns: Vec<YarnSection>,
+    fibre_volume_fraction_cell: f64,
+    max_penetration_ratio: f64,
+    crossings_checked: usize,
+    crossings_in_order: usize,
+    crossings_out_of_order: Vec<(usize, usize)>,
+}
+
+fn build(frame: &Frame) -> Report {
+    let m = frame.model;
+    let q = frame.q;
+    let (mut zmin, mut zmax) = (f64::MAX, f64::MIN);
+    let (mut xy_min, mut xy_max) = (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN));
+    let mut volume = 0.0;
+    let mut crimp: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    let mut yarns: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for (f, fil) in m.filaments.iter().enumerate() {
+        let r = fil.section.radius;
+        let pts: Vec<Vector3<f64>> = (0..fil.n_nodes)
+            .map(|i| m.position(q, fil.first_node + i))
+            .collect();
+        for p in &pts {
+            zmin = zmin.min(p.z - r);
+            zmax = zmax.max(p.z + r);
+            xy_min = xy_min.inf(p);
+            xy_max = xy_max.sup(p);
+        }
+        let length: f64 = pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        let chord = (pts[pts.len() - 1] - pts[0]).norm();
+        let reference: f64 = (0..fil.n_nodes - 1)
+            .map(|i| {
+                (m.position(&m.reference, fil.first_node + i + 1)
+                    - m.position(&m.reference, fil.first_node + i))
+                .norm()
+            })
+            .sum();
+        volume += std::f64::consts::PI * r * r * reference;
+        if chord > 0.0 {
+            let family = fil
+                .path
+                .first()
+                .cloned()
+                .unwrap_or_else(|| "filaments".into());
+            let e = crimp.entry(family).or_insert((0.0, 0));
+            e.0 += length / chord - 1.0;
+            e.1 += 1;
+        }
+        if let Some(y) = fil.yarn {
+            yarns.entry(y).or_default().push(f);
+        }
+    }
+    let thickness = zmax - zmin;
+    let area = (xy_max.x - xy_min.x) * (xy_max.y - xy_min.y);
+    // Yarn sections at mid-length, and the mean axis of each yarn for the stacking check.
+    let mut sections = Vec::new();
+    let mut axes = BTreeMap::new();
+    for (&y, fils) in &yarns {
+        let f0 = &m.filaments[fils[0]];
+        let a = m.position(&m.reference, f0.first_node);
+        let b = m.position(&m.reference, f0.first_node + f0.n_nodes - 1);
+        let t = (b - a).normalize();
+        let across = Vector3::z()
+            .cross(&t)
+            .try_normalize(1e-12)
+            .unwrap_or(Vector3::x());
+        let (mut u0, mut u1, mut w0, mut w1, mut fibre) =
+            (f64::MAX, f64::MIN, f64::MAX, f64::MIN, 0.0);
+        for &f in fils {
+            let fil = &m.filaments[f];
+            let r = fil.section.radius;
+            let c = m.point_at(q, f, 0.5 * m.elements[f].len() as f64);
+            u0 = u0.min(c.dot(&across) - r);
+            u1 = u1.max(c.dot(&across) + r);
+            w0 = w0.min(c.z - r);
+            w1 = w1.max(c.z + r);
+            fibre += std::f64::consts::PI * r * r;
+        }
+        let (width, height) = (u1 - u0, w1 - w0);
+        sections.push(YarnSection {
+            yarn: y,
+            family: f0.path.first().cloned().unwrap_or_default(),
+            width,
+            height,
+            fibre_volume_fraction: fibre / (std::f64::consts::PI / 4.0 * width * height),
+        });
+        axes.insert(y, (a, b, fils.clone()));
+    }
+    // Stacking order at the crossings of the yarns' reference axes.
+    let (mut checked, mut good, mut bad) = (0, 0, Vec::new());
+    if let Some(st) = &m.stacking {
+        let list: Vec<_> = axes.iter().collect();
+        for (i, (&ya, (a0, a1, fa))) in list.iter().enumerate() {
+            for (&yb, (b0, b1, fb)) in list.iter().skip(i + 1) {
+                let (s, t) = crate::contact::beams::closest_points(a0, a1, b0, b1);
+                let (pa, pb) = (a0 + (a1 - a0) * s, b0 + (b1 - b0) * t);
+                if (pa - pb).norm() > 1e-6 * (a1 - a0).norm() {
+                    continue;
+                }
+                let order = st.order(ya, yb, &((pa + pb) * 0.5));
+                if order == 0 {
+                    continue;
+                }
+                let mean_z = |fils: &Vec<usize>, s: f64| {
+                    fils.iter()
+                        .map(|&f| m.point_at(q, f, s * m.elements[f].len() as f64).z)
+                        .sum::<f64>()
+                        / fils.len() as f64
+                };
+                let dz = mean_z(fa, s) - mean_z(fb, t);
+                checked += 1;
+                if (dz > 0.0) == (order > 0) {
+                    good += 1;
+                } else {
+                    bad.push((ya, yb));
+                }
+            }
+        }
+    }
+    let max_penetration_ratio = frame
+        .contact
+        .iter()
+        .map(|e| -e.gap / e.scale.radius)
+        .fold(0.0, f64::max);
+    Report {
+        step: frame.record.step,
+        thickness,
+        crimp: crimp
+            .into_iter()
+            .map(|(k, (s, n))| (k, s / n as f64))
+            .collect(),
+        yarns: sections,
+        fibre_volume_fraction_cell: if area > 0.0 && thickness > 0.0 {
+            volume / (area * thickness)
+        } else {
+            0.0
+        },
+        max_penetration_ratio,
+        crossings_checked: checked,
+        crossings_in_order: good,
+        crossings_out_of_order: bad,
+    }
+}
+
+impl OutputWriter for ReportWriter {
+    fn write(&mut self, frame: &Frame) -> Result<()> {
+        if !frame.last || self.written {
+            return Ok(());
+        }
+        let r = build(frame);
+        let json = serde_json::to_string_pretty(&r).map_err(|e| Error::Other(e.to_string()))?;
+        write_atomic(&self.dir.join("report.json"), json.as_bytes())?;
+        let mut t = format!(
+            "Fabric report, step {}\n\nthickness            {:.5}\n",
+            r.step, r.thickness
+        );
+        for (k, v) in &r.crimp {
+            t.push_str(&format!("crimp ({k:<10})   {:.3} %\n", 100.0 * v));
+        }
+        t.push_str(&format!(
+            "fibre volume fraction (cell)   {:.3}\n",
+            r.fibre_volume_fraction_cell
+        ));
+        t.push_str(&format!(
+            "max penetration      {:.3} % of r\n",
+            100.0 * r.max_penetration_ratio
+        ));
+        t.push_str(&format!("stacking order       {} of {} crossings respected\n\nyarn  family   width     height    Vf\n", r.crossings_in_order, r.crossings_checked));
+        for y in &r.yarns {
+            t.push_str(&format!(
+                "{:<5} {:<8} {:<9.5} {:<9.5} {:.3}\n",
+                y.yarn, y.family, y.width, y.height, y.fibre_volume_fraction
+            ));
+        }
+        write_atomic(&self.dir.join("report.txt"), t.as_bytes())?;
+        self.written = true;
+        Ok(())
+    }
+    fn files(&self) -> Vec<PathBuf> {
+        if self.written {
+            vec!["report.json".into(), "report.txt".into()]
+        } else {
+            Vec::new()
+        }
+    }
+}

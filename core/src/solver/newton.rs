@@ -439,18 +439,6 @@ fn newton(
                 .filter(|e| e.normal_force > 0.0 && e.sticking)
                 .count();
             history.push((active, sticking));
-            if std::env::var_os("TELA_DEBUG_CONTACT").is_some() {
-                let worst = c
-                    .elements
-                    .iter()
-                    .enumerate()
-                    .fold(
-                        (0usize, 0.0f64),
-                        |m, (i, e)| if -e.gap > m.1 { (i, -e.gap) } else { m },
-                    );
-                let el = &c.elements[worst.0.min(c.elements.len().saturating_sub(1))];
-                eprintln!("      contact: active {active} sticking {sticking} deepest {:.3e} at {:?} f_n {:.3e} friction {:.3e}", worst.1, el.key, el.normal_force, el.friction_force.norm());
-            }
             let n = history.len();
             if !frozen && n > 12 && (n - 6..n).all(|i| history[i] != history[i - 1]) {
                 return Err(StepError::Failed(format!(

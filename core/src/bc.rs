@@ -8,12 +8,15 @@
 //!   director forces that follow the section). It then also adds −∂f_ext/∂q to the tangent and
 //!   says whether that load stiffness is symmetric (the solver picks LU when it is not).
 //!
-//! Later conditions (rigid bodies at the ends of yarns, columns and layers, averaged and
-//! periodic conditions, eqs. 7–8) add DOFs and linear constraints; see docs/architecture.md for
-//! how they extend this contract without changing the solver's shape.
+//! Hierarchical conditions (paper §2.4) use three more hooks: `bodies` declares rigid bodies
+//! (auxiliary nodes appended to the model before anything else is checked), `commit` is told
+//! every converged state (and the start), so that incremental conditions (eq. 8) and
+//! multiplier updates can keep their history, and `violation` reports how far the condition's
+//! constraints are from being satisfied (written in summary.json). Constraints themselves are
+//! enforced through `loads` with [`crate::constraint::Constraints`]; see docs/architecture.md.
 
 use crate::error::Result;
-use crate::model::Model;
+use crate::model::{BodySpec, Model};
 use crate::registry::PluginObject;
 
 /// Where the run is: stage index and name, and the load factor λ ∈ [0, 1] within the stage.
@@ -81,6 +84,16 @@ pub trait BoundaryCondition: PluginObject {
     /// Pairs of nodes whose DOFs the load stiffness couples (beyond those of one node).
     fn couplings(&self, _cx: &BcContext) -> Vec<[usize; 2]> {
         Vec::new()
+    }
+    /// Rigid bodies this condition creates (before any condition is checked).
+    fn bodies(&self, _model: &Model) -> Result<Vec<BodySpec>> {
+        Ok(Vec::new())
+    }
+    /// Told the state at the start of the run and every converged state, in order.
+    fn commit(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64]) {}
+    /// Largest violation of this condition's constraints at `q` [length], if it has any.
+    fn violation(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64]) -> Option<f64> {
+        None
     }
 }
 

@@ -11,6 +11,7 @@
 
 pub mod bc;
 pub mod beam;
+pub mod constraint;
 pub mod contact;
 pub mod error;
 pub mod fdcheck;

@@ -135,11 +135,76 @@ pub struct Model {
     pub elements: Vec<Box<dyn ElementSet>>,
     /// The weave pattern of the topology, if it has one.
     pub stacking: Option<std::sync::Arc<dyn crate::topology::StackingOrder>>,
+    /// Rigid bodies (auxiliary nodes after the filaments' nodes), in creation order.
+    pub bodies: Vec<Body>,
+    /// The material's axial modulus, the scale of penalties (contact, constraints).
+    pub modulus: f64,
+}
+
+/// A rigid body of the hierarchical conditions (paper §2.4.2): an auxiliary node, numbered after
+/// every filament node, holding the master position M in the layout's position slot and the
+/// directions D₁, D₂ in its two director slots (D₃ = D₁ × D₂). This is the paper's master node
+/// with three directional nodes, stored as one node of the beam layout (docs/architecture.md).
+#[derive(Debug, Clone)]
+pub struct Body {
+    pub name: String,
+    pub node: usize,
+}
+
+/// A rigid body to create: its name, master position and directions D₁, D₂ at the reference.
+#[derive(Debug, Clone)]
+pub struct BodySpec {
+    pub name: String,
+    pub position: Vector3<f64>,
+    pub directions: [Vector3<f64>; 2],
 }
 
 impl Model {
     pub fn n_nodes(&self) -> usize {
         self.reference.len() / self.layout.per_node
+    }
+    /// Nodes of the filaments (the rigid bodies' nodes come after them).
+    pub fn n_filament_nodes(&self) -> usize {
+        self.filaments
+            .last()
+            .map_or(0, |f| f.first_node + f.n_nodes)
+    }
+    /// Appends a rigid body node; its other DOFs (if the layout has more) are zero.
+    pub fn add_body(&mut self, spec: BodySpec) -> Result<usize> {
+        self.require_directors("a rigid body")?;
+        if self.bodies.iter().any(|b| b.name == spec.name) {
+            return Err(Error::model(format!(
+                "two rigid bodies are named '{}'",
+                spec.name
+            )));
+        }
+        let n = self.n_nodes();
+        let p = self.layout.per_node;
+        self.reference.resize((n + 1) * p, 0.0);
+        for k in 0..3 {
+            self.reference[n * p + self.layout.position + k] = spec.position[k];
+            for i in 0..2 {
+                self.reference[n * p + self.layout.directors[i] + k] = spec.directions[i][k];
+            }
+        }
+        self.bodies.push(Body {
+            name: spec.name,
+            node: n,
+        });
+        Ok(n)
+    }
+    /// Node of the rigid body named `name`.
+    pub fn body(&self, name: &str) -> Result<usize> {
+        self.bodies
+            .iter()
+            .find(|b| b.name == name)
+            .map(|b| b.node)
+            .ok_or_else(|| {
+                Error::model(format!(
+                    "no rigid body named '{name}' ({} bodies; add a RigidBodies condition)",
+                    self.bodies.len()
+                ))
+            })
     }
     pub fn n_dofs(&self) -> usize {
         self.reference.len()

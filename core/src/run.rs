@@ -60,9 +60,24 @@ pub struct Summary {
     pub contact: Vec<crate::contact::ContactReport>,
     /// Symbolic analyses of the tangent (1 + one per new contact pattern).
     pub pattern_analyses: usize,
+    /// Constraint conditions (hierarchical, averaged, periodic): their largest violation at the
+    /// last converged state (absent when no condition has constraints).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub constraints: Vec<ConstraintReport>,
     /// Last value of every probe column.
     pub probes: serde_json::Map<String, serde_json::Value>,
     pub files: Vec<PathBuf>,
+}
+
+/// How well a condition's constraints hold at the end of the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConstraintReport {
+    /// `conditions[i] (Plugin)`, with its name if it has one.
+    pub condition: String,
+    /// Largest |c| [length].
+    pub largest_violation: f64,
+    /// The same relative to the smallest filament radius.
+    pub relative_to_radius: f64,
 }
 
 /// Everything a caller (the CLI, a test) may want back.
@@ -351,6 +366,44 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             probes.insert(c.clone(), serde_json::json!(v));
         }
     }
+    let constraints = {
+        let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+        let rmin = model
+            .filaments
+            .iter()
+            .map(|f| f.section.radius)
+            .fold(f64::INFINITY, f64::min);
+        let ls = match last {
+            Some(r) => crate::bc::LoadState {
+                stage: r.stage,
+                stage_name: &r.stage_name,
+                lambda: r.lambda,
+            },
+            None => crate::bc::LoadState {
+                stage: 0,
+                stage_name: &names[0],
+                lambda: 0.0,
+            },
+        };
+        let cx = crate::bc::BcContext {
+            model: &model,
+            stages: &names,
+        };
+        scenario
+            .conditions
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| {
+                let v = c.violation(&cx, &ls, &outcome.q)?;
+                let label = c.label().map_or(String::new(), |l| format!(" '{l}'"));
+                Some(ConstraintReport {
+                    condition: format!("conditions[{i}] ({}){label}", c.plugin_name()),
+                    largest_violation: v,
+                    relative_to_radius: v / rmin,
+                })
+            })
+            .collect()
+    };
     let summary = Summary {
         status,
         message,
@@ -377,6 +430,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         timings_s: outcome.timings.clone(),
         contact: outcome.contact.clone(),
         pattern_analyses: outcome.analyses,
+        constraints,
         probes,
         files,
     };

@@ -257,12 +257,28 @@ impl Scenario {
             });
             first_node += s.nodes.len();
         }
-        Ok(Model {
+        let mut model = Model {
             layout,
             filaments,
             reference,
             elements,
             stacking: self.topology.stacking(),
-        })
+            bodies: Vec::new(),
+            modulus: self.material.axial_modulus(),
+        };
+        // Rigid bodies declared by conditions (hierarchical conditions), after every filament.
+        for (i, c) in self.conditions.iter().enumerate() {
+            let specs = c.bodies(&model).map_err(|e| {
+                Error::model(format!(
+                    "conditions[{i}] ({}): {}",
+                    c.plugin_name(),
+                    strip(e)
+                ))
+            })?;
+            for b in specs {
+                model.add_body(b)?;
+            }
+        }
+        Ok(model)
     }
 }

@@ -18,10 +18,12 @@ pub trait StackingOrder: Send + Sync + std::fmt::Debug {
 
 /// A stacking order listed crossing by crossing: for each pair of yarns, the crossings'
 /// reference locations with the order of the first yarn over the second there; at a point,
-/// the nearest crossing of the pair within `reach` decides (0 if none).
+/// the nearest crossing of the pair within `reach` decides. Pairs stacked along their whole
+/// length (the superimposed yarns of a column) have an order everywhere. 0 otherwise.
 #[derive(Debug, Clone, Default)]
 pub struct CrossingTable {
     crossings: std::collections::HashMap<(usize, usize), Vec<(Vector3<f64>, i8)>>,
+    everywhere: std::collections::HashMap<(usize, usize), i8>,
     /// Distance from a listed crossing beyond which no order applies.
     pub reach: f64,
 }
@@ -30,8 +32,18 @@ impl CrossingTable {
     pub fn new(reach: f64) -> Self {
         Self {
             crossings: Default::default(),
+            everywhere: Default::default(),
             reach,
         }
+    }
+    /// Yarn `i` is `order` yarn `j` along their whole length (yarns stacked in a column).
+    pub fn insert_everywhere(&mut self, i: usize, j: usize, order: i8) {
+        let (key, o) = if i <= j {
+            ((i, j), order)
+        } else {
+            ((j, i), -order)
+        };
+        self.everywhere.insert(key, o);
     }
     /// Yarn `i` is `order` (+1 above, −1 below) yarn `j` at `at`; the reverse pair is implied.
     pub fn insert(&mut self, i: usize, j: usize, at: Vector3<f64>, order: i8) {
@@ -42,8 +54,9 @@ impl CrossingTable {
         };
         self.crossings.entry(key).or_default().push((at, o));
     }
+    /// Listed crossings plus stacked pairs.
     pub fn len(&self) -> usize {
-        self.crossings.values().map(Vec::len).sum()
+        self.crossings.values().map(Vec::len).sum::<usize>() + self.everywhere.len()
     }
     pub fn is_empty(&self) -> bool {
         self.len() == 0
@@ -57,6 +70,9 @@ impl StackingOrder for CrossingTable {
         } else {
             ((yarn_j, yarn_i), -1)
         };
+        if let Some(o) = self.everywhere.get(&key) {
+            return o * sign;
+        }
         let Some(list) = self.crossings.get(&key) else {
             return 0;
         };
@@ -97,5 +113,8 @@ mod tests {
             "between crossings"
         );
         assert_eq!(t.order(2, 1, &Vector3::zeros()), 0, "unlisted pair");
+        t.insert_everywhere(4, 2, -1);
+        assert_eq!(t.order(4, 2, &Vector3::new(9.0, 9.0, 0.0)), -1);
+        assert_eq!(t.order(2, 4, &Vector3::zeros()), 1);
     }
 }

@@ -47,6 +47,10 @@ pub fn link() -> &'static [&'static str] {
         "PlainWeave",
         "AngleInterlock",
         "YarnTwist",
+        "RigidBodies",
+        "Averaged",
+        "Periodic",
+        "BodyConditions",
         "InitialConfiguration",
     ]
 }

@@ -92,6 +92,16 @@ fn serde_rename(attrs: &[Attribute]) -> Option<String> {
     found
 }
 
+/// `#[serde(skip)]`: run-time state, not a parameter.
+fn serde_skip(attrs: &[Attribute]) -> bool {
+    attrs.iter().any(|a| {
+        a.path().is_ident("serde") && {
+            let t = quote!(#a).to_string().replace(' ', "");
+            t.contains("(skip)") || t.contains("(skip,") || t.contains(",skip)") || t.contains(",skip,")
+        }
+    })
+}
+
 #[proc_macro_derive(Params)]
 pub fn derive_params(input: TokenStream) -> TokenStream {
     let input = parse_macro_input!(input as DeriveInput);
@@ -102,6 +112,9 @@ pub fn derive_params(input: TokenStream) -> TokenStream {
     if let Data::Struct(s) = &input.data {
         if let Fields::Named(named) = &s.fields {
             for f in &named.named {
+                if serde_skip(&f.attrs) {
+                    continue;
+                }
                 let ident = f.ident.as_ref().unwrap();
                 let key = serde_rename(&f.attrs).unwrap_or_else(|| ident.to_string());
                 let doc = doc_of(&f.attrs);

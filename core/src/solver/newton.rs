@@ -205,6 +205,15 @@ pub fn solve(
     }
     timings.analysis += t.elapsed().as_secs_f64();
 
+    // The start state, told to the conditions (incremental conditions keep it).
+    {
+        let mut q0 = model.reference.clone();
+        cx.prescribe(&ls0, &mut q0);
+        for c in conditions {
+            c.commit(&bcx, &ls0, &q0);
+        }
+        check_bodies(model, conditions, &bcx, &ls0, &q0, &mut system)?;
+    }
     monitor.prepared(&outcome.condition_dofs);
     let n = model.n_dofs();
     let mut r_int = vec![0.0; n];
@@ -312,6 +321,9 @@ pub fn solve(
                     if predictor {
                         let dq: Vec<f64> = q.iter().zip(&outcome.q).map(|(a, b)| a - b).collect();
                         last_step = Some((dq, target - (lambda_before)));
+                    }
+                    for c in conditions {
+                        c.commit(&bcx, &ls, &q);
                     }
                     outcome.q = q;
                     let elements: &[ContactElement] = match contact.as_deref_mut() {
@@ -609,6 +621,53 @@ fn newton(
     )))
 }
 
+/// Every free DOF of a rigid body must be held by some condition: a body nobody constrains
+/// would make the tangent singular, so the run stops before its first increment and names it.
+fn check_bodies(
+    model: &Model,
+    conditions: &[Box<dyn BoundaryCondition>],
+    bcx: &BcContext,
+    ls: &LoadState,
+    q: &[f64],
+    system: &mut System,
+) -> Result<()> {
+    if model.bodies.is_empty() {
+        return Ok(());
+    }
+    system.k.values.iter_mut().for_each(|v| *v = 0.0);
+    let mut f = vec![0.0; model.n_dofs()];
+    {
+        let mut sink = system.sink();
+        for c in conditions {
+            c.loads(bcx, ls, q, &mut f, Some(&mut sink));
+        }
+    }
+    let p = model.layout.per_node;
+    for b in &model.bodies {
+        for k in 0..p {
+            let fi = system.dofs.free_of[b.node * p + k];
+            if fi == usize::MAX {
+                continue;
+            }
+            let held = system.k.slot(fi, fi).is_some_and(|s| system.k.values[s] != 0.0);
+            if !held {
+                let what = if (k as isize - model.layout.position as isize).unsigned_abs() < 3
+                    && k >= model.layout.position
+                {
+                    format!("position component {}", ["x", "y", "z"][k - model.layout.position])
+                } else {
+                    format!("DOF {k}")
+                };
+                return Err(Error::model(format!(
+                    "rigid body '{}': its {what} is free but no condition acts on it (fix it, e.g. with BodyConditions, or link it to its sub-components)",
+                    b.name
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Applies a Newton correction through the beam model's node update (e.g. the rotational update
 /// of directors), node by node; prescribed DOFs receive no correction. `scratch` is reused.
 fn apply_correction(
@@ -631,6 +690,13 @@ fn apply_correction(
                 scratch[k] = if free[k] { dq_free[fi] } else { 0.0 };
             }
             set.update_node(&mut q[n * p..(n + 1) * p], &scratch[..p], &free[..p]);
+        }
+    }
+    // Rigid bodies: additive update (their directions are prescribed or constrained).
+    for d in model.n_filament_nodes() * p..model.n_dofs() {
+        let fi = dofs.free_of[d];
+        if fi != usize::MAX {
+            q[d] += dq_free[fi];
         }
     }
 }

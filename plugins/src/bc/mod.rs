@@ -2,19 +2,27 @@
 //! Each acts on one node named `(filament: "...", at: Start | End | Node(i))` and ramps with the
 //! load factor of the stage named in `stage` (the first stage by default).
 
+pub mod averaged;
+pub mod body;
 pub mod clamp;
 pub mod displacement;
 pub mod distributed;
 pub mod force;
+pub mod hierarchy;
 pub mod moment;
+pub mod periodic;
 pub mod rotation;
 pub mod yarn_twist;
 
+pub use averaged::Averaged;
+pub use body::BodyConditions;
 pub use clamp::Clamp;
 pub use displacement::Displacement;
 pub use distributed::DistributedLoad;
 pub use force::Force;
+pub use hierarchy::RigidBodies;
 pub use moment::Moment;
+pub use periodic::Periodic;
 pub use rotation::Rotation;
 pub use yarn_twist::YarnTwist;
 

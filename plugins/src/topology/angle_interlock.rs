@@ -9,8 +9,13 @@
 //! period 2 along x, (height over even i, height over odd i): even j carries (−1, 2), (1, 4),
 //! (3, 6), (5, 8) (4 yarns), odd j carries (3, 0), (7, 4), (9, 6) (3 yarns): 28 warps, 64 yarns.
 //! At the crossing of warp w (height h over column i) with weft (i, z): the warp stays above
-//! when h = z + 1, below when h = z − 1, and no order is prescribed otherwise — the weft and warp
-//! are then not neighbours in that column.
+//! when h > z, below when h < z (heights never tie: wefts of even columns sit at even heights,
+//! warps over them at odd ones, and the other way round). Every crossing gets an order, not only
+//! those of neighbours (h = z ± 1): all yarns start superimposed in z = 0, so a pair without an
+//! order would separate along the standard normal, which is undefined where their axes cross.
+//! The yarns of a column are stacked by height along their whole length (eq. 9 for pairs of the
+//! same column), the warps of a column by their height over the even weft columns (their order
+//! is the same over the odd ones).
 
 use super::hex::hexagonal;
 use std::sync::Arc;
@@ -204,28 +209,38 @@ impl Topology for AngleInterlock {
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         let yarns = self.yarns();
         let mut t = CrossingTable::new(0.5 * self.weft_spacing.min(self.warp_spacing));
-        for (wi, w) in yarns.iter().enumerate() {
-            let Yarn::Warp { column: j, heights } = *w else {
-                continue;
-            };
-            for (fi, f) in yarns.iter().enumerate() {
-                let Yarn::Weft {
-                    column: i,
-                    height: z,
-                } = *f
-                else {
-                    continue;
-                };
-                let h = if i % 2 == 0 { heights.0 } else { heights.1 };
-                let order = if h == z + 1 {
-                    1
-                } else if h == z - 1 {
-                    -1
+        // Height of a yarn over weft column i (wefts are flat).
+        let height = |y: &Yarn, i: usize| match *y {
+            Yarn::Weft { height, .. } => height,
+            Yarn::Warp { heights, .. } => {
+                if i % 2 == 0 {
+                    heights.0
                 } else {
-                    0
-                };
-                if order != 0 {
-                    t.insert(wi, fi, Vector3::new(self.x(i), self.y(j), 0.0), order);
+                    heights.1
+                }
+            }
+        };
+        for (a, ya) in yarns.iter().enumerate() {
+            for (b, yb) in yarns.iter().enumerate().skip(a + 1) {
+                match (*ya, *yb) {
+                    // Warp over weft at their crossing, by height there.
+                    (Yarn::Warp { column: j, .. }, Yarn::Weft { column: i, .. })
+                    | (Yarn::Weft { column: i, .. }, Yarn::Warp { column: j, .. }) => {
+                        let o = (height(ya, i) - height(yb, i)).signum() as i8;
+                        t.insert(a, b, Vector3::new(self.x(i), self.y(j), 0.0), o);
+                    }
+                    // The superimposed yarns of a column, by height along their whole length.
+                    (Yarn::Weft { column: i, height: za }, Yarn::Weft { column: k, height: zb })
+                        if i == k =>
+                    {
+                        t.insert_everywhere(a, b, (za - zb).signum() as i8);
+                    }
+                    (Yarn::Warp { column: j, heights: ha }, Yarn::Warp { column: k, heights: hb })
+                        if j == k =>
+                    {
+                        t.insert_everywhere(a, b, (ha.0 - hb.0).signum() as i8);
+                    }
+                    _ => {}
                 }
             }
         }
@@ -277,42 +292,66 @@ mod tests {
     }
 
     #[test]
-    fn every_warp_is_held_between_neighbouring_wefts_in_every_column() {
+    fn every_crossing_has_a_consistent_stacking_order() {
         let a = AngleInterlock {
             filaments_per_yarn: 1,
             ..Default::default()
         };
         let s = a.stacking().unwrap();
         let yarns = a.yarns();
-        for (wi, w) in yarns.iter().enumerate() {
-            let Yarn::Warp { column: j, .. } = *w else {
-                continue;
-            };
-            for i in 0..a.weft_columns {
+        for i in 0..a.weft_columns {
+            for j in 0..a.warp_columns {
                 let at = Vector3::new(a.x(i), a.y(j), 0.0);
-                let orders: Vec<i8> = yarns
+                // The yarns that meet above the point (i, j): the wefts of column i, the warps of
+                // column j.
+                let here: Vec<usize> = yarns
                     .iter()
                     .enumerate()
-                    .filter(|(_, f)| matches!(f, Yarn::Weft { column, .. } if *column == i))
-                    .map(|(fi, _)| s.order(wi, fi, &at))
-                    .filter(|o| *o != 0)
+                    .filter(|(_, y)| match y {
+                        Yarn::Weft { column, .. } => *column == i,
+                        Yarn::Warp { column, .. } => *column == j,
+                    })
+                    .map(|(k, _)| k)
                     .collect();
-                // Between two wefts (one above, one below) or outside the stack (one only).
-                assert!(
-                    !orders.is_empty() && orders.len() <= 2,
-                    "warp {wi} at column {i}: {orders:?}"
-                );
-                if orders.len() == 2 {
-                    assert!(orders.contains(&1) && orders.contains(&-1));
+                // Every pair ordered, antisymmetric; the relation is a strict total order
+                // (no cycle): sorting by "number of yarns below" gives distinct ranks.
+                let mut below = Vec::new();
+                for &p in &here {
+                    let mut n = 0;
+                    for &q in &here {
+                        if p == q {
+                            continue;
+                        }
+                        let o = s.order(p, q, &at);
+                        assert!(o != 0, "yarns {p} and {q} unordered at ({i}, {j})");
+                        assert_eq!(o, -s.order(q, p, &at));
+                        n += (o == 1) as usize;
+                    }
+                    below.push(n);
                 }
-                for (fi, _) in yarns
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, f)| matches!(f, Yarn::Weft { column, .. } if *column == i))
-                {
-                    assert_eq!(s.order(fi, wi, &at), -s.order(wi, fi, &at));
+                let mut sorted = below.clone();
+                sorted.sort_unstable();
+                assert_eq!(sorted, (0..here.len()).collect::<Vec<_>>(), "a cycle at ({i}, {j})");
+                // Each warp is directly between two wefts or at the bottom/top of the stack:
+                // its wefts below are exactly those lower in the column (one switch of sign).
+                for (&w, _) in here.iter().zip(&below).filter(|(&k, _)| matches!(yarns[k], Yarn::Warp { .. })) {
+                    let mut wefts: Vec<(i32, i8)> = here
+                        .iter()
+                        .filter_map(|&f| match yarns[f] {
+                            Yarn::Weft { height, .. } => Some((height, s.order(w, f, &at))),
+                            _ => None,
+                        })
+                        .collect();
+                    wefts.sort_unstable();
+                    let switches = wefts.windows(2).filter(|p| p[0].1 != p[1].1).count();
+                    assert!(switches <= 1 && wefts.iter().all(|x| x.1 != 0), "warp {w}: {wefts:?}");
                 }
             }
         }
+        // Away from a crossing, a weft and a warp have no order; the stacked yarns of a column
+        // keep theirs along the whole length.
+        let off = Vector3::new(a.x(0), a.y(0) + 0.75 * a.warp_spacing, 0.0);
+        assert_eq!(s.order(0, 36, &off), 0);
+        assert_eq!(s.order(1, 0, &off), 1, "weft at height 2 above weft at height 0");
     }
 }

@@ -1,0 +1,484 @@
+//! Hierarchical boundary conditions (paper §2.4): rigid bodies at both ends of every yarn, column
+//! and layer, and what the other hierarchical conditions share — the component tree read from
+//! the filaments' `path` (layer, column, yarn), the body names, the bodies' moving frames.
+//!
+//! **Rigid body**: the paper's master node with three directional nodes is stored as one
+//! auxiliary node of the beam layout: master position M and directions D₁ (transverse, in the
+//! fabric plane), D₂ (normal to the fabric), D₃ = D₁ × D₂ (along the component). Its
+//! directions are prescribed — fixed, or turned about D₃ by the initial twist of the yarns —
+//! so that every condition written in a body's frame is linear in the free DOFs (a constraint
+//! (x − M)·Dᵢ is bilinear in general); its master position is free and moves as the conditions
+//! linking it to its sub-components and to its parent say (`Averaged`, `Periodic`,
+//! `BodyConditions`). A 6-DOF body (translation + rotation vector) would carry the same
+//! information but make every frame-relative condition nonlinear; the directional-node form
+//! keeps them linear and reuses the node layout, outputs and restart of the filaments.
+
+use super::resolve_stage;
+use tela_core::bc::BcContext;
+use tela_core::constraint::{Constraints, Row};
+use tela_core::model::BodySpec;
+use tela_core::prelude::*;
+
+/// A level of the hierarchy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Level {
+    Filament,
+    Yarn,
+    Column,
+    Layer,
+}
+
+/// Which ends of the components.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Ends {
+    Start,
+    End,
+    #[default]
+    Both,
+}
+
+impl Ends {
+    pub fn list(self) -> &'static [usize] {
+        match self {
+            Ends::Start => &[0],
+            Ends::End => &[1],
+            Ends::Both => &[0, 1],
+        }
+    }
+}
+
+/// A direction of a body's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Direction {
+    /// D₁: in the fabric plane, across the component.
+    Transverse,
+    /// D₂: normal to the fabric (e_z for a flat sample).
+    Normal,
+    /// D₃ = D₁ × D₂: along the component.
+    Longitudinal,
+}
+
+impl Direction {
+    pub fn index(self) -> usize {
+        match self {
+            Direction::Transverse => 0,
+            Direction::Normal => 1,
+            Direction::Longitudinal => 2,
+        }
+    }
+}
+
+/// A component (yarn, column, layer) and its filaments.
+#[derive(Debug, Clone)]
+pub struct Component {
+    /// Its path joined with '/', e.g. "weft/column 3/height 2".
+    pub key: String,
+    pub filaments: Vec<usize>,
+    /// Index of its parent in the next level's list (None for layers).
+    pub parent: Option<usize>,
+    /// Indices of its sub-components (filaments for a yarn).
+    pub children: Vec<usize>,
+}
+
+/// The components of every level, in order of first appearance among the filaments.
+#[derive(Debug, Clone)]
+pub struct Tree {
+    pub yarns: Vec<Component>,
+    pub columns: Vec<Component>,
+    pub layers: Vec<Component>,
+    /// Yarn of each filament.
+    pub yarn_of: Vec<usize>,
+}
+
+impl Tree {
+    pub fn of(model: &Model) -> Result<Tree> {
+        let mut levels: [Vec<Component>; 3] = Default::default();
+        let mut yarn_of = Vec::with_capacity(model.filaments.len());
+        for (fi, f) in model.filaments.iter().enumerate() {
+            if f.path.len() < 3 {
+                return Err(Error::model(format!(
+                    "hierarchical conditions need filaments with a (layer, column, yarn) path; '{}' has {:?}",
+                    f.name, f.path
+                )));
+            }
+            // Level 0 = yarn (path[..3]), 1 = column (path[..2]), 2 = layer (path[..1]).
+            let mut child: Option<usize> = None;
+            for lv in 0..3 {
+                let key = f.path[..3 - lv].join("/");
+                let list = &mut levels[lv];
+                let idx = match list.iter().position(|c| c.key == key) {
+                    Some(i) => i,
+                    None => {
+                        list.push(Component {
+                            key,
+                            filaments: Vec::new(),
+                            parent: None,
+                            children: Vec::new(),
+                        });
+                        list.len() - 1
+                    }
+                };
+                list[idx].filaments.push(fi);
+                match child {
+                    None => list[idx].children.push(fi),
+                    Some(c) => {
+                        if !list[idx].children.contains(&c) {
+                            list[idx].children.push(c);
+                        }
+                    }
+                }
+                if lv == 0 {
+                    yarn_of.push(idx);
+                }
+                if let Some(c) = child {
+                    levels[lv - 1][c].parent = Some(idx);
+                }
+                child = Some(idx);
+            }
+        }
+        let [yarns, columns, layers] = levels;
+        Ok(Tree {
+            yarns,
+            columns,
+            layers,
+            yarn_of,
+        })
+    }
+    pub fn level(&self, l: Level) -> &[Component] {
+        match l {
+            Level::Filament => &[],
+            Level::Yarn => &self.yarns,
+            Level::Column => &self.columns,
+            Level::Layer => &self.layers,
+        }
+    }
+}
+
+/// The level above.
+pub fn parent_level(l: Level) -> Option<Level> {
+    match l {
+        Level::Filament => Some(Level::Yarn),
+        Level::Yarn => Some(Level::Column),
+        Level::Column => Some(Level::Layer),
+        Level::Layer => None,
+    }
+}
+
+/// The level below.
+pub fn child_level(l: Level) -> Option<Level> {
+    match l {
+        Level::Filament => None,
+        Level::Yarn => Some(Level::Filament),
+        Level::Column => Some(Level::Yarn),
+        Level::Layer => Some(Level::Column),
+    }
+}
+
+/// Name of the body at end `end` (0 start, 1 end) of the component `key`.
+pub fn body_name(key: &str, end: usize) -> String {
+    format!("{key}@{}", if end == 0 { "start" } else { "end" })
+}
+
+/// A body's master and frame (D₁, D₂, D₃) in `q`.
+pub fn frame(m: &Model, q: &[f64], node: usize) -> (Vector3<f64>, [Vector3<f64>; 3]) {
+    let d1 = m.director(q, node, 0).expect("bodies have directions");
+    let d2 = m.director(q, node, 1).expect("bodies have directions");
+    (m.position(q, node), [d1, d2, d1.cross(&d2)])
+}
+
+/// First DOF of the centroid of node `n`.
+pub fn pos_dof(m: &Model, n: usize) -> usize {
+    m.dof(n, m.layout.position)
+}
+
+/// The node standing for end `end` of component `index` of level `l`: the filament's end node,
+/// or the component's body (which must exist).
+pub fn end_node(m: &Model, tree: &Tree, l: Level, index: usize, end: usize) -> Result<usize> {
+    match l {
+        Level::Filament => {
+            let f = &m.filaments[index];
+            Ok(if end == 0 {
+                f.first_node
+            } else {
+                f.first_node + f.n_nodes - 1
+            })
+        }
+        _ => m.body(&body_name(&tree.level(l)[index].key, end)),
+    }
+}
+
+/// Number of components at level `l`.
+pub fn count(m: &Model, tree: &Tree, l: Level) -> usize {
+    match l {
+        Level::Filament => m.filaments.len(),
+        _ => tree.level(l).len(),
+    }
+}
+
+/// Parent of component `index` of level `l`.
+pub fn parent_of(tree: &Tree, l: Level, index: usize) -> Option<usize> {
+    match l {
+        Level::Filament => Some(tree.yarn_of[index]),
+        Level::Layer => None,
+        _ => tree.level(l)[index].parent,
+    }
+}
+
+fn d_levels() -> Vec<Level> {
+    vec![Level::Yarn, Level::Column, Level::Layer]
+}
+
+/// The initial twist of the yarns, applied by turning their end bodies.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Twist {
+    /// Turns per unit length (0.2 turns/mm = the paper's 200 turns/m).
+    pub turns_per_length: f64,
+    /// Stage during which it ramps (the first stage by default).
+    #[serde(default)]
+    pub stage: Option<String>,
+}
+
+/// Rigid bodies at both ends of every component of the chosen levels (paper §2.4.2), each
+/// placed at the barycentre of its component's filament ends, with D₃ along the component and
+/// D₂ normal to the fabric. Their directions are prescribed: fixed, or — for yarns, with
+/// `twist` — turned about D₃ by ∓φ/2 at the start and end (φ = 2π · turns_per_length · L).
+/// Their positions are free: link them with `Averaged`, `Periodic` and `BodyConditions`.
+#[derive(Debug, Clone, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct RigidBodies {
+    /// Levels that get bodies.
+    #[serde(default = "d_levels")]
+    pub levels: Vec<Level>,
+    /// Initial twist of the yarns, through their bodies.
+    #[serde(default)]
+    pub twist: Option<Twist>,
+}
+
+impl Validate for RigidBodies {
+    fn validate(&self) -> Result<(), ParamError> {
+        if self.levels.contains(&Level::Filament) {
+            return Err(ParamError::new(
+                "levels",
+                "filaments have no bodies (their end nodes are the sub-components of a yarn's)",
+            ));
+        }
+        if let Some(t) = &self.twist {
+            if !t.turns_per_length.is_finite() {
+                return Err(ParamError::new("twist.turns_per_length", "must be finite"));
+            }
+        }
+        Ok(())
+    }
+}
+register_plugin!(tela_core::bc::BoundaryCondition, RigidBodies);
+
+/// Reference frame of a component: barycentres of its filaments' ends, D₁, D₂, D₃.
+fn reference_frame(m: &Model, c: &Component) -> ([Vector3<f64>; 2], [Vector3<f64>; 3]) {
+    let mut ends = [Vector3::zeros(); 2];
+    for &f in &c.filaments {
+        let fil = &m.filaments[f];
+        ends[0] += m.position(&m.reference, fil.first_node);
+        ends[1] += m.position(&m.reference, fil.first_node + fil.n_nodes - 1);
+    }
+    for e in &mut ends {
+        *e /= c.filaments.len() as f64;
+    }
+    let t = (ends[1] - ends[0]).normalize();
+    let up = if t.cross(&Vector3::z()).norm() > 1e-6 {
+        Vector3::z()
+    } else {
+        Vector3::x()
+    };
+    let d2 = (up - t * t.dot(&up)).normalize();
+    let d1 = d2.cross(&t);
+    (ends, [d1, d2, t])
+}
+
+impl RigidBodies {
+    fn levels(&self) -> impl Iterator<Item = Level> + '_ {
+        [Level::Yarn, Level::Column, Level::Layer]
+            .into_iter()
+            .filter(|l| self.levels.contains(l))
+    }
+}
+
+impl BoundaryCondition for RigidBodies {
+    fn check(&self, cx: &BcContext) -> Result<()> {
+        if let Some(t) = &self.twist {
+            resolve_stage(cx, &t.stage)?;
+            if !self.levels.contains(&Level::Yarn) {
+                return Err(Error::model(
+                    "RigidBodies: a twist needs yarn bodies (levels must include Yarn)",
+                ));
+            }
+        }
+        Ok(())
+    }
+    fn bodies(&self, m: &Model) -> Result<Vec<BodySpec>> {
+        m.require_directors("RigidBodies")?;
+        let tree = Tree::of(m)?;
+        let mut out = Vec::new();
+        for l in self.levels() {
+            for c in tree.level(l) {
+                let (ends, d) = reference_frame(m, c);
+                for (e, x) in ends.iter().enumerate() {
+                    out.push(BodySpec {
+                        name: body_name(&c.key, e),
+                        position: *x,
+                        directions: [d[0], d[1]],
+                    });
+                }
+            }
+        }
+        Ok(out)
+    }
+    fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
+        let m = cx.model;
+        let tree = Tree::of(m).expect("checked");
+        let p = m.layout.per_node;
+        let a = self
+            .twist
+            .as_ref()
+            .map_or(0.0, |t| ls.ramp(t.stage.as_deref(), cx.stages));
+        for l in self.levels() {
+            for c in tree.level(l) {
+                let (ends, _) = reference_frame(m, c);
+                let len = (ends[1] - ends[0]).norm();
+                for e in 0..2 {
+                    let node = m.body(&body_name(&c.key, e)).expect("created");
+                    let (_, d) = frame(m, &m.reference, node);
+                    let phi = match (&self.twist, l) {
+                        (Some(t), Level::Yarn) => {
+                            a * std::f64::consts::TAU * t.turns_per_length * len
+                        }
+                        _ => 0.0,
+                    };
+                    let half = if e == 0 { -0.5 } else { 0.5 };
+                    let r = nalgebra::Rotation3::from_scaled_axis(d[2] * (half * phi));
+                    for k in 0..p {
+                        let pos = m.layout.position;
+                        if (pos..pos + 3).contains(&k) {
+                            continue;
+                        }
+                        let v = match m.layout.directors.iter().position(|&o| (o..o + 3).contains(&k)) {
+                            Some(i) => (r * d[i])[k - m.layout.directors[i]],
+                            None => 0.0,
+                        };
+                        out.push((node * p + k, v));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A condition made of constraint rows (`Averaged`, `Periodic`, `BodyConditions`), enforced by
+/// an augmented Lagrangian (`tela_core::constraint`).
+pub trait ConstraintRows {
+    /// The rows at state `q` — same number, same order at every call.
+    fn rows(&self, cx: &BcContext, ls: &LoadState, q: &[f64]) -> Vec<Row>;
+    /// Penalty factor (× E r_min).
+    fn penalty_factor(&self) -> f64;
+    fn constraints(&self) -> &Constraints;
+    /// Told each converged state (after the multiplier update), for incremental rows.
+    fn remember(&self, _q: &[f64]) {}
+    /// Loads other than the constraints' (e.g. a force on a body).
+    fn other_loads(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64], _f: &mut [f64]) {}
+}
+
+/// Implements `BoundaryCondition` for a [`ConstraintRows`] type: its `check` is `check_rows`.
+macro_rules! constraint_condition {
+    ($t:ty) => {
+        impl tela_core::bc::BoundaryCondition for $t {
+            fn label(&self) -> Option<&str> {
+                self.name.as_deref()
+            }
+            fn check(&self, cx: &tela_core::bc::BcContext) -> Result<()> {
+                self.check_rows(cx)
+            }
+            fn loads(
+                &self,
+                cx: &tela_core::bc::BcContext,
+                ls: &LoadState,
+                q: &[f64],
+                f: &mut [f64],
+                t: Option<&mut dyn TangentSink>,
+            ) {
+                use $crate::bc::hierarchy::ConstraintRows;
+                let k = tela_core::constraint::Constraints::auto_penalty(cx.model, self.penalty_factor());
+                let rows = self.rows(cx, ls, q);
+                self.constraints().loads(k, &rows, f, t);
+                self.other_loads(cx, ls, q, f);
+            }
+            fn commit(&self, cx: &tela_core::bc::BcContext, ls: &LoadState, q: &[f64]) {
+                use $crate::bc::hierarchy::ConstraintRows;
+                let k = tela_core::constraint::Constraints::auto_penalty(cx.model, self.penalty_factor());
+                let rows = self.rows(cx, ls, q);
+                self.constraints().update(k, &rows);
+                self.remember(q);
+            }
+            fn violation(&self, cx: &tela_core::bc::BcContext, ls: &LoadState, q: &[f64]) -> Option<f64> {
+                use $crate::bc::hierarchy::ConstraintRows;
+                Some(tela_core::constraint::Constraints::violation(&self.rows(cx, ls, q)))
+            }
+            fn couplings(&self, cx: &tela_core::bc::BcContext) -> Vec<[usize; 2]> {
+                use $crate::bc::hierarchy::ConstraintRows;
+                let ls = LoadState {
+                    stage: 0,
+                    stage_name: "",
+                    lambda: 0.0,
+                };
+                tela_core::constraint::Constraints::couplings(
+                    &self.rows(cx, &ls, &cx.model.reference),
+                    cx.model.layout.per_node,
+                )
+            }
+        }
+    };
+}
+pub(crate) use constraint_condition;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(text: &str) -> Model {
+        crate::link();
+        tela_core::scenario::parse(text, std::path::Path::new("t"))
+            .unwrap()
+            .build()
+            .unwrap()
+    }
+
+    #[test]
+    fn the_tree_and_the_bodies_of_an_interlock() {
+        let m = model(
+            "Scenario(title: \"t\", topology: AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 3, element_length: 1.0),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(), load: Ramp(),
+            conditions: [RigidBodies()])",
+        );
+        let t = Tree::of(&m).unwrap();
+        // 2 weft columns (5 + 4 yarns) and 2 warp columns (4 + 3 yarns), two layers.
+        assert_eq!(t.yarns.len(), 16);
+        assert_eq!(t.columns.len(), 4);
+        assert_eq!(t.layers.len(), 2);
+        assert!(t.yarns.iter().all(|y| y.filaments.len() == 3));
+        assert_eq!(t.columns[0].children.len(), 5);
+        // Two bodies per component, after the filaments' nodes.
+        assert_eq!(m.bodies.len(), 2 * (16 + 4 + 2));
+        assert_eq!(m.bodies[0].node, m.n_filament_nodes());
+        // A weft yarn's body: at the barycentre of its filament ends, D₃ along the yarn (y).
+        let y0 = &t.yarns[0];
+        let b = m.body(&body_name(&y0.key, 1)).unwrap();
+        let (x, d) = frame(&m, &m.reference, b);
+        let mut c = Vector3::zeros();
+        for &f in &y0.filaments {
+            let fil = &m.filaments[f];
+            c += m.position(&m.reference, fil.first_node + fil.n_nodes - 1) / 3.0;
+        }
+        assert!((x - c).norm() < 1e-12);
+        assert!((d[2] - Vector3::y()).norm() < 1e-12 && (d[1] - Vector3::z()).norm() < 1e-12);
+        assert!((d[0].cross(&d[1]) - d[2]).norm() < 1e-12);
+    }
+}

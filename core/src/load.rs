@@ -16,6 +16,12 @@ pub struct Stage {
     pub max_increment: f64,
     /// Which contact formulation the stage uses.
     pub contact: StageContact,
+    /// Factor on the contact penalty at the start and at the end of the stage, interpolated
+    /// geometrically in λ ((1, 1): the law's penalty). A penalty continuation: the separation
+    /// of the initial configuration runs with a soft penalty (its Newton iterations then see
+    /// forces of the size of the yarns' bending, not of the fibres' modulus) and the relaxation
+    /// stiffens it to the final one, so that the last penetrations are small.
+    pub penalty: (f64, f64),
 }
 
 /// The contact formulation of a stage.
@@ -41,7 +47,13 @@ impl Stage {
             min_increment: 1e-6,
             max_increment: inc,
             contact,
+            penalty: (1.0, 1.0),
         }
+    }
+    /// Penalty factor at load factor `lambda` of the stage.
+    pub fn penalty_at(&self, lambda: f64) -> f64 {
+        let (a, b) = self.penalty;
+        a * (b / a).powf(lambda.clamp(0.0, 1.0))
     }
 }
 

@@ -54,7 +54,7 @@ fn check(law: &PenaltyCoulomb, q: &[f64], start: Vector3<f64>) -> (f64, bool) {
     let mut el = element(start);
     let mut r = vec![0.0; n];
     let mut k = Dense(n, vec![0.0; n * n]);
-    el.evaluate(q, law, &NoReduction, &mut r, Some(&mut k));
+    el.evaluate(q, law, &NoReduction, 1.0, &mut r, Some(&mut k));
     let sticking = el.sticking;
     assert!(el.normal_force > 0.0, "the test point must be in contact");
     let h = 1e-7;

@@ -117,13 +117,14 @@ impl ContactElement {
         q: &[f64],
         law: &dyn ContactLaw,
         gap: &dyn GapReduction,
+        share: f64,
         r: &mut [f64],
         tangent: Option<&mut (dyn TangentSink + 't)>,
     ) -> FrictionState {
         let n = self.normal;
         let rel = self.b.position(q) - self.a.position(q);
         let g = n.dot(&rel);
-        let g_star = gap.adjusted_gap(g, self.g_initial);
+        let g_star = gap.adjusted_gap(g, self.g_initial, share);
         let (fn_unit, dfn_unit) = match self.frozen_active {
             // Frozen open: no force whatever the gap.
             Some(false) => (0.0, 0.0),

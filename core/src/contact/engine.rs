@@ -95,6 +95,10 @@ pub struct ContactEngine<'s> {
     history: HashMap<(Pair, i64), FrictionState>,
     pending: Vec<FrictionState>,
     detection_s: f64,
+    /// Size of the current increment relative to its stage's nominal increment.
+    pub increment_share: f64,
+    /// Factor on the law's scale (its penalty) for the elements of the next detection.
+    pub penalty_factor: f64,
 }
 
 impl<'s> ContactEngine<'s> {
@@ -123,6 +127,8 @@ impl<'s> ContactEngine<'s> {
             history: HashMap::new(),
             pending: Vec::new(),
             detection_s: 0.0,
+            increment_share: 1.0,
+            penalty_factor: 1.0,
         })
     }
 
@@ -154,7 +160,7 @@ impl<'s> ContactEngine<'s> {
                 model,
                 q,
                 policy: if self.standard { &Standard } else { &*s.normal },
-                modulus: self.modulus,
+                modulus: self.modulus * self.penalty_factor,
                 margin: s.margin,
                 spacing: s.spacing,
                 self_contact: s.self_contact,
@@ -193,7 +199,7 @@ impl<'s> ContactEngine<'s> {
                         // is measured against the tool where it will be.
                         let start = (p - shift) - a.position(q);
                         let scale = LawScale {
-                            modulus: self.modulus,
+                            modulus: self.modulus * self.penalty_factor,
                             radius: r,
                         };
                         let mut el = ContactElement::new(
@@ -263,7 +269,7 @@ impl<'s> ContactEngine<'s> {
         };
         let law = &*self.settings.law;
         for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
-            *pending = el.evaluate(q, law, gap, r, tangent.as_deref_mut());
+            *pending = el.evaluate(q, law, gap, self.increment_share, r, tangent.as_deref_mut());
         }
     }
 

@@ -54,8 +54,10 @@ pub trait NormalDirectionPolicy: PluginObject {
 
 /// Adjusts the gap used by the law.
 pub trait GapReduction: PluginObject {
-    /// `g` the current gap, `g_initial` the gap at the start of the increment.
-    fn adjusted_gap(&self, g: f64, g_initial: f64) -> f64;
+    /// `g` the current gap, `g_initial` the gap at the start of the increment, `share` the
+    /// increment's size relative to its stage's nominal increment (1 for a nominal increment,
+    /// ½ after a cut-back), so that a reduction per increment scales with it.
+    fn adjusted_gap(&self, g: f64, g_initial: f64, share: f64) -> f64;
 }
 
 /// Scale of a contact: the axial modulus of the filaments and the smaller radius, so that laws

@@ -44,7 +44,7 @@ impl Validate for NoReduction {}
 crate::register_plugin!(crate::contact::GapReduction, NoReduction, unit);
 
 impl GapReduction for NoReduction {
-    fn adjusted_gap(&self, g: f64, _g_initial: f64) -> f64 {
+    fn adjusted_gap(&self, g: f64, _g_initial: f64, _share: f64) -> f64 {
         g
     }
 }

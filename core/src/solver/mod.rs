@@ -83,7 +83,10 @@ pub struct Newton {
     /// not used with contact).
     #[serde(default = "yes")]
     pub predictor: bool,
-    /// Halve a Newton correction that increased the residual (up to 4 times) before the next.
+    /// Line search on the energy slope along each Newton correction: a step that overshoots
+    /// the minimum of the energy along it by more than half its initial slope is cut (regula
+    /// falsi, at most four extra residual evaluations). For very flexible macro-filaments,
+    /// whose full Newton steps stretch the element chords they turn.
     #[serde(default)]
     pub line_search: bool,
     /// Iteration after which the contact status (open/closed) and the stick/slip status are
@@ -107,6 +110,14 @@ pub struct Newton {
     /// Iterative-refinement steps after each linear solve (0 to disable).
     #[serde(default = "d_refine")]
     pub refinement_steps: usize,
+    /// Numerical stabilisation: a force −c (x − xₙ) on every free centroid DOF, xₙ its value
+    /// at the start of the increment, c = `stabilisation` × E × r_min [force/length]. It holds
+    /// the modes nothing else holds within an increment (yarns free to rearrange, held only by
+    /// contacts that open and close) and vanishes at equilibrium (xₙ₊₁ = xₙ): the relaxation
+    /// increments drive it out, and the largest stabilisation force of every step is reported
+    /// (summary.json, `stabilisation_force`). 0: off.
+    #[serde(default)]
+    pub stabilisation: f64,
     /// The linear solver.
     #[serde(default = "default_linear")]
     pub linear: Box<dyn LinearSolver>,
@@ -124,6 +135,7 @@ impl Default for Newton {
             easy_iterations: d_easy(),
             predictor: true,
             refinement_steps: d_refine(),
+            stabilisation: 0.0,
             line_search: false,
             geometric_update: true,
             max_correction: None,
@@ -138,6 +150,7 @@ impl Validate for Newton {
     fn validate(&self) -> Result<(), ParamError> {
         positive("force_tolerance", self.force_tolerance)?;
         positive("energy_tolerance", self.energy_tolerance)?;
+        crate::registry::non_negative("stabilisation", self.stabilisation)?;
         crate::registry::non_negative("absolute_force_tolerance", self.absolute_force_tolerance)?;
         if self.max_iterations == 0 {
             return Err(ParamError::new("max_iterations", "must be at least 1"));

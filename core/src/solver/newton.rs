@@ -2,7 +2,7 @@
 
 use super::assembly::{DofMap, System};
 use super::Newton;
-use crate::bc::{BcContext, BoundaryCondition, LoadState};
+use crate::bc::{BcContext, BoundaryCondition, LoadState, TangentSink};
 use crate::contact::element::ContactElement;
 use crate::contact::{ContactEngine, ContactReport};
 use crate::error::{Error, Result};
@@ -26,6 +26,8 @@ pub struct StepRecord {
     pub energy: f64,
     /// Cut-backs spent before this increment converged.
     pub cutbacks: usize,
+    /// Largest stabilisation force on a DOF at convergence (0 without stabilisation).
+    pub stabilisation_force: f64,
 }
 
 /// One Newton iteration, for progress displays.
@@ -238,6 +240,8 @@ pub fn solve(
             };
             if let Some(c) = contact.as_deref_mut() {
                 c.set_standard(stage.contact == crate::load::StageContact::Standard);
+                c.increment_share = (target - lambda) * stage.increments.max(1) as f64;
+                c.penalty_factor = stage.penalty_at(target);
                 let start = LoadState {
                     stage: si,
                     stage_name: &stage.name,
@@ -286,6 +290,7 @@ pub fn solve(
                 &cx,
                 &ls,
                 step + 1,
+                &outcome.q,
                 &mut q,
                 &mut system,
                 &mut *linear,
@@ -296,7 +301,7 @@ pub fn solve(
                 &mut timings,
             );
             match res {
-                Ok((iterations, residual, energy)) => {
+                Ok((iterations, residual, energy, stabilisation_force)) => {
                     step += 1;
                     outcome.iterations += iterations;
                     let lambda_before = lambda;
@@ -310,6 +315,7 @@ pub fn solve(
                         residual,
                         energy,
                         cutbacks: cut_here,
+                        stabilisation_force,
                     };
                     // Reactions at the converged state: r = f_int − f_ext on prescribed DOFs.
                     let mut reactions = vec![0.0; n];
@@ -386,12 +392,14 @@ fn norm(v: impl Iterator<Item = f64>) -> f64 {
     v.map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Newton–Raphson on one increment. Returns (iterations, residual, energy).
+/// Newton–Raphson on one increment from `q_start`. Returns (iterations, residual, energy,
+/// largest stabilisation force).
 #[allow(clippy::too_many_arguments)]
 fn newton(
     cx: &Ctx,
     ls: &LoadState,
     step: usize,
+    q_start: &[f64],
     q: &mut [f64],
     system: &mut System,
     linear: &mut dyn crate::linear::SystemSolver,
@@ -400,8 +408,26 @@ fn newton(
     mut contact: Option<&mut ContactEngine>,
     monitor: &mut dyn Monitor,
     timings: &mut Timings,
-) -> std::result::Result<(usize, f64, f64), StepError> {
+) -> std::result::Result<(usize, f64, f64, f64), StepError> {
     let s = cx.settings;
+    // Stabilisation: centroid DOFs of the filaments that are free.
+    let stab = if s.stabilisation > 0.0 {
+        let c = s.stabilisation * cx.model.modulus * cx
+            .model
+            .filaments
+            .iter()
+            .map(|f| f.section.radius)
+            .fold(f64::INFINITY, f64::min);
+        let p = cx.model.layout.per_node;
+        let pos = cx.model.layout.position;
+        let dofs: Vec<usize> = (0..cx.model.n_filament_nodes() * p)
+            .filter(|&d| (pos..pos + 3).contains(&(d % p)) && system.dofs.free_of[d] != usize::MAX)
+            .collect();
+        Some((c, dofs))
+    } else {
+        None
+    };
+    let mut stab_force = 0.0f64;
     let bcx = cx.bcx();
     let mut e0 = 0.0;
     let mut energy_ok = false;
@@ -412,9 +438,6 @@ fn newton(
     let mut node_scratch = Vec::new();
     let mut history: Vec<(usize, usize)> = Vec::new();
     let mut round_off = 0.0;
-    let mut last_residual = f64::INFINITY;
-    let mut last_correction: Option<Vec<f64>> = None;
-    let mut backtracks = 0;
     let mut frozen = false;
     let rmin = cx
         .model
@@ -440,6 +463,15 @@ fn newton(
             }
             if let Some(c) = contact.as_deref_mut() {
                 c.assemble(q, r_int, Some(&mut sink));
+            }
+            if let Some((c, dofs)) = &stab {
+                stab_force = 0.0;
+                for &d in dofs {
+                    let f = c * (q[d] - q_start[d]);
+                    r_int[d] += f;
+                    stab_force = stab_force.max(f.abs());
+                    sink.add(d, d, *c);
+                }
             }
         }
         if let Some(c) = contact.as_deref() {
@@ -468,21 +500,6 @@ fn newton(
             }
         }
         let residual = norm(rhs.iter().copied());
-        // Backtracking: a correction that increased the residual is halved (up to four times)
-        // before a new one is computed — this damps the cycling of stick/slip and contact
-        // status, and the over-shoot of flexible filaments.
-        if s.line_search && residual.is_finite() && residual > last_residual && backtracks < 4 {
-            if let Some(step) = last_correction.as_mut() {
-                for (fi, &d) in system.dofs.free.iter().enumerate() {
-                    step[fi] *= 0.5;
-                    q[d] -= step[fi];
-                }
-                backtracks += 1;
-                continue;
-            }
-        }
-        backtracks = 0;
-        last_residual = residual;
         let reference = norm(f_ext.iter().copied()).max(reaction_sq.sqrt());
         if !residual.is_finite() || !energy.is_finite() {
             return Err(StepError::Failed(format!(
@@ -526,7 +543,7 @@ fn newton(
                 .as_deref()
                 .map_or((0.0, 0.0), |c| c.frozen_violation());
             if vf <= s.friction_status_tolerance && vs <= s.friction_status_tolerance {
-                return Ok((it, residual, energy));
+                return Ok((it, residual, energy, stab_force));
             }
             // Active-set update: the elements whose frozen status the solution contradicts take
             // the status the law gives them now, and Newton goes on with the new set.
@@ -592,18 +609,59 @@ fn newton(
         // radius) in one iteration, so that a soft mode cannot throw filaments deep into
         // contact. The correction is scaled as a whole (its direction is kept).
         if let Some(limit) = max_move {
-            let p = cx.model.layout.per_node;
-            let pos = cx.model.layout.position;
-            let largest = system
-                .dofs
-                .free
-                .iter()
-                .enumerate()
-                .filter(|(_, &d)| (d % p).wrapping_sub(pos) < 3)
-                .fold(0.0f64, |m, (fi, _)| m.max(rhs[fi].abs()));
+            // The largest move of a point of a section: |Δx| of a centroid, r |Δdᵢ| of a
+            // director (a contour point moves by Δx + r Δd).
+            let largest = largest_section_move(cx.model, &system.dofs, &rhs);
             if largest > limit {
                 let f = limit / largest;
                 rhs.iter_mut().for_each(|v| *v *= f);
+            }
+        }
+        // Line search on the energy slope s(α) = Δqᵀ g(q + αΔq) (g the out-of-balance force):
+        // a full step that overshoots the minimum of the energy along Δq (s(1) < −½ s(0), as
+        // when a transverse move of a flexible filament stretches its element chords) is cut
+        // to the root of s by regula falsi, in at most four evaluations of the residual.
+        if s.line_search {
+            let s0: f64 = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum();
+            if s0 > 0.0 {
+                let mut slope = |alpha: f64, trial: &mut Vec<f64>, contact: Option<&mut ContactEngine>| {
+                    trial.clear();
+                    trial.extend_from_slice(q);
+                    let step: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
+                    if s.geometric_update {
+                        apply_correction(cx.model, &system.dofs, trial, &step, &mut Vec::new());
+                    } else {
+                        for (fi, &d) in system.dofs.free.iter().enumerate() {
+                            trial[d] += step[fi];
+                        }
+                    }
+                    let g = out_of_balance(cx, ls, q_start, trial, system, contact, stab.as_ref());
+                    rhs.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>()
+                };
+                let mut trial = Vec::with_capacity(q.len());
+                let s1 = slope(1.0, &mut trial, contact.as_deref_mut());
+                if s1.is_finite() && s1 < -0.5 * s0 {
+                    let (mut lo, mut slo, mut hi, mut shi) = (0.0, s0, 1.0, s1);
+                    let mut alpha = 1.0;
+                    for _ in 0..4 {
+                        alpha = lo + (hi - lo) * slo / (slo - shi);
+                        let sa = slope(alpha, &mut trial, contact.as_deref_mut());
+                        if !sa.is_finite() {
+                            hi = alpha;
+                            shi = -s0;
+                            continue;
+                        }
+                        if sa.abs() <= 0.5 * s0 {
+                            break;
+                        }
+                        if sa > 0.0 {
+                            (lo, slo) = (alpha, sa);
+                        } else {
+                            (hi, shi) = (alpha, sa);
+                        }
+                    }
+                    rhs.iter_mut().for_each(|v| *v *= alpha);
+                }
             }
         }
         if s.geometric_update {
@@ -613,12 +671,72 @@ fn newton(
                 q[d] += rhs[fi];
             }
         }
-        last_correction = Some(rhs.clone());
     }
     Err(StepError::Failed(format!(
         "no convergence in {} Newton iterations",
         s.max_iterations
     )))
+}
+
+/// The out-of-balance force f_ext − f_int over the free DOFs at `q` (no tangent), for the
+/// line search.
+fn out_of_balance(
+    cx: &Ctx,
+    ls: &LoadState,
+    q_start: &[f64],
+    q: &[f64],
+    system: &mut System,
+    contact: Option<&mut ContactEngine>,
+    stab: Option<&(f64, Vec<usize>)>,
+) -> Vec<f64> {
+    let n = cx.model.n_dofs();
+    let mut r_int = vec![0.0; n];
+    let mut f_ext = vec![0.0; n];
+    system.assemble(cx.model, q, &mut r_int, false);
+    let bcx = cx.bcx();
+    for c in cx.conditions {
+        c.loads(&bcx, ls, q, &mut f_ext, None);
+    }
+    if let Some(c) = contact {
+        c.assemble(q, &mut r_int, None);
+    }
+    if let Some((c, dofs)) = stab {
+        for &d in dofs {
+            r_int[d] += c * (q[d] - q_start[d]);
+        }
+    }
+    system
+        .dofs
+        .free
+        .iter()
+        .map(|&d| f_ext[d] - r_int[d])
+        .collect()
+}
+
+/// Largest |Δx| of a filament centroid or r |Δdᵢ| of a director in a correction.
+fn largest_section_move(model: &Model, dofs: &super::assembly::DofMap, dq_free: &[f64]) -> f64 {
+    let p = model.layout.per_node;
+    let pos = model.layout.position;
+    let mut largest = 0.0f64;
+    for fil in &model.filaments {
+        let r = fil.section.radius;
+        for d in fil.first_node * p..(fil.first_node + fil.n_nodes) * p {
+            let fi = dofs.free_of[d];
+            if fi == usize::MAX {
+                continue;
+            }
+            let k = d % p;
+            let w = if (pos..pos + 3).contains(&k) {
+                1.0
+            } else if model.layout.directors.iter().any(|&o| (o..o + 3).contains(&k)) {
+                r
+            } else {
+                0.0
+            };
+            largest = largest.max(w * dq_free[fi].abs());
+        }
+    }
+    largest
 }
 
 /// Every free DOF of a rigid body must be held by some condition: a body nobody constrains

@@ -482,3 +482,80 @@ mod tests {
         assert!((d[0].cross(&d[1]) - d[2]).norm() < 1e-12);
     }
 }
+
+#[cfg(test)]
+mod consistency {
+    use super::*;
+
+    struct Dense(usize, Vec<f64>);
+    impl TangentSink for Dense {
+        fn add(&mut self, i: usize, j: usize, v: f64) {
+            self.1[i * self.0 + j] += v;
+        }
+    }
+
+    /// The stiffness each constraint condition adds is −∂f/∂q (central differences on the free
+    /// DOFs: the bodies' directions are prescribed), at a perturbed state.
+    #[test]
+    fn constraint_tangents_match_finite_differences() {
+        crate::link();
+        let text = "Scenario(title: \"t\", topology: AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 3, element_length: 2.5),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(), load: Ramp(),
+            conditions: [RigidBodies(twist: (turns_per_length: 0.05)),
+                Averaged(level: Yarn, directions: [Transverse, Normal], rotation: true),
+                Averaged(level: Column, directions: [Normal, Transverse], each: true),
+                Periodic(level: Filament, directions: [Transverse, Normal, Longitudinal], directors: true),
+                Periodic(level: Yarn), Periodic(level: Layer),
+                BodyConditions(level: Yarn, ends: End, fixed: [Longitudinal], force: (0.1, 0.2, 0.3))])";
+        let sc = tela_core::scenario::parse(text, std::path::Path::new("t")).unwrap();
+        let m = sc.build().unwrap();
+        let stages = vec!["load".to_string()];
+        let cx = BcContext {
+            model: &m,
+            stages: &stages,
+        };
+        let ls = LoadState {
+            stage: 0,
+            stage_name: "load",
+            lambda: 0.7,
+        };
+        let mut q = m.reference.clone();
+        let mut pres = Vec::new();
+        for c in &sc.conditions {
+            c.check(&cx).unwrap();
+            c.prescribed(&cx, &ls, &mut pres);
+        }
+        let fixed: std::collections::HashSet<usize> = pres.iter().map(|p| p.0).collect();
+        for (d, v) in &pres {
+            q[*d] = *v;
+        }
+        for (i, v) in q.iter_mut().enumerate() {
+            if !fixed.contains(&i) {
+                *v += 0.01 * ((i * 7919 % 101) as f64 / 101.0 - 0.5);
+            }
+        }
+        let n = q.len();
+        for c in &sc.conditions {
+            c.commit(&cx, &ls, &m.reference);
+            let mut k = Dense(n, vec![0.0; n * n]);
+            let mut f = vec![0.0; n];
+            c.loads(&cx, &ls, &q, &mut f, Some(&mut k));
+            let h = 1e-6;
+            let mut worst: f64 = 0.0;
+            let scale = k.1.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-30);
+            for j in (0..n).filter(|j| !fixed.contains(j)) {
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[j] += h;
+                qm[j] -= h;
+                let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+                c.loads(&cx, &ls, &qp, &mut fp, None);
+                c.loads(&cx, &ls, &qm, &mut fm, None);
+                for i in (0..n).filter(|i| !fixed.contains(i)) {
+                    let fd = -(fp[i] - fm[i]) / (2.0 * h);
+                    worst = worst.max((fd - k.1[i * n + j]).abs() / scale);
+                }
+            }
+            assert!(worst < 1e-6, "{}: tangent error {worst:.2e}", c.plugin_name());
+        }
+    }
+}

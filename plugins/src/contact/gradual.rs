@@ -8,7 +8,8 @@ use tela_core::contact::GapReduction;
 use tela_core::prelude::*;
 
 /// Gradual gap reduction (eq. 11): each increment removes at most `max_reduction` of the
-/// penetration an element had at its start.
+/// penetration an element had at its start (in proportion for an increment cut back from the
+/// stage's nominal size, so that cut-backs make the work of an increment smaller).
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct Gradual {
@@ -24,8 +25,8 @@ impl Validate for Gradual {
 register_plugin!(tela_core::contact::GapReduction, Gradual);
 
 impl GapReduction for Gradual {
-    fn adjusted_gap(&self, g: f64, g_initial: f64) -> f64 {
-        g - (g_initial + self.max_reduction).min(0.0)
+    fn adjusted_gap(&self, g: f64, g_initial: f64, share: f64) -> f64 {
+        g - (g_initial + self.max_reduction * share).min(0.0)
     }
 }
 
@@ -37,10 +38,12 @@ mod tests {
     fn an_increment_removes_at_most_the_reduction() {
         let r = Gradual { max_reduction: 0.1 };
         // Deep start: the law sees no penetration until g < g_ini + Δ = −0.4.
-        assert!((r.adjusted_gap(-0.4, -0.5) - 0.0).abs() < 1e-15);
-        assert!(r.adjusted_gap(-0.45, -0.5) < 0.0 && r.adjusted_gap(-0.35, -0.5) > 0.0);
+        assert!((r.adjusted_gap(-0.4, -0.5, 1.0) - 0.0).abs() < 1e-15);
+        assert!(r.adjusted_gap(-0.45, -0.5, 1.0) < 0.0 && r.adjusted_gap(-0.35, -0.5, 1.0) > 0.0);
         // Shallow start: the standard gap.
-        assert_eq!(r.adjusted_gap(-0.03, -0.05), -0.03);
-        assert_eq!(r.adjusted_gap(0.2, 0.3), 0.2);
+        assert_eq!(r.adjusted_gap(-0.03, -0.05, 1.0), -0.03);
+        assert_eq!(r.adjusted_gap(0.2, 0.3, 1.0), 0.2);
+        // A half increment removes half as much: zero force at g = −0.5 + 0.05.
+        assert!(r.adjusted_gap(-0.45, -0.5, 0.5).abs() < 1e-15);
     }
 }

@@ -31,6 +31,17 @@ pub struct InitialConfiguration {
     /// Increments of the relaxation stage "relaxation", with standard contact.
     #[serde(default = "three")]
     pub relaxation_steps: usize,
+    /// Factor (≤ 1) on the contact law's penalty during the twist and the separation; the
+    /// relaxation stiffens it back geometrically to the law's own. A soft penalty keeps the
+    /// separation's contact forces of the size of the yarns' bending forces (with ε = E the
+    /// first iteration of a step would push the macro-filaments with line loads of E·Δg_red);
+    /// the law's penalty sets the final penetrations.
+    #[serde(default = "one")]
+    pub separation_penalty: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Validate for InitialConfiguration {
@@ -41,6 +52,12 @@ impl Validate for InitialConfiguration {
         if self.relaxation_steps == 0 {
             return Err(ParamError::new("relaxation_steps", "must be at least 1"));
         }
+        if !(self.separation_penalty > 0.0 && self.separation_penalty <= 1.0) {
+            return Err(ParamError::new(
+                "separation_penalty",
+                format!("must be in (0, 1], got {}", self.separation_penalty),
+            ));
+        }
         Ok(())
     }
 }
@@ -48,23 +65,33 @@ register_plugin!(tela_core::load::LoadCase, InitialConfiguration);
 
 impl LoadCase for InitialConfiguration {
     fn stages(&self) -> Vec<Stage> {
+        let soft = self.separation_penalty;
+        let with = |mut s: Stage, penalty: (f64, f64)| {
+            s.penalty = penalty;
+            s
+        };
         let mut v = Vec::new();
         if self.twist_steps > 0 {
-            v.push(Stage::fixed(
-                "twist",
-                self.twist_steps,
-                StageContact::AsConfigured,
+            v.push(with(
+                Stage::fixed("twist", self.twist_steps, StageContact::AsConfigured),
+                (soft, soft),
             ));
         }
-        v.push(Stage::fixed(
-            "separation",
-            self.separation_steps,
-            StageContact::AsConfigured,
+        v.push(with(
+            Stage::fixed(
+                "separation",
+                self.separation_steps,
+                StageContact::AsConfigured,
+            ),
+            (soft, soft),
         ));
-        v.push(Stage::fixed(
-            "relaxation",
-            self.relaxation_steps,
-            StageContact::Standard,
+        v.push(with(
+            Stage::fixed(
+                "relaxation",
+                self.relaxation_steps,
+                StageContact::Standard,
+            ),
+            (soft, 1.0),
         ));
         v
     }

@@ -60,6 +60,7 @@ impl LoadCase for Ramp {
             min_increment: self.min_increment,
             max_increment: self.max_increment,
             contact: Default::default(),
+            penalty: (1.0, 1.0),
         }]
     }
 }
@@ -126,6 +127,7 @@ impl LoadCase for Sequence {
                 min_increment: s.min_increment,
                 max_increment: s.max_increment,
                 contact: Default::default(),
+            penalty: (1.0, 1.0),
             })
             .collect()
     }

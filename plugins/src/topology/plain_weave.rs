@@ -105,7 +105,8 @@ impl Topology for PlainWeave {
                         section,
                         Some(hint),
                     )?;
-                    s.path = vec![family.to_string(), format!("yarn {i}")];
+                    // Layer (the family), column, yarn: a 2D weave has one yarn per column.
+                    s.path = vec![family.to_string(), format!("column {i}"), format!("yarn {i}")];
                     s.yarn = Some(yarn);
                     out.push(s);
                 }

@@ -484,7 +484,8 @@ fn newton(
                 .count();
             history.push((active, sticking));
             let n = history.len();
-            if !frozen && n > 12 && (n - 6..n).all(|i| history[i] != history[i - 1]) {
+            let freezing = s.freeze_friction_after <= s.max_iterations;
+            if freezing && !frozen && n > 12 && (n - 6..n).all(|i| history[i] != history[i - 1]) {
                 return Err(StepError::Failed(format!(
                     "contact status chatters (active/sticking elements changed in each of the last 6 iterations, now {active}/{sticking})"
                 )));

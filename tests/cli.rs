@@ -19,10 +19,10 @@ fn tela(args: &[&str]) -> (i32, String, String) {
 
 /// Writes the quick-start scenario with one substitution and runs `tela check` on it.
 fn check_modified(tag: &str, from: &str, to: &str) -> (i32, String) {
-    let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap();
+    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron")).unwrap();
     assert!(
         text.contains(from),
-        "quickstart.ron no longer contains {from:?}"
+        "macro_filament_tip_force.ron no longer contains {from:?}"
     );
     let dir = out_dir(&format!("cli_{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
@@ -39,8 +39,10 @@ fn check_modified(tag: &str, from: &str, to: &str) -> (i32, String) {
 #[test]
 fn check_accepts_every_bundled_scenario() {
     let mut files = vec![path("scenarios/quickstart.ron")];
-    for e in std::fs::read_dir(path("scenarios/verification")).unwrap() {
-        files.push(e.unwrap().path());
+    for dir in ["scenarios/verification", "scenarios/paper"] {
+        for e in std::fs::read_dir(path(dir)).unwrap() {
+            files.push(e.unwrap().path());
+        }
     }
     for f in files {
         let (code, out, err) = tela(&["check", f.to_str().unwrap()]);
@@ -141,10 +143,10 @@ fn missing_file_is_an_error_not_a_panic() {
 
 #[test]
 fn run_writes_summary_history_and_paraview_series() {
-    let dir = out_dir("cli_quickstart");
+    let dir = out_dir("cli_macro_filament");
     let (code, _, err) = tela(&[
         "run",
-        "scenarios/quickstart.ron",
+        "scenarios/verification/macro_filament_tip_force.ron",
         "--out",
         dir.to_str().unwrap(),
         "--quiet",
@@ -218,7 +220,7 @@ fn walk(d: &std::path::Path) -> Vec<std::path::PathBuf> {
 /// code 3, and keeps the last converged state on disk.
 #[test]
 fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
-    let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap();
+    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron")).unwrap();
     // A first stage with a small load converges; the second applies the full load in one
     // increment, which four Newton iterations and one cut-back cannot follow.
     let text = text
@@ -263,7 +265,7 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
 /// last converged step on disk.
 #[test]
 fn interrupt_keeps_the_last_converged_step() {
-    let text = std::fs::read_to_string(path("scenarios/quickstart.ron"))
+    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron"))
         .unwrap()
         .replace(
             "load: Ramp(increments: 10)",

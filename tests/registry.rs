@@ -154,8 +154,10 @@ fn bundled_scenarios_round_trip() {
     tela::init();
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut files = vec![root.join("quickstart.ron")];
-    for e in std::fs::read_dir(root.join("verification")).unwrap() {
-        files.push(e.unwrap().path());
+    for dir in ["verification", "paper"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            files.push(e.unwrap().path());
+        }
     }
     for f in files {
         let text = std::fs::read_to_string(&f).unwrap();

@@ -78,3 +78,80 @@ fn fabric_report_reads_the_weave() {
         .unwrap()
         .contains("4 of 4 crossings respected"));
 }
+
+/// What a crossing of the interlock cell holds: the yarns of weft column i and of warp column j
+/// that meet above the point (x_i, y_j), counted from the topology's yarn list.
+fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
+    use tela_plugins::topology::angle_interlock::Yarn;
+    let yarns = a.yarns();
+    let mut best = 0;
+    for i in 0..a.weft_columns {
+        for j in 0..a.warp_columns {
+            let n = yarns
+                .iter()
+                .filter(|y| match y {
+                    Yarn::Weft { column, .. } => *column == i,
+                    Yarn::Warp { column, .. } => *column == j,
+                })
+                .count();
+            best = best.max(n);
+        }
+    }
+    best
+}
+
+/// The quick start — the initial configuration of the angle-interlock cell (1 macro-filament
+/// per yarn) from the weave pattern alone — reaches static equilibrium under the hierarchical
+/// conditions with:
+/// * every crossing and every stacked pair of a column in its stacking order; the number of
+///   them computed from the topology (63 warp × weft crossings + 25 pairs of a column);
+/// * penetrations below 2 % of r_M (the issue's criterion);
+/// * every hierarchical constraint satisfied to 10⁻³ r_M (summary.json);
+/// * a compact thickness: at least the tallest stack of yarns at a crossing (9 yarns × 2 r_M —
+///   the lower bound of any configuration without interpenetration, less the 2 % allowed) and
+///   within 10 % of it.
+#[test]
+fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
+    let dir = out_dir("quickstart_interlock");
+    let r = tela::run_file(&path("scenarios/quickstart.ron"), &dir, &Default::default()).unwrap();
+    assert!(r.converged(), "{:?}", r.summary.message);
+    assert_eq!(r.summary.final_stage.as_deref(), Some("relaxation"));
+    let a = tela_plugins::topology::AngleInterlock {
+        weft_columns: 2,
+        warp_columns: 2,
+        filaments_per_yarn: 1,
+        element_length: 0.5,
+        ..Default::default()
+    };
+    let yarns = a.yarns();
+    let (wefts, warps) = (9usize, 7usize);
+    assert_eq!(yarns.len(), wefts + warps);
+    let pairs_in_columns = 10 + 6 + 6 + 3; // C(5,2) + C(4,2) wefts, C(4,2) + C(3,2) warps
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        rep["crossings_checked"].as_u64().unwrap() as usize,
+        wefts * warps + pairs_in_columns
+    );
+    assert_eq!(rep["crossings_in_order"], rep["crossings_checked"]);
+    let pen = rep["max_penetration_ratio"].as_f64().unwrap();
+    assert!(pen < 0.02, "penetration {pen} r");
+    for c in &r.summary.constraints {
+        assert!(c.relative_to_radius < 1e-3, "{c:?}");
+    }
+    assert!(!r.summary.constraints.is_empty());
+    let rm = 0.1095;
+    let bound = tallest_stack(&a) as f64 * 2.0 * rm;
+    assert_eq!(tallest_stack(&a), 9);
+    let t = rep["thickness"].as_f64().unwrap();
+    assert!(
+        t >= bound * (1.0 - 0.02) && t <= 1.10 * bound,
+        "thickness {t}, tallest stack {bound}"
+    );
+    // Cross-section pictures of the last step, both directions.
+    let svgs: Vec<_> = std::fs::read_dir(dir.join("sections"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(svgs.iter().any(|f| f.starts_with('x')) && svgs.iter().any(|f| f.starts_with('y')));
+}

@@ -259,17 +259,24 @@ pub fn solve(
                         base_extra.iter().chain(&contact_pairs).copied().collect();
                     let t = Instant::now();
                     system = System::new(model, dofmap.clone(), &all);
-                    linear
-                        .analyse(&system.k, symmetric)
-                        .map_err(|e| Error::Solver {
+                    outcome.nnz = system.k.nnz();
+                    if let Err(e) = linear.analyse(&system.k, symmetric) {
+                        // The run ends here with what has converged (summary, state, outputs).
+                        outcome.status = Err(Error::Solver {
                             stage: stage.name.clone(),
                             step: step + 1,
                             lambda: target,
-                            message: format!("linear solver analysis: {e}"),
-                        })?;
+                            message: format!(
+                                "linear solver analysis of the tangent with the new contact couplings ({} free DOFs, {} stored entries, {} contact elements): {e}",
+                                system.dofs.n_free(),
+                                system.k.nnz(),
+                                c.elements.len()
+                            ),
+                        });
+                        break 'stages;
+                    }
                     timings.analysis += t.elapsed().as_secs_f64();
                     outcome.analyses += 1;
-                    outcome.nnz = system.k.nnz();
                 }
             }
             let mut q = outcome.q.clone();

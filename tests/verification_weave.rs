@@ -155,3 +155,52 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         .collect();
     assert!(svgs.iter().any(|f| f.starts_with('x')) && svgs.iter().any(|f| f.starts_with('y')));
 }
+
+/// The plain weave with repeats (4 × 4 yarns) under the same hierarchical conditions: every
+/// crossing in its order, penetrations below 2 % r, constraints satisfied, and no thinner than
+/// two yarn diameters (the bound of any configuration without interpenetration).
+#[test]
+fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() {
+    let dir = out_dir("plain_weave_initial");
+    let r = tela::run_file(
+        &path("scenarios/paper/plain_weave_initial.ron"),
+        &dir,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(r.converged(), "{:?}", r.summary.message);
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(rep["crossings_checked"], 16, "4 warps × 4 wefts");
+    assert_eq!(rep["crossings_in_order"], 16);
+    let pen = rep["max_penetration_ratio"].as_f64().unwrap();
+    assert!(pen < 0.02, "penetration {pen} r");
+    assert!(!r.summary.constraints.is_empty());
+    for c in &r.summary.constraints {
+        assert!(c.relative_to_radius < 1e-3, "{c:?}");
+    }
+    let t = rep["thickness"].as_f64().unwrap();
+    println!("thickness {t} (4r = 0.4)");
+    assert!(t >= 0.4 * (1.0 - 0.02), "thickness {t}");
+}
+
+/// A rigid body that no condition holds is named before the first increment (its free master
+/// would make the tangent singular).
+#[test]
+fn an_unheld_rigid_body_is_named() {
+    let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap();
+    let line = "        BodyConditions(level: Column, fixed: [Longitudinal]),\n";
+    assert!(text.contains(line));
+    let dir = out_dir("unheld_body");
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("unheld.ron");
+    std::fs::write(&f, text.replacen(line, "", 1)).unwrap();
+    let err = match tela::run_file(&f, &dir, &Default::default()) {
+        Ok(_) => panic!("the run must not start"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        err.contains("rigid body 'weft/column 0@start'") && err.contains("position component"),
+        "{err}"
+    );
+}

@@ -200,14 +200,17 @@ mod tests {
 
     /// Two springs (stiffness s) pulled apart by a force F and tied by q₀ = q₁: the exact
     /// solution of the constrained problem is q₀ = q₁ = F/(2s); the penalty alone leaves a
-    /// violation F/(k), and each multiplier update divides it by (1 + 2k/s)… towards 0.
+    /// violation, and each multiplier update divides it by exactly 1 + 2k/s, towards 0.
     #[test]
     fn multiplier_updates_drive_the_violation_to_zero() {
         let (s, f, k) = (10.0, 1.0, 5.0);
         let c = Constraints::new();
         let mut last = f64::INFINITY;
         let mut q = [0.0; 2];
-        for _ in 0..30 {
+        // Each update divides the violation by 1 + k·(2/s) (2/s: the compliance of the tied
+        // relative mode q₀ − q₁).
+        let rate = s / (s + 2.0 * k);
+        for n in 0..60 {
             // Solve (diag(s) + k a aᵀ) q = F e₀ − μ a with a = (1, −1): a 2×2 system.
             let mut sink = Dense(vec![vec![0.0; 2]; 2]);
             let zero = [0.0; 2];
@@ -225,11 +228,13 @@ mod tests {
             ];
             let row = RowBuilder::new(&q).add(0, 1.0).add(1, -1.0).finish();
             let v = Constraints::violation(std::slice::from_ref(&row));
-            assert!(v < last || v < 1e-15, "violation must decrease: {v} after {last}");
+            if n > 0 && v > 1e-9 {
+                assert!((v / last - rate).abs() < 1e-4, "rate {} ≠ {rate}", v / last);
+            }
             last = v;
             c.update(k, std::slice::from_ref(&row));
         }
-        assert!(last < 1e-12, "violation {last}");
+        assert!(last < 1e-14, "violation {last}");
         assert!((q[0] - f / (2.0 * s)).abs() < 1e-10 && (q[1] - f / (2.0 * s)).abs() < 1e-10);
         // The multiplier is the force carried by the tie: F/2.
         assert!((c.multipliers()[0] - f / 2.0).abs() < 1e-9);

@@ -64,10 +64,10 @@ fn check(law: &PenaltyCoulomb, q: &[f64], start: Vector3<f64>) -> (f64, bool) {
         let mut qp = q.to_vec();
         qp[j] += h;
         let mut rp = vec![0.0; n];
-        element(start).evaluate(&qp, law, &NoReduction, &mut rp, None);
+        element(start).evaluate(&qp, law, &NoReduction, 1.0, &mut rp, None);
         qp[j] -= 2.0 * h;
         let mut rm = vec![0.0; n];
-        element(start).evaluate(&qp, law, &NoReduction, &mut rm, None);
+        element(start).evaluate(&qp, law, &NoReduction, 1.0, &mut rm, None);
         for i in 0..n {
             worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
         }

@@ -24,9 +24,6 @@ use tela_core::prelude::*;
 fn d_dirs() -> Vec<Direction> {
     vec![Direction::Transverse, Direction::Normal]
 }
-fn one() -> f64 {
-    1.0
-}
 
 /// The ends of the sub-components of every component of `level` follow, in average (eq. 7),
 /// its end bodies in the chosen directions; with `rotation`, their mean rotation increment
@@ -52,8 +49,9 @@ pub struct Averaged {
     /// Every end follows the master (a rigid link) instead of their barycentre.
     #[serde(default)]
     pub each: bool,
-    /// Penalty factor of the augmented Lagrangian (× E r_min).
-    #[serde(default = "one")]
+    /// Penalty factor of the augmented Lagrangian (× E r_min): large enough that the lag of the
+    /// multipliers (updated once per increment) leaves violations of 10⁻⁴ r or less.
+    #[serde(default = "super::hierarchy::d_penalty")]
     pub penalty: f64,
     #[serde(skip)]
     constraints: Constraints,

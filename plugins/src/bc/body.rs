@@ -10,9 +10,6 @@ use tela_core::bc::BcContext;
 use tela_core::constraint::{Constraints, Row, RowBuilder};
 use tela_core::prelude::*;
 
-fn one() -> f64 {
-    1.0
-}
 
 /// Holds the masters of the end bodies of every component of `level` in the directions `fixed`
 /// of their frames, and pushes them with `force` (components along D₁, D₂, D₃, ramped in
@@ -37,8 +34,9 @@ pub struct BodyConditions {
     /// Stage during which the force ramps (the first stage by default).
     #[serde(default)]
     pub stage: Option<String>,
-    /// Penalty factor of the augmented Lagrangian (× E r_min).
-    #[serde(default = "one")]
+    /// Penalty factor of the augmented Lagrangian (× E r_min): large enough that the lag of the
+    /// multipliers (updated once per increment) leaves violations of 10⁻⁴ r or less.
+    #[serde(default = "super::hierarchy::d_penalty")]
     pub penalty: f64,
     #[serde(skip)]
     constraints: Constraints,

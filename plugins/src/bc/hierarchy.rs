@@ -224,6 +224,11 @@ pub fn parent_of(tree: &Tree, l: Level, index: usize) -> Option<usize> {
     }
 }
 
+/// Default penalty factor of the constraint conditions (× E r_min).
+pub(crate) fn d_penalty() -> f64 {
+    100.0
+}
+
 fn d_levels() -> Vec<Level> {
     vec![Level::Yarn, Level::Column, Level::Layer]
 }

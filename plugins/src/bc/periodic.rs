@@ -23,9 +23,6 @@ use tela_core::prelude::*;
 fn d_dirs() -> Vec<Direction> {
     vec![Direction::Transverse, Direction::Normal]
 }
-fn one() -> f64 {
-    1.0
-}
 
 /// Opposite ends of every component of `level` move alike in the chosen directions of the
 /// parent's body frames; macro-filaments can also have periodic directors.
@@ -43,8 +40,9 @@ pub struct Periodic {
     /// Macro-filaments only: periodic directors (and the spin of the start section held).
     #[serde(default)]
     pub directors: bool,
-    /// Penalty factor of the augmented Lagrangian (× E r_min).
-    #[serde(default = "one")]
+    /// Penalty factor of the augmented Lagrangian (× E r_min): large enough that the lag of the
+    /// multipliers (updated once per increment) leaves violations of 10⁻⁴ r or less.
+    #[serde(default = "super::hierarchy::d_penalty")]
     pub penalty: f64,
     #[serde(skip)]
     constraints: Constraints,

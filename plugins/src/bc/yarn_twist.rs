@@ -2,7 +2,9 @@
 //! of each yarn"): the end sections of every filament of a yarn are rotated rigidly about the
 //! yarn's axis — the start by −φ/2, the other end by +φ/2, φ = 2π · turns_per_length · L with L
 //! the yarn's length — positions and directors alike, and otherwise held. Filaments without a
-//! yarn are left alone.
+//! yarn are left alone. This holds the yarn ends where they are (as a pinned weave wants);
+//! under hierarchical conditions the twist is `RigidBodies(twist: …)`, which turns the yarns'
+//! end bodies and leaves the sections free to rearrange about them.
 
 use super::resolve_stage;
 use std::collections::BTreeMap;

@@ -19,7 +19,8 @@ fn tela(args: &[&str]) -> (i32, String, String) {
 
 /// Writes the quick-start scenario with one substitution and runs `tela check` on it.
 fn check_modified(tag: &str, from: &str, to: &str) -> (i32, String) {
-    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron")).unwrap();
+    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron"))
+        .unwrap();
     assert!(
         text.contains(from),
         "macro_filament_tip_force.ron no longer contains {from:?}"
@@ -220,7 +221,8 @@ fn walk(d: &std::path::Path) -> Vec<std::path::PathBuf> {
 /// code 3, and keeps the last converged state on disk.
 #[test]
 fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
-    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron")).unwrap();
+    let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron"))
+        .unwrap();
     // A first stage with a small load converges; the second applies the full load in one
     // increment, which four Newton iterations and one cut-back cannot follow.
     let text = text

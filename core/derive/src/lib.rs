@@ -97,7 +97,10 @@ fn serde_skip(attrs: &[Attribute]) -> bool {
     attrs.iter().any(|a| {
         a.path().is_ident("serde") && {
             let t = quote!(#a).to_string().replace(' ', "");
-            t.contains("(skip)") || t.contains("(skip,") || t.contains(",skip)") || t.contains(",skip,")
+            t.contains("(skip)")
+                || t.contains("(skip,")
+                || t.contains(",skip)")
+                || t.contains(",skip,")
         }
     })
 }

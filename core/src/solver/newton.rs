@@ -419,12 +419,13 @@ fn newton(
     let s = cx.settings;
     // Stabilisation: centroid DOFs of the filaments that are free.
     let stab = if s.stabilisation > 0.0 {
-        let c = s.stabilisation * cx.model.modulus * cx
-            .model
-            .filaments
-            .iter()
-            .map(|f| f.section.radius)
-            .fold(f64::INFINITY, f64::min);
+        let c = s.stabilisation
+            * cx.model.modulus
+            * cx.model
+                .filaments
+                .iter()
+                .map(|f| f.section.radius)
+                .fold(f64::INFINITY, f64::min);
         let p = cx.model.layout.per_node;
         let pos = cx.model.layout.position;
         let dofs: Vec<usize> = (0..cx.model.n_filament_nodes() * p)
@@ -632,20 +633,22 @@ fn newton(
         if s.line_search {
             let s0: f64 = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum();
             if s0 > 0.0 {
-                let mut slope = |alpha: f64, trial: &mut Vec<f64>, contact: Option<&mut ContactEngine>| {
-                    trial.clear();
-                    trial.extend_from_slice(q);
-                    let step: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
-                    if s.geometric_update {
-                        apply_correction(cx.model, &system.dofs, trial, &step, &mut Vec::new());
-                    } else {
-                        for (fi, &d) in system.dofs.free.iter().enumerate() {
-                            trial[d] += step[fi];
+                let mut slope =
+                    |alpha: f64, trial: &mut Vec<f64>, contact: Option<&mut ContactEngine>| {
+                        trial.clear();
+                        trial.extend_from_slice(q);
+                        let step: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
+                        if s.geometric_update {
+                            apply_correction(cx.model, &system.dofs, trial, &step, &mut Vec::new());
+                        } else {
+                            for (fi, &d) in system.dofs.free.iter().enumerate() {
+                                trial[d] += step[fi];
+                            }
                         }
-                    }
-                    let g = out_of_balance(cx, ls, q_start, trial, system, contact, stab.as_ref());
-                    rhs.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>()
-                };
+                        let g =
+                            out_of_balance(cx, ls, q_start, trial, system, contact, stab.as_ref());
+                        rhs.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>()
+                    };
                 let mut trial = Vec::with_capacity(q.len());
                 let s1 = slope(1.0, &mut trial, contact.as_deref_mut());
                 if s1.is_finite() && s1 < -0.5 * s0 {
@@ -736,7 +739,12 @@ fn largest_section_move(model: &Model, dofs: &super::assembly::DofMap, dq_free: 
             let k = d % p;
             let w = if (pos..pos + 3).contains(&k) {
                 1.0
-            } else if model.layout.directors.iter().any(|&o| (o..o + 3).contains(&k)) {
+            } else if model
+                .layout
+                .directors
+                .iter()
+                .any(|&o| (o..o + 3).contains(&k))
+            {
                 r
             } else {
                 0.0
@@ -775,12 +783,14 @@ fn check_bodies(
             if fi == usize::MAX {
                 continue;
             }
-            let held = system.k.slot(fi, fi).is_some_and(|s| system.k.values[s] != 0.0);
+            let held = system
+                .k
+                .slot(fi, fi)
+                .is_some_and(|s| system.k.values[s] != 0.0);
             if !held {
-                let what = if (k as isize - model.layout.position as isize).unsigned_abs() < 3
-                    && k >= model.layout.position
-                {
-                    format!("position component {}", ["x", "y", "z"][k - model.layout.position])
+                let pos = model.layout.position;
+                let what = if (pos..pos + 3).contains(&k) {
+                    format!("position component {}", ["x", "y", "z"][k - pos])
                 } else {
                     format!("DOF {k}")
                 };

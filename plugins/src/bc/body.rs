@@ -10,7 +10,6 @@ use tela_core::bc::BcContext;
 use tela_core::constraint::{Constraints, Row, RowBuilder};
 use tela_core::prelude::*;
 
-
 /// Holds the masters of the end bodies of every component of `level` in the directions `fixed`
 /// of their frames, and pushes them with `force` (components along D₁, D₂, D₃, ramped in
 /// `stage`; a tension along the yarn is (0, 0, T) at the End).
@@ -51,7 +50,10 @@ impl Validate for BodyConditions {
             return Err(ParamError::new("force", "must be finite"));
         }
         if self.fixed.is_empty() && self.force == [0.0; 3] {
-            return Err(ParamError::new("fixed", "fix some direction or give a force"));
+            return Err(ParamError::new(
+                "fixed",
+                "fix some direction or give a force",
+            ));
         }
         positive("penalty", self.penalty)
     }

@@ -366,7 +366,12 @@ impl BoundaryCondition for RigidBodies {
                         if (pos..pos + 3).contains(&k) {
                             continue;
                         }
-                        let v = match m.layout.directors.iter().position(|&o| (o..o + 3).contains(&k)) {
+                        let v = match m
+                            .layout
+                            .directors
+                            .iter()
+                            .position(|&o| (o..o + 3).contains(&k))
+                        {
                             Some(i) => (r * d[i])[k - m.layout.directors[i]],
                             None => 0.0,
                         };
@@ -411,21 +416,34 @@ macro_rules! constraint_condition {
                 t: Option<&mut dyn TangentSink>,
             ) {
                 use $crate::bc::hierarchy::ConstraintRows;
-                let k = tela_core::constraint::Constraints::auto_penalty(cx.model, self.penalty_factor());
+                let k = tela_core::constraint::Constraints::auto_penalty(
+                    cx.model,
+                    self.penalty_factor(),
+                );
                 let rows = self.rows(cx, ls, q);
                 self.constraints().loads(k, &rows, f, t);
                 self.other_loads(cx, ls, q, f);
             }
             fn commit(&self, cx: &tela_core::bc::BcContext, ls: &LoadState, q: &[f64]) {
                 use $crate::bc::hierarchy::ConstraintRows;
-                let k = tela_core::constraint::Constraints::auto_penalty(cx.model, self.penalty_factor());
+                let k = tela_core::constraint::Constraints::auto_penalty(
+                    cx.model,
+                    self.penalty_factor(),
+                );
                 let rows = self.rows(cx, ls, q);
                 self.constraints().update(k, &rows);
                 self.remember(q);
             }
-            fn violation(&self, cx: &tela_core::bc::BcContext, ls: &LoadState, q: &[f64]) -> Option<f64> {
+            fn violation(
+                &self,
+                cx: &tela_core::bc::BcContext,
+                ls: &LoadState,
+                q: &[f64],
+            ) -> Option<f64> {
                 use $crate::bc::hierarchy::ConstraintRows;
-                Some(tela_core::constraint::Constraints::violation(&self.rows(cx, ls, q)))
+                Some(tela_core::constraint::Constraints::violation(
+                    &self.rows(cx, ls, q),
+                ))
             }
             fn couplings(&self, cx: &tela_core::bc::BcContext) -> Vec<[usize; 2]> {
                 use $crate::bc::hierarchy::ConstraintRows;
@@ -560,7 +578,11 @@ mod consistency {
                     worst = worst.max((fd - k.1[i * n + j]).abs() / scale);
                 }
             }
-            assert!(worst < 1e-6, "{}: tangent error {worst:.2e}", c.plugin_name());
+            assert!(
+                worst < 1e-6,
+                "{}: tangent error {worst:.2e}",
+                c.plugin_name()
+            );
         }
     }
 }

@@ -79,7 +79,9 @@ impl Periodic {
         for i in 0..count(m, &tree, self.level) {
             for e in 0..2 {
                 end_node(m, &tree, self.level, i, e)?;
-                if let (Some(pl), Some(p)) = (parent_level(self.level), parent_of(&tree, self.level, i)) {
+                if let (Some(pl), Some(p)) =
+                    (parent_level(self.level), parent_of(&tree, self.level, i))
+                {
                     m.body(&body_name(&tree.level(pl)[p].key, e))?;
                 }
             }
@@ -90,7 +92,9 @@ impl Periodic {
     fn parent_frame(&self, m: &Model, tree: &Tree, i: usize, e: usize, q: &[f64]) -> EndFrame {
         match (parent_level(self.level), parent_of(tree, self.level, i)) {
             (Some(pl), Some(p)) => {
-                let b = m.body(&body_name(&tree.level(pl)[p].key, e)).expect("checked");
+                let b = m
+                    .body(&body_name(&tree.level(pl)[p].key, e))
+                    .expect("checked");
                 (Some(b), frame(m, q, b).1)
             }
             // A layer: its own end body's reference frame, fixed.
@@ -145,7 +149,9 @@ impl ConstraintRows for Periodic {
                         rb.add_vec(dof(x[1], j), &(pf[1].1[k] * r));
                         rb.add_vec(dof(x[0], j), &(-pf[0].1[k] * r));
                         let d0 = |e: usize| {
-                            m.director(r0, x[e], j).expect("directors").dot(&pf0[e].1[k])
+                            m.director(r0, x[e], j)
+                                .expect("directors")
+                                .dot(&pf0[e].1[k])
                         };
                         rb.constant(-r * (d0(1) - d0(0)));
                         rows.push(rb.finish());

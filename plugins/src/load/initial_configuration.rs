@@ -86,11 +86,7 @@ impl LoadCase for InitialConfiguration {
             (soft, soft),
         ));
         v.push(with(
-            Stage::fixed(
-                "relaxation",
-                self.relaxation_steps,
-                StageContact::Standard,
-            ),
+            Stage::fixed("relaxation", self.relaxation_steps, StageContact::Standard),
             (soft, 1.0),
         ));
         v

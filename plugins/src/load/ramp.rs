@@ -127,7 +127,7 @@ impl LoadCase for Sequence {
                 min_increment: s.min_increment,
                 max_increment: s.max_increment,
                 contact: Default::default(),
-            penalty: (1.0, 1.0),
+                penalty: (1.0, 1.0),
             })
             .collect()
     }

@@ -230,14 +230,28 @@ impl Topology for AngleInterlock {
                         t.insert(a, b, Vector3::new(self.x(i), self.y(j), 0.0), o);
                     }
                     // The superimposed yarns of a column, by height along their whole length.
-                    (Yarn::Weft { column: i, height: za }, Yarn::Weft { column: k, height: zb })
-                        if i == k =>
-                    {
+                    (
+                        Yarn::Weft {
+                            column: i,
+                            height: za,
+                        },
+                        Yarn::Weft {
+                            column: k,
+                            height: zb,
+                        },
+                    ) if i == k => {
                         t.insert_everywhere(a, b, (za - zb).signum() as i8);
                     }
-                    (Yarn::Warp { column: j, heights: ha }, Yarn::Warp { column: k, heights: hb })
-                        if j == k =>
-                    {
+                    (
+                        Yarn::Warp {
+                            column: j,
+                            heights: ha,
+                        },
+                        Yarn::Warp {
+                            column: k,
+                            heights: hb,
+                        },
+                    ) if j == k => {
                         t.insert_everywhere(a, b, (ha.0 - hb.0).signum() as i8);
                     }
                     _ => {}
@@ -331,10 +345,18 @@ mod tests {
                 }
                 let mut sorted = below.clone();
                 sorted.sort_unstable();
-                assert_eq!(sorted, (0..here.len()).collect::<Vec<_>>(), "a cycle at ({i}, {j})");
+                assert_eq!(
+                    sorted,
+                    (0..here.len()).collect::<Vec<_>>(),
+                    "a cycle at ({i}, {j})"
+                );
                 // Each warp is directly between two wefts or at the bottom/top of the stack:
                 // its wefts below are exactly those lower in the column (one switch of sign).
-                for (&w, _) in here.iter().zip(&below).filter(|(&k, _)| matches!(yarns[k], Yarn::Warp { .. })) {
+                for (&w, _) in here
+                    .iter()
+                    .zip(&below)
+                    .filter(|(&k, _)| matches!(yarns[k], Yarn::Warp { .. }))
+                {
                     let mut wefts: Vec<(i32, i8)> = here
                         .iter()
                         .filter_map(|&f| match yarns[f] {
@@ -344,7 +366,10 @@ mod tests {
                         .collect();
                     wefts.sort_unstable();
                     let switches = wefts.windows(2).filter(|p| p[0].1 != p[1].1).count();
-                    assert!(switches <= 1 && wefts.iter().all(|x| x.1 != 0), "warp {w}: {wefts:?}");
+                    assert!(
+                        switches <= 1 && wefts.iter().all(|x| x.1 != 0),
+                        "warp {w}: {wefts:?}"
+                    );
                 }
             }
         }
@@ -352,6 +377,10 @@ mod tests {
         // keep theirs along the whole length.
         let off = Vector3::new(a.x(0), a.y(0) + 0.75 * a.warp_spacing, 0.0);
         assert_eq!(s.order(0, 36, &off), 0);
-        assert_eq!(s.order(1, 0, &off), 1, "weft at height 2 above weft at height 0");
+        assert_eq!(
+            s.order(1, 0, &off),
+            1,
+            "weft at height 2 above weft at height 0"
+        );
     }
 }

@@ -106,7 +106,11 @@ impl Topology for PlainWeave {
                         Some(hint),
                     )?;
                     // Layer (the family), column, yarn: a 2D weave has one yarn per column.
-                    s.path = vec![family.to_string(), format!("column {i}"), format!("yarn {i}")];
+                    s.path = vec![
+                        family.to_string(),
+                        format!("column {i}"),
+                        format!("yarn {i}"),
+                    ];
                     s.yarn = Some(yarn);
                     out.push(s);
                 }

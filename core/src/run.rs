@@ -51,6 +51,9 @@ pub struct Summary {
     pub final_load_factor: Option<f64>,
     pub final_residual: Option<f64>,
     pub strain_energy: Option<f64>,
+    /// Largest stabilisation force on a DOF at the last converged step (`Newton(stabilisation)`;
+    /// 0 without): how far the final state is from an unstabilised equilibrium.
+    pub final_stabilisation_force: Option<f64>,
     pub wall_time_s: f64,
     pub threads: usize,
     pub linear_solver: crate::linear::LinearStats,
@@ -424,6 +427,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         final_load_factor: last.map(|r| r.lambda),
         final_residual: last.map(|r| r.residual),
         strain_energy: last.map(|r| r.energy),
+        final_stabilisation_force: last.map(|r| r.stabilisation_force),
         wall_time_s: start.elapsed().as_secs_f64(),
         threads: rayon::current_num_threads(),
         linear_solver: outcome.linear.clone(),

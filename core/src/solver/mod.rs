@@ -114,8 +114,8 @@ pub struct Newton {
     /// at the start of the increment, c = `stabilisation` × E × r_min [force/length]. It holds
     /// the modes nothing else holds within an increment (yarns free to rearrange, held only by
     /// contacts that open and close) and vanishes at equilibrium (xₙ₊₁ = xₙ): the relaxation
-    /// increments drive it out, and the largest stabilisation force of every step is reported
-    /// (summary.json, `stabilisation_force`). 0: off.
+    /// increments drive it out; the largest stabilisation force of the last step is reported
+    /// (summary.json, `final_stabilisation_force`). 0: off.
     #[serde(default)]
     pub stabilisation: f64,
     /// The linear solver.

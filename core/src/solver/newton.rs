@@ -651,7 +651,9 @@ fn newton(
                     };
                 let mut trial = Vec::with_capacity(q.len());
                 let s1 = slope(1.0, &mut trial, contact.as_deref_mut());
-                if s1.is_finite() && s1 < -0.5 * s0 {
+                // A full step that blows up the residual counts as an overshoot.
+                let s1 = if s1.is_finite() { s1 } else { -s0 };
+                if s1 < -0.5 * s0 {
                     let (mut lo, mut slo, mut hi, mut shi) = (0.0, s0, 1.0, s1);
                     let mut alpha = 1.0;
                     for _ in 0..4 {

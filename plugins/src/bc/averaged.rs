@@ -116,10 +116,10 @@ impl ConstraintRows for Averaged {
         let m = cx.model;
         let tree = self.tree(m);
         let sub = child_level(self.level).expect("not Filament");
-        let committed = if self.rotation && !self.committed.is_empty() {
-            self.committed.get()
+        let committed: std::borrow::Cow<[f64]> = if self.rotation && !self.committed.is_empty() {
+            std::borrow::Cow::Owned(self.committed.get())
         } else {
-            m.reference.clone()
+            std::borrow::Cow::Borrowed(&m.reference)
         };
         let rmin = m
             .filaments

@@ -123,10 +123,24 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         element_length: 0.5,
         ..Default::default()
     };
+    use tela_plugins::topology::angle_interlock::Yarn;
     let yarns = a.yarns();
-    let (wefts, warps) = (9usize, 7usize);
-    assert_eq!(yarns.len(), wefts + warps);
-    let pairs_in_columns = 10 + 6 + 6 + 3; // C(5,2) + C(4,2) wefts, C(4,2) + C(3,2) warps
+    let wefts = yarns
+        .iter()
+        .filter(|y| matches!(y, Yarn::Weft { .. }))
+        .count();
+    let warps = yarns.len() - wefts;
+    assert_eq!((wefts, warps), (9, 7), "5 + 4 wefts, 4 + 3 warps");
+    // Every warp crosses every weft once; every pair of yarns of a column is stacked.
+    let column = |y: &Yarn| match *y {
+        Yarn::Weft { column, .. } => (0, column),
+        Yarn::Warp { column, .. } => (1, column),
+    };
+    let pairs_in_columns = (0..yarns.len())
+        .flat_map(|i| (i + 1..yarns.len()).map(move |j| (i, j)))
+        .filter(|&(i, j)| column(&yarns[i]) == column(&yarns[j]))
+        .count();
+    assert_eq!(pairs_in_columns, 10 + 6 + 6 + 3);
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(

@@ -101,12 +101,6 @@ impl Averaged {
 }
 
 impl ConstraintRows for Averaged {
-    fn penalty_factor(&self) -> f64 {
-        self.penalty
-    }
-    fn constraints(&self) -> &Constraints {
-        &self.constraints
-    }
     fn remember(&self, q: &[f64]) {
         if self.rotation {
             self.committed.set(q);

@@ -39,6 +39,8 @@ pub struct BodyConditions {
     pub penalty: f64,
     #[serde(skip)]
     constraints: Constraints,
+    #[serde(skip)]
+    nodes: std::sync::OnceLock<Vec<usize>>,
 }
 
 impl Validate for BodyConditions {
@@ -61,11 +63,16 @@ impl Validate for BodyConditions {
 register_plugin!(tela_core::bc::BoundaryCondition, BodyConditions);
 
 impl BodyConditions {
-    fn nodes(&self, m: &Model) -> Result<Vec<usize>> {
+    /// The body nodes it acts on (checked first; cached for the evaluations).
+    fn nodes(&self, m: &Model) -> &[usize] {
+        self.nodes
+            .get_or_init(|| Self::find_nodes(self.level, self.ends, m).expect("checked"))
+    }
+    fn find_nodes(level: Level, ends: Ends, m: &Model) -> Result<Vec<usize>> {
         let tree = Tree::of(m)?;
         let mut out = Vec::new();
-        for c in tree.level(self.level) {
-            for &e in self.ends.list() {
+        for c in tree.level(level) {
+            for &e in ends.list() {
                 out.push(m.body(&body_name(&c.key, e))?);
             }
         }
@@ -73,21 +80,15 @@ impl BodyConditions {
     }
     fn check_rows(&self, cx: &BcContext) -> Result<()> {
         resolve_stage(cx, &self.stage)?;
-        self.nodes(cx.model).map(|_| ())
+        Self::find_nodes(self.level, self.ends, cx.model).map(|_| ())
     }
 }
 
 impl ConstraintRows for BodyConditions {
-    fn penalty_factor(&self) -> f64 {
-        self.penalty
-    }
-    fn constraints(&self) -> &Constraints {
-        &self.constraints
-    }
     fn rows(&self, cx: &BcContext, _ls: &LoadState, q: &[f64]) -> Vec<Row> {
         let m = cx.model;
         let mut rows = Vec::new();
-        for b in self.nodes(m).expect("checked") {
+        for &b in self.nodes(m) {
             let (_, d) = frame(m, q, b);
             let x0 = m.position(&m.reference, b);
             for dir in &self.fixed {
@@ -105,7 +106,7 @@ impl ConstraintRows for BodyConditions {
         }
         let m = cx.model;
         let a = ls.ramp(self.stage.as_deref(), cx.stages);
-        for b in self.nodes(m).expect("checked") {
+        for &b in self.nodes(m) {
             let (_, d) = frame(m, q, b);
             let v: Vector3<f64> = (0..3).map(|k| d[k] * self.force[k]).sum();
             for c in 0..3 {

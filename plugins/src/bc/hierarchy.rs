@@ -15,7 +15,7 @@
 
 use super::resolve_stage;
 use tela_core::bc::BcContext;
-use tela_core::constraint::{Constraints, Row};
+use tela_core::constraint::Row;
 use tela_core::model::BodySpec;
 use tela_core::prelude::*;
 
@@ -388,16 +388,14 @@ impl BoundaryCondition for RigidBodies {
 pub trait ConstraintRows {
     /// The rows at state `q` — same number, same order at every call.
     fn rows(&self, cx: &BcContext, ls: &LoadState, q: &[f64]) -> Vec<Row>;
-    /// Penalty factor (× E r_min).
-    fn penalty_factor(&self) -> f64;
-    fn constraints(&self) -> &Constraints;
     /// Told each converged state (after the multiplier update), for incremental rows.
     fn remember(&self, _q: &[f64]) {}
     /// Loads other than the constraints' (e.g. a force on a body).
     fn other_loads(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64], _f: &mut [f64]) {}
 }
 
-/// Implements `BoundaryCondition` for a [`ConstraintRows`] type: its `check` is `check_rows`.
+/// Implements `BoundaryCondition` for a [`ConstraintRows`] type with fields `name`,
+/// `penalty` (factor × E r_min) and `constraints`; its `check` is `check_rows`.
 macro_rules! constraint_condition {
     ($t:ty) => {
         impl tela_core::bc::BoundaryCondition for $t {
@@ -416,22 +414,16 @@ macro_rules! constraint_condition {
                 t: Option<&mut dyn TangentSink>,
             ) {
                 use $crate::bc::hierarchy::ConstraintRows;
-                let k = tela_core::constraint::Constraints::auto_penalty(
-                    cx.model,
-                    self.penalty_factor(),
-                );
+                let k = tela_core::constraint::Constraints::auto_penalty(cx.model, self.penalty);
                 let rows = self.rows(cx, ls, q);
-                self.constraints().loads(k, &rows, f, t);
+                self.constraints.loads(k, &rows, f, t);
                 self.other_loads(cx, ls, q, f);
             }
             fn commit(&self, cx: &tela_core::bc::BcContext, ls: &LoadState, q: &[f64]) {
                 use $crate::bc::hierarchy::ConstraintRows;
-                let k = tela_core::constraint::Constraints::auto_penalty(
-                    cx.model,
-                    self.penalty_factor(),
-                );
+                let k = tela_core::constraint::Constraints::auto_penalty(cx.model, self.penalty);
                 let rows = self.rows(cx, ls, q);
-                self.constraints().update(k, &rows);
+                self.constraints.update(k, &rows);
                 self.remember(q);
             }
             fn violation(

@@ -107,12 +107,6 @@ impl Periodic {
 }
 
 impl ConstraintRows for Periodic {
-    fn penalty_factor(&self) -> f64 {
-        self.penalty
-    }
-    fn constraints(&self) -> &Constraints {
-        &self.constraints
-    }
     fn rows(&self, cx: &BcContext, _ls: &LoadState, q: &[f64]) -> Vec<Row> {
         let m = cx.model;
         let tree = self.tree(m);

@@ -2,7 +2,7 @@
 //! friction, in stick and in slip (the non-symmetric part included).
 
 use tela_core::bc::TangentSink;
-use tela_core::contact::element::{ContactElement, Pair, Particle};
+use tela_core::contact::element::{ContactElement, ContactPoint, Contour, Pair, Particle};
 use tela_core::contact::{FrictionState, LawScale, NoReduction};
 use tela_core::prelude::*;
 use tela_plugins::contact::{Penalty, PenaltyCoulomb};
@@ -19,10 +19,12 @@ fn element(start_traction: Vector3<f64>) -> ContactElement {
     let a = Particle {
         constant: Vector3::zeros(),
         terms: vec![(0, 0.7), (3, 0.3 * 0.1), (6, 0.2)],
+        contour: None,
     };
     let b = Particle {
         constant: Vector3::new(0.0, 0.0, -0.05),
         terms: vec![(9, 0.6), (12, 0.4)],
+        contour: None,
     };
     let pair = Pair::Filaments { a: 0, b: 1 };
     let scale = LawScale {
@@ -102,4 +104,168 @@ fn contact_tangent_matches_finite_differences_without_friction_in_stick_and_in_s
     let (e, st) = check(&slippery, &q, Vector3::new(0.001, 0.0, 0.0));
     assert!(!st, "small elastic slip: sliding");
     assert!(e < 1e-6, "slip: {e:e}");
+}
+
+/// Two crossing filament segments, 9 DOFs per node (x₀, d₁, d₂): a along x (nodes 0, 1), b
+/// along y (nodes 2, 3), b above a and penetrating it; the particles face each other along N.
+fn crossing(point: ContactPoint, q: &[f64]) -> ContactElement {
+    let r = 0.1;
+    let normal = Vector3::new(0.05, -0.03, 1.0).normalize();
+    let particle = |n0: usize, xi: f64, facing: Vector3<f64>| {
+        let node =
+            |n: usize, o: usize| Vector3::new(q[9 * n + o], q[9 * n + o + 1], q[9 * n + o + 2]);
+        let d1 = node(n0, 3) * (1.0 - xi) + node(n0 + 1, 3) * xi;
+        let d2 = node(n0, 6) * (1.0 - xi) + node(n0 + 1, 6) * xi;
+        let (g1, g2) = (d1.dot(&facing), d2.dot(&facing));
+        let (a1, a2) = (g1 / g1.hypot(g2), g2 / g1.hypot(g2));
+        let mut terms = Vec::new();
+        for (n, w) in [(n0, 1.0 - xi), (n0 + 1, xi)] {
+            terms.extend([(9 * n, w), (9 * n + 3, w * r * a1), (9 * n + 6, w * r * a2)]);
+        }
+        Particle {
+            constant: Vector3::zeros(),
+            terms,
+            contour: Some(Contour {
+                radius: r,
+                nodes: vec![(9 * n0, 1.0 - xi), (9 * (n0 + 1), xi)],
+                directors: [3, 6],
+            }),
+        }
+    };
+    let a = particle(0, 0.4, normal);
+    let b = particle(2, 0.55, -normal);
+    let start = b.position(q) - a.position(q) + Vector3::new(0.002, -0.001, 0.0);
+    let scale = LawScale {
+        modulus: 1000.0,
+        radius: r,
+    };
+    let mut el = ContactElement::new(
+        Pair::Filaments { a: 0, b: 1 },
+        0,
+        a,
+        b,
+        normal,
+        0.3,
+        scale,
+        start,
+    );
+    el.point = point;
+    el
+}
+
+/// Residual and tangent at q, and the largest difference between the tangent and central
+/// differences of the residual (relative to the largest tangent entry).
+fn crossing_check(law: &PenaltyCoulomb, point: ContactPoint, q: &[f64]) -> f64 {
+    let n = q.len();
+    let mut r = vec![0.0; n];
+    let mut k = Dense(n, vec![0.0; n * n]);
+    let mut el = crossing(point, q);
+    el.evaluate(q, law, &NoReduction, 1.0, &mut r, Some(&mut k));
+    assert!(el.normal_force > 0.0, "the test point must be in contact");
+    let h = 1e-7;
+    let scale = k.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let mut qp = q.to_vec();
+        let mut rp = vec![0.0; n];
+        let mut rm = vec![0.0; n];
+        qp[j] += h;
+        // The element keeps the particles and the normal of its detection at q.
+        let mut e = crossing(point, q);
+        e.evaluate(&qp, law, &NoReduction, 1.0, &mut rp, None);
+        qp[j] -= 2.0 * h;
+        let mut e = crossing(point, q);
+        e.evaluate(&qp, law, &NoReduction, 1.0, &mut rm, None);
+        for i in 0..n {
+            worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
+        }
+    }
+    worst / scale
+}
+
+fn crossing_state() -> Vec<f64> {
+    // Centroids, slightly stretched and sheared directors (flattened sections).
+    let nodes = [
+        ([-0.5, 0.0, 0.0], [0.0, 1.05, 0.02], [0.01, -0.03, 0.97]),
+        ([0.5, 0.01, 0.0], [0.0, 0.98, -0.05], [-0.02, 0.04, 1.02]),
+        ([0.0, -0.5, 0.185], [1.0, 0.0, 0.03], [0.02, 0.05, 0.95]),
+        ([0.02, 0.5, 0.19], [1.03, 0.01, -0.02], [0.0, -0.04, 1.01]),
+    ];
+    nodes
+        .iter()
+        .flat_map(|(x, d1, d2)| x.iter().chain(d1).chain(d2).copied())
+        .collect()
+}
+
+#[test]
+fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
+    let q = crossing_state();
+    let law = PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        friction: 0.0,
+        slip_length: 0.01,
+    };
+    // The gap: the two sections' support functions along N, computed directly.
+    let mut el = crossing(ContactPoint::Extreme, &q);
+    el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()], None);
+    let n = el.normal;
+    let node = |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
+    let support = |k: usize, xi: f64| {
+        let lerp = |o| node(k, o) * (1.0 - xi) + node(k + 1, o) * xi;
+        (lerp(0), 0.1 * lerp(3).dot(&n).hypot(lerp(6).dot(&n)))
+    };
+    let ((xa, ha), (xb, hb)) = (support(0, 0.4), support(2, 0.55));
+    let expected = n.dot(&(xb - xa)) - ha - hb;
+    assert!(
+        (el.gap - expected).abs() < 1e-14,
+        "gap {} vs {expected}",
+        el.gap
+    );
+    // At the detection state the extreme points are the material particles.
+    let mut m = crossing(ContactPoint::Material, &q);
+    m.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()], None);
+    assert!((m.gap - el.gap).abs() < 1e-14);
+    // A spin of section a about its axis (e_x) moves the material particle, not the extreme point.
+    let mut spun = q.clone();
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    for k in [0usize, 1] {
+        for o in [3, 6] {
+            let (y, z) = (q[9 * k + o + 1], q[9 * k + o + 2]);
+            spun[9 * k + o + 1] = c * y - s * z;
+            spun[9 * k + o + 2] = s * y + c * z;
+        }
+    }
+    let gap_at = |point, q: &[f64]| {
+        let mut e = crossing(point, &crossing_state());
+        e.evaluate(q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()], None);
+        e.gap
+    };
+    let (ge, gm) = (
+        gap_at(ContactPoint::Extreme, &spun),
+        gap_at(ContactPoint::Material, &spun),
+    );
+    let g0 = gap_at(ContactPoint::Extreme, &q);
+    assert!(
+        (ge - g0).abs() < 2e-3 * 0.1,
+        "extreme point barely moves: {ge} vs {g0}"
+    );
+    assert!(
+        (gm - g0).abs() > 5e-3 * 0.1,
+        "the material particle moves with the spin: {gm} vs {g0}"
+    );
+    // Tangents: exact for both points, without and with friction (stick and slip).
+    for point in [ContactPoint::Extreme, ContactPoint::Material] {
+        let e = crossing_check(&law, point, &q);
+        assert!(e < 1e-6, "{point:?} frictionless: {e:e}");
+        for slip_length in [10.0, 1e-3] {
+            let fr = PenaltyCoulomb {
+                friction: 0.3,
+                slip_length,
+                ..law.clone()
+            };
+            let e = crossing_check(&fr, point, &q);
+            assert!(e < 1e-6, "{point:?} friction (δ {slip_length}): {e:e}");
+        }
+    }
 }

@@ -16,7 +16,7 @@
 //!    deformed disc, so flattened sections are honoured).
 
 use super::broad::{candidate_pairs, Aabb};
-use super::element::{ContactElement, Pair, Particle};
+use super::element::{ContactElement, Contour, Pair, Particle};
 use super::{ContactElementGeometry, LawScale, NormalDirectionPolicy};
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -93,6 +93,11 @@ impl Centreline<'_> {
         Particle {
             constant: Vector3::zeros(),
             terms,
+            contour: Some(Contour {
+                radius: r,
+                nodes: vec![(na * p + o, 1.0 - xi), (nb * p + o, xi)],
+                directors: [o1 - o, o2 - o],
+            }),
         }
     }
     /// The abscissa in [lo, hi] where the centreline crosses the plane through `x` normal to

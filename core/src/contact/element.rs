@@ -4,22 +4,67 @@
 //! A particle's position is linear in the DOFs: x(q) = c + Σ_k w_k u_k, with u_k nodal 3-vectors
 //! (a centroid or a director of a node) — for a particle on the contour of a section at
 //! abscissa ξ of an element, w = N_node(ξ)·(1, r a₁, r a₂) on (x₀, d₁, d₂) of each node; for a
-//! point of a rigid tool, no terms and c the tool point. With N fixed in the increment, the gap
-//! g = N·(x_b − x_a) (eq. 6) and the relative displacement Δu = (x_b − x_a) − (x_b − x_a)ₙ are
-//! linear in q, and the force on b, F = f_N(g*) N + t(P_T Δu, f_N), gives
+//! point of a rigid tool, no terms and c the tool point. With N fixed in the increment, the
+//! relative displacement Δu = (x_b − x_a) − (x_b − x_a)ₙ of the particles is linear in q. The
+//! normal gap is that of the particles, g = N·(x_b − x_a) (eq. 6, [`ContactPoint::Material`]), or
+//! that of the sections' extreme points along N ([`ContactPoint::Extreme`], the support
+//! functions: nonlinear in the directors). With F = f_N(g*) N + t(P_T Δu, f_N),
 //!
-//!   r += −Dᵀ F,   K += −Dᵀ (∂F/∂(x_b − x_a)) D,   D = ∂(x_b − x_a)/∂q.
+//!   r += −f_N ∇g − Dᵀ t,   K += −f_N′ ∇g ∇gᵀ − f_N ∇²g − Dᵀ (∂t/∂Δu P_T D + ∂t/∂f_N f_N′ ∇gᵀ),
+//!
+//! D = ∂(x_b − x_a)/∂q (docs/contact.md).
 
 use super::{ContactLaw, FrictionState, GapReduction, LawScale};
 use crate::bc::TangentSink;
 use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// A material particle: constant part and weights on nodal 3-vectors (global DOF index of the
-/// vector's first component).
+/// vector's first component), and the section it lies on, if any.
 #[derive(Debug, Clone, Default)]
 pub struct Particle {
     pub constant: Vector3<f64>,
     pub terms: Vec<(usize, f64)>,
+    /// The section of a filament the particle lies on (none for a tool point).
+    pub contour: Option<Contour>,
+}
+
+/// A deformed section x₀ + r G a, |a| = 1, G = [d₁ d₂], interpolated between two nodes: what a
+/// gap to the section's extreme point along the normal needs.
+#[derive(Debug, Clone)]
+pub struct Contour {
+    pub radius: f64,
+    /// (DOF of a node's centroid, interpolation weight).
+    pub nodes: Vec<(usize, f64)>,
+    /// Offsets of the directors d₁, d₂ from the centroid DOF.
+    pub directors: [usize; 2],
+}
+
+impl Contour {
+    fn vector(&self, q: &[f64], offset: usize) -> Vector3<f64> {
+        let mut v = Vector3::zeros();
+        for &(d, w) in &self.nodes {
+            let d = d + offset;
+            v += Vector3::new(q[d], q[d + 1], q[d + 2]) * w;
+        }
+        v
+    }
+}
+
+/// Where the gap of an element is measured on the sections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum ContactPoint {
+    /// The point of each deformed section contour furthest along the normal, found again at
+    /// every evaluation: the gap is g = N·(x₀ᴶ − x₀ᴵ) − rᴵ|Gᴵᵀ N| − rᴶ|Gᴶᵀ N| (the support
+    /// functions of the two sections). A spin of a section about its axis moves no contact point,
+    /// so contact exerts no torque on it; a flattened section is honoured.
+    #[default]
+    Extreme,
+    /// The material particles chosen at the detection, fixed for the increment (the paper's
+    /// construction). A normal force f on a particle of a section that spins by θ has the lever
+    /// arm r sin θ: a spin stiffness −r f per unit length, which the macro-filaments' reduced
+    /// torsional stiffness (I* = N_f I_f) may not carry, and Newton then spins sections.
+    Material,
 }
 
 impl Particle {
@@ -71,6 +116,8 @@ pub struct ContactElement {
     /// Violation of a frozen contact status (gap of a closed element, penetration of an open
     /// one), relative to the radius.
     pub status_violation: f64,
+    /// Where the gap is measured (set by the engine from the contact settings).
+    pub point: ContactPoint,
 }
 
 impl ContactElement {
@@ -107,7 +154,73 @@ impl ContactElement {
             violation: 0.0,
             frozen_active: None,
             status_violation: 0.0,
+            point: ContactPoint::Material,
         }
+    }
+
+    /// The normal gap at q and its derivatives: ∂g/∂u_k = c_k N for the nodal 3-vectors u_k
+    /// (`grad`: (DOF, c_k)), and the second derivative ∂²g/∂u_k∂u_l = h_kl N Nᵀ (`hess`:
+    /// (DOF k, DOF l, h_kl)), which only the extreme points have.
+    fn normal_gap(
+        &self,
+        q: &[f64],
+        grad: &mut Vec<(usize, f64)>,
+        hess: &mut Vec<(usize, usize, f64)>,
+    ) -> f64 {
+        let n = self.normal;
+        grad.clear();
+        hess.clear();
+        let mut g = n.dot(&(self.b.constant - self.a.constant));
+        for (p, sign) in [(&self.b, 1.0), (&self.a, -1.0)] {
+            let contour = p
+                .contour
+                .as_ref()
+                .filter(|_| self.point == ContactPoint::Extreme);
+            let Some(c) = contour else {
+                for &(d, w) in &p.terms {
+                    g += sign * w * n.dot(&Vector3::new(q[d], q[d + 1], q[d + 2]));
+                    grad.push((d, sign * w));
+                }
+                continue;
+            };
+            let x0 = c.vector(q, 0);
+            let s1 = c.vector(q, c.directors[0]).dot(&n);
+            let s2 = c.vector(q, c.directors[1]).dot(&n);
+            let norm = s1.hypot(s2);
+            g += sign * n.dot(&x0) - c.radius * norm;
+            let (u1, u2) = if norm > 1e-300 {
+                (s1 / norm, s2 / norm)
+            } else {
+                (0.0, 0.0)
+            };
+            for &(d, w) in &c.nodes {
+                grad.push((d, sign * w));
+                grad.push((d + c.directors[0], -c.radius * u1 * w));
+                grad.push((d + c.directors[1], -c.radius * u2 * w));
+            }
+            if norm > 1e-300 {
+                // ∂²(−r|s|)/∂s² = −(r/|s|)(I − ŝŝᵀ), s = (d₁·N, d₂·N).
+                let k = -c.radius / norm;
+                let h = [
+                    [k * (1.0 - u1 * u1), -k * u1 * u2],
+                    [-k * u1 * u2, k * (1.0 - u2 * u2)],
+                ];
+                for &(di, wi) in &c.nodes {
+                    for &(dj, wj) in &c.nodes {
+                        for (a, row) in h.iter().enumerate() {
+                            for (b, hab) in row.iter().enumerate() {
+                                hess.push((
+                                    di + c.directors[a],
+                                    dj + c.directors[b],
+                                    hab * wi * wj,
+                                ));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        g
     }
 
     /// Evaluates the element at q: adds −DᵀF to `r` and −Dᵀ M D to the tangent. Returns the
@@ -123,7 +236,8 @@ impl ContactElement {
     ) -> FrictionState {
         let n = self.normal;
         let rel = self.b.position(q) - self.a.position(q);
-        let g = n.dot(&rel);
+        let (mut grad, mut hess) = (Vec::with_capacity(12), Vec::new());
+        let g = self.normal_gap(q, &mut grad, &mut hess);
         let g_star = gap.adjusted_gap(g, self.g_initial, share);
         let (fn_unit, dfn_unit) = match self.frozen_active {
             // Frozen open: no force whatever the gap.
@@ -143,17 +257,15 @@ impl ContactElement {
         };
         let (f_n, df_n) = (fn_unit * self.weight, dfn_unit * self.weight);
         let pt = Matrix3::identity() - n * n.transpose();
+        // The slip of the material particles (friction acts on the material points).
         let slip = pt * (rel - self.start);
         let fr = law.friction(slip, f_n, &self.friction, &self.scale);
-        let force = n * f_n + fr.traction;
-        // ∂F/∂(x_b − x_a)
-        let m = n * n.transpose() * df_n + fr.d_slip * pt + fr.d_normal * n.transpose() * df_n;
         self.gap = g;
         self.normal_force = f_n;
         self.friction_force = fr.traction;
         self.sticking = fr.state.sticking;
         self.violation = fr.violation;
-        // D: +w on b's terms, −w on a's.
+        // Normal force −f_N ∇g; friction −Dᵀt with D: +w on b's terms, −w on a's.
         let terms: Vec<(usize, f64)> = self
             .b
             .terms
@@ -161,23 +273,56 @@ impl ContactElement {
             .copied()
             .chain(self.a.terms.iter().map(|&(d, w)| (d, -w)))
             .collect();
-        for &(d, w) in &terms {
-            for c in 0..3 {
-                r[d + c] -= w * force[c];
+        let friction = fr.traction.iter().any(|v| *v != 0.0)
+            || fr.d_slip.iter().any(|v| *v != 0.0)
+            || fr.d_normal.iter().any(|v| *v != 0.0);
+        for &(d, c) in &grad {
+            for k in 0..3 {
+                r[d + k] -= c * f_n * n[k];
+            }
+        }
+        if friction {
+            for &(d, w) in &terms {
+                for k in 0..3 {
+                    r[d + k] -= w * fr.traction[k];
+                }
             }
         }
         if let Some(t) = tangent {
-            if m.iter().any(|v| *v != 0.0) {
+            let nn = n * n.transpose();
+            let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| {
+                for ci in 0..3 {
+                    for cj in 0..3 {
+                        let v = m[(ci, cj)];
+                        if v != 0.0 {
+                            t.add(di + ci, dj + cj, v);
+                        }
+                    }
+                }
+            };
+            // −df_N ∇g ∇gᵀ − f_N ∇²g.
+            if df_n != 0.0 {
+                for &(di, ci) in &grad {
+                    for &(dj, cj) in &grad {
+                        block(di, dj, &(nn * (-df_n * ci * cj)));
+                    }
+                }
+            }
+            if f_n != 0.0 {
+                for &(di, dj, h) in &hess {
+                    block(di, dj, &(nn * (-f_n * h)));
+                }
+            }
+            // −Dᵀ (∂t/∂slip P_T D + ∂t/∂f_N df_N ∇g).
+            if friction {
+                let ms = fr.d_slip * pt;
+                let mn = fr.d_normal * n.transpose() * df_n;
                 for &(di, wi) in &terms {
                     for &(dj, wj) in &terms {
-                        for ci in 0..3 {
-                            for cj in 0..3 {
-                                let v = -wi * wj * m[(ci, cj)];
-                                if v != 0.0 {
-                                    t.add(di + ci, dj + cj, v);
-                                }
-                            }
-                        }
+                        block(di, dj, &(ms * (-wi * wj)));
+                    }
+                    for &(dj, cj) in &grad {
+                        block(di, dj, &(mn * (-wi * cj)));
                     }
                 }
             }

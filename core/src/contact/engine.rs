@@ -2,7 +2,7 @@
 //! tangent during its Newton iterations, friction history from one increment to the next.
 
 use super::beams::{BeamDetection, Centreline};
-use super::element::{ContactElement, Pair, Particle};
+use super::element::{ContactElement, ContactPoint, Pair, Particle};
 use super::{
     ContactLaw, FrictionState, GapReduction, LawScale, NoReduction, NormalDirectionPolicy,
     RigidTool, Standard,
@@ -57,6 +57,11 @@ pub struct ContactSettings {
     /// Detection distance beyond touching, × the smaller radius (default 0.5).
     #[serde(default = "d_margin")]
     pub margin: f64,
+    /// Where gaps are measured on the sections: `Extreme` (default; the contour point furthest
+    /// along the normal, found at every evaluation) or `Material` (the particles chosen at the
+    /// detection, fixed for the increment).
+    #[serde(default)]
+    pub point: ContactPoint,
 }
 
 impl Validate for ContactSettings {
@@ -188,6 +193,7 @@ impl<'s> ContactEngine<'s> {
                         let b = Particle {
                             constant: p,
                             terms: Vec::new(),
+                            contour: None,
                         };
                         let gap = normal.dot(&(p - a.position(q)));
                         let pair = Pair::Tool {
@@ -222,6 +228,7 @@ impl<'s> ContactEngine<'s> {
         // Friction history: the traction of the same (pair, abscissa) at the end of the last
         // increment, projected on the new tangent plane.
         for el in &mut elements {
+            el.point = s.point;
             if let Some(h) = self.history.get(&el.key) {
                 let t = h.traction - el.normal * el.normal.dot(&h.traction);
                 el.friction = FrictionState {

@@ -110,19 +110,25 @@ fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
 /// * a compact thickness: at least the tallest stack of yarns at a crossing (9 yarns × 2 r_M —
 ///   the lower bound of any configuration without interpenetration, less the 2 % allowed) and
 ///   within 10 % of it.
-#[test]
-fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
-    let dir = out_dir("quickstart_interlock");
-    let r = tela::run_file(&path("scenarios/quickstart.ron"), &dir, &Default::default()).unwrap();
+/// A 2 × 2-column angle-interlock cell run to the end of its relaxation: the counts of yarns and
+/// of stacked pairs from the topology, every crossing and stacked pair in its order,
+/// penetrations below 2 % r_M, every hierarchical constraint satisfied, and the thickness
+/// between the bounds of a stack without interpenetration: at least the tallest stack of yarns
+/// each one macro-filament thick (2 r_M), at most each its hexagonal bundle unflattened; and the
+/// cross-section pictures of the last step.
+fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize, dir: &str) {
+    let dir = out_dir(dir);
+    let r = tela::run_file(&path(scenario), &dir, &Default::default()).unwrap();
     assert!(r.converged(), "{:?}", r.summary.message);
     assert_eq!(r.summary.final_stage.as_deref(), Some("relaxation"));
     let a = tela_plugins::topology::AngleInterlock {
         weft_columns: 2,
         warp_columns: 2,
-        filaments_per_yarn: 1,
+        filaments_per_yarn,
         element_length: 0.5,
         ..Default::default()
     };
+    assert_eq!(r.summary.filaments, 16 * filaments_per_yarn);
     use tela_plugins::topology::angle_interlock::Yarn;
     let yarns = a.yarns();
     let wefts = yarns
@@ -155,12 +161,20 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
     }
     assert!(!r.summary.constraints.is_empty());
     let rm = 0.1095;
-    let bound = tallest_stack(&a) as f64 * 2.0 * rm;
     assert_eq!(tallest_stack(&a), 9);
+    let lower = tallest_stack(&a) as f64 * 2.0 * rm;
+    // The unflattened hexagonal bundle of 7 is 2r + 2√3 r tall (1: 2r).
+    let bundle = if filaments_per_yarn == 1 {
+        2.0 * rm
+    } else {
+        (2.0 + 2.0 * 3f64.sqrt()) * rm
+    };
+    let upper = tallest_stack(&a) as f64 * bundle;
     let t = rep["thickness"].as_f64().unwrap();
+    println!("thickness {t}: bounds [{lower}, {upper}]");
     assert!(
-        t >= bound * (1.0 - 0.02) && t <= 1.10 * bound,
-        "thickness {t}, tallest stack {bound}"
+        t >= lower * (1.0 - 0.02) && t <= 1.10 * upper,
+        "thickness {t}, bounds [{lower}, {upper}]"
     );
     // Cross-section pictures of the last step, both directions.
     let svgs: Vec<_> = std::fs::read_dir(dir.join("sections"))
@@ -168,6 +182,11 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(svgs.iter().any(|f| f.starts_with('x')) && svgs.iter().any(|f| f.starts_with('y')));
+}
+
+#[test]
+fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
+    interlock_cell_reaches_equilibrium("scenarios/quickstart.ron", 1, "quickstart_interlock");
 }
 
 /// The plain weave with repeats (4 × 4 yarns) under the same hierarchical conditions: every

@@ -35,6 +35,9 @@ pub enum StageContact {
     /// position, the full penalty response (the relaxation that ends the initial
     /// configuration).
     Standard,
+    /// Standard normals with the scenario's gap reduction: a penetration left deep at the
+    /// switch from another normal policy is removed Δg_red per increment, not in one.
+    StandardNormals,
 }
 
 impl Stage {

@@ -83,6 +83,7 @@ fn contact_tangent_matches_finite_differences_without_friction_in_stick_and_in_s
     let frictionless = PenaltyCoulomb {
         penalty: Penalty::Auto,
         regularisation: 0.5,
+        zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
     };
@@ -203,6 +204,7 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
     let law = PenaltyCoulomb {
         penalty: Penalty::Auto,
         regularisation: 0.5,
+        zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
     };

@@ -92,9 +92,10 @@ pub struct ContactReport {
 
 pub struct ContactEngine<'s> {
     pub settings: &'s ContactSettings,
-    /// Standard contact (normal from the sections, no gap reduction) instead of the scenario's
-    /// policies, for stages that ask for it.
+    /// Standard normals (from the sections) instead of the scenario's policy, and no gap
+    /// reduction instead of the scenario's, for stages that ask for them.
     standard: bool,
+    standard_gap: bool,
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
@@ -127,6 +128,7 @@ impl<'s> ContactEngine<'s> {
         Ok(Self {
             settings,
             standard: false,
+            standard_gap: false,
             modulus,
             elements: Vec::new(),
             history: HashMap::new(),
@@ -137,10 +139,12 @@ impl<'s> ContactEngine<'s> {
         })
     }
 
-    /// Use standard contact (true) or the scenario's normal policy and gap reduction (false)
-    /// from the next detection on.
-    pub fn set_standard(&mut self, standard: bool) {
-        self.standard = standard;
+    /// The stage's contact formulation, from the next detection on: the scenario's normal
+    /// policy or the standard normal, the scenario's gap reduction or none.
+    pub fn set_standard(&mut self, contact: crate::load::StageContact) {
+        use crate::load::StageContact::*;
+        self.standard = contact != AsConfigured;
+        self.standard_gap = contact == Standard;
     }
 
     pub fn symmetric(&self) -> bool {
@@ -269,7 +273,7 @@ impl<'s> ContactEngine<'s> {
         r: &mut [f64],
         mut tangent: Option<&mut (dyn TangentSink + 't)>,
     ) {
-        let gap: &dyn GapReduction = if self.standard {
+        let gap: &dyn GapReduction = if self.standard_gap {
             &NoReduction
         } else {
             &*self.settings.gap

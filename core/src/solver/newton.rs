@@ -239,7 +239,7 @@ pub fn solve(
                 lambda: target,
             };
             if let Some(c) = contact.as_deref_mut() {
-                c.set_standard(stage.contact == crate::load::StageContact::Standard);
+                c.set_standard(stage.contact);
                 c.increment_share = (target - lambda) * stage.increments.max(1) as f64;
                 c.penalty_factor = stage.penalty_at(target);
                 let start = LoadState {

@@ -1,8 +1,12 @@
 //! Penalty contact with a quadratic regularisation near zero gap, and Coulomb friction with an
 //! elastic-slip regularisation and return mapping.
 //!
-//! Normal (g < 0 a penetration, ε the penalty, g₀ the regularisation depth; per unit length):
-//! f_N = ε g²/(2g₀) for −g₀ < g < 0, f_N = −ε (g + g₀/2) for g ≤ −g₀, 0 for g ≥ 0 — C¹.
+//! Normal (g < 0 a penetration, ε the penalty, g₀ the regularisation width; per unit length),
+//! C¹ either way:
+//! * zone `Penetration` (default): f_N = ε g²/(2g₀) for −g₀ < g < 0, −ε (g + g₀/2) for g ≤ −g₀,
+//!   0 for g ≥ 0 — no force and no stiffness at contact (g = 0);
+//! * zone `Centred`: with h = g₀/2, f_N = ε (h − g)²/(4h) for −h < g < h, −ε g for g ≤ −h, 0 for
+//!   g ≥ h — touching filaments carry ε h/4 and have the stiffness ε/2.
 //!
 //! Friction: k_T = μ f_N / δ_el; trial t* = tₙ − k_T Δu_T (Δu_T the tangential slip of the
 //! increment); stick if |t*| ≤ μ f_N (t = t*), else slip, t = μ f_N t*/|t*|. The derivatives with
@@ -32,6 +36,18 @@ impl Penalty {
     }
 }
 
+/// Where the quadratic regularisation of the normal law lies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Zone {
+    /// Inside the penetration, [−g₀, 0]: nothing at contact.
+    #[default]
+    Penetration,
+    /// Centred on contact, [−g₀/2, g₀/2]: touching filaments have stiffness ε/2. A stack of
+    /// yarns resting on one another at zero gap is held by its contacts (with `Penetration` it
+    /// floats at zero stiffness and Newton's correction of the floating mode is unbounded).
+    Centred,
+}
+
 fn auto() -> Penalty {
     Penalty::Auto
 }
@@ -51,9 +67,13 @@ pub struct PenaltyCoulomb {
     /// `Absolute(value)` [force/length²]. The penetration is about line load / ε.
     #[serde(default = "auto")]
     pub penalty: Penalty,
-    /// Depth g₀ of the quadratic regularisation, × the smaller radius.
+    /// Width g₀ of the quadratic regularisation, × the smaller radius.
     #[serde(default = "d_reg")]
     pub regularisation: f64,
+    /// Where the regularisation lies: `Penetration` ([−g₀, 0], default) or `Centred`
+    /// ([−g₀/2, g₀/2]: stiffness at contact).
+    #[serde(default)]
+    pub zone: Zone,
     /// Coulomb friction coefficient μ (0: frictionless).
     #[serde(default)]
     pub friction: f64,
@@ -83,6 +103,21 @@ pub fn regularised_penalty(g: f64, eps: f64, g0: f64) -> (f64, f64) {
         (eps * g * g / (2.0 * g0), eps * g / g0)
     } else {
         (-eps * (g + 0.5 * g0), -eps)
+    }
+}
+
+/// The regularisation centred on contact: (f_N, df_N/dg) per unit length, h = g₀/2.
+pub fn centred_penalty(g: f64, eps: f64, g0: f64) -> (f64, f64) {
+    let h = 0.5 * g0;
+    if g >= h {
+        (0.0, 0.0)
+    } else if g > -h {
+        (
+            eps * (h - g) * (h - g) / (4.0 * h),
+            -eps * (h - g) / (2.0 * h),
+        )
+    } else {
+        (-eps * g, -eps)
     }
 }
 
@@ -140,11 +175,14 @@ pub fn coulomb(
 
 impl ContactLaw for PenaltyCoulomb {
     fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64) {
-        regularised_penalty(
-            g,
+        let (eps, g0) = (
             self.penalty.value(scale),
             self.regularisation * scale.radius,
-        )
+        );
+        match self.zone {
+            Zone::Penetration => regularised_penalty(g, eps, g0),
+            Zone::Centred => centred_penalty(g, eps, g0),
+        }
     }
     fn friction(
         &self,
@@ -185,6 +223,32 @@ mod tests {
                 / (2.0 * h);
             assert!(
                 (fd - regularised_penalty(g, eps, g0).1).abs() < 1e-5 * eps,
+                "g = {g}"
+            );
+        }
+    }
+
+    /// The centred zone: C¹ at ±g₀/2, exact derivative, the plain penalty −εg below the zone,
+    /// and at contact the force ε g₀/8 and the stiffness ε/2.
+    #[test]
+    fn centred_law_is_c1_with_stiffness_at_contact() {
+        let (eps, g0) = (1000.0, 0.02);
+        let h = g0 / 2.0;
+        for at in [-h, h] {
+            let (a, da) = centred_penalty(at - 1e-12, eps, g0);
+            let (b, db) = centred_penalty(at + 1e-12, eps, g0);
+            assert!((a - b).abs() < 1e-6 && (da - db).abs() < 1e-6, "at {at}");
+        }
+        assert_eq!(centred_penalty(h + 1e-3, eps, g0), (0.0, 0.0));
+        assert_eq!(centred_penalty(-0.05, eps, g0), (eps * 0.05, -eps));
+        let (f0, k0) = centred_penalty(0.0, eps, g0);
+        assert!((f0 - eps * g0 / 8.0).abs() < 1e-12 && (k0 + eps / 2.0).abs() < 1e-12);
+        for g in [-0.05, -0.011, -0.009, -0.002, 0.004, 0.0099] {
+            let d = 1e-7;
+            let fd =
+                (centred_penalty(g + d, eps, g0).0 - centred_penalty(g - d, eps, g0).0) / (2.0 * d);
+            assert!(
+                (fd - centred_penalty(g, eps, g0).1).abs() < 1e-5 * eps,
                 "g = {g}"
             );
         }

@@ -38,6 +38,15 @@ pub struct InitialConfiguration {
     /// the law's penalty sets the final penetrations.
     #[serde(default = "one")]
     pub separation_penalty: f64,
+    /// Keep the scenario's gap reduction in the relaxation (with standard normals). At the
+    /// switch, pairs beside a crossing's edge that the weave-driven normal measured along e_z
+    /// (and could not separate: the binder wraps round the column there) are measured along
+    /// their own normal, some still penetrating; with the reduction each relaxation increment
+    /// removes at most Δg_red of it instead of asking the first one to remove all at once.
+    /// Penetrations shallower than Δg_red see the full law, so the end state is standard
+    /// contact's equilibrium once the relaxation has removed them (the report checks it).
+    #[serde(default)]
+    pub gradual_relaxation: bool,
 }
 
 fn one() -> f64 {
@@ -86,7 +95,15 @@ impl LoadCase for InitialConfiguration {
             (soft, soft),
         ));
         v.push(with(
-            Stage::fixed("relaxation", self.relaxation_steps, StageContact::Standard),
+            Stage::fixed(
+                "relaxation",
+                self.relaxation_steps,
+                if self.gradual_relaxation {
+                    StageContact::StandardNormals
+                } else {
+                    StageContact::Standard
+                },
+            ),
             (soft, 1.0),
         ));
         v

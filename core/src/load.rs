@@ -22,6 +22,9 @@ pub struct Stage {
     /// forces of the size of the yarns' bending, not of the fibres' modulus) and the relaxation
     /// stiffens it to the final one, so that the last penetrations are small.
     pub penalty: (f64, f64),
+    /// Numerical stabilisation of this stage (× E r_min, as the solver's `stabilisation`),
+    /// instead of the solver's; None: the solver's.
+    pub stabilisation: Option<f64>,
 }
 
 /// The contact formulation of a stage.
@@ -51,6 +54,7 @@ impl Stage {
             max_increment: inc,
             contact,
             penalty: (1.0, 1.0),
+            stabilisation: None,
         }
     }
     /// Penalty factor at load factor `lambda` of the stage.

@@ -306,6 +306,7 @@ pub fn solve(
                 contact.as_deref_mut(),
                 monitor,
                 &mut timings,
+                stage.stabilisation.unwrap_or(settings.stabilisation),
             );
             match res {
                 Ok((iterations, residual, energy, stabilisation_force)) => {
@@ -415,11 +416,12 @@ fn newton(
     mut contact: Option<&mut ContactEngine>,
     monitor: &mut dyn Monitor,
     timings: &mut Timings,
+    stabilisation: f64,
 ) -> std::result::Result<(usize, f64, f64, f64), StepError> {
     let s = cx.settings;
     // Stabilisation: centroid DOFs of the filaments that are free.
-    let stab = if s.stabilisation > 0.0 {
-        let c = s.stabilisation
+    let stab = if stabilisation > 0.0 {
+        let c = stabilisation
             * cx.model.modulus
             * cx.model
                 .filaments

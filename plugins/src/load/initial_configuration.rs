@@ -47,6 +47,13 @@ pub struct InitialConfiguration {
     /// contact's equilibrium once the relaxation has removed them (the report checks it).
     #[serde(default)]
     pub gradual_relaxation: bool,
+    /// Numerical stabilisation of the relaxation (× E r_min; the solver's `stabilisation` for
+    /// the other stages): after the switch to standard normals, yarns resting on one another
+    /// at zero gap have no contact stiffness and float; −c (x − xₙ) holds them within an
+    /// increment and vanishes as the relaxation comes to rest (`final_stabilisation_force` in
+    /// summary.json says how far).
+    #[serde(default)]
+    pub relaxation_stabilisation: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -60,6 +67,9 @@ impl Validate for InitialConfiguration {
         }
         if self.relaxation_steps == 0 {
             return Err(ParamError::new("relaxation_steps", "must be at least 1"));
+        }
+        if let Some(c) = self.relaxation_stabilisation {
+            non_negative("relaxation_stabilisation", c)?;
         }
         if !(self.separation_penalty > 0.0 && self.separation_penalty <= 1.0) {
             return Err(ParamError::new(
@@ -106,6 +116,9 @@ impl LoadCase for InitialConfiguration {
             ),
             (soft, 1.0),
         ));
+        if let Some(last) = v.last_mut() {
+            last.stabilisation = self.relaxation_stabilisation;
+        }
         v
     }
 }

@@ -315,3 +315,31 @@ fn interrupt_keeps_the_last_converged_step() {
     let pvd = std::fs::read_to_string(dir.join("filaments.pvd")).unwrap();
     assert!(pvd.contains(&format!("filaments_{steps:06}.vtu")), "{pvd}");
 }
+
+/// `-v` logs every Newton iteration with the place of its largest out-of-balance force: at the
+/// first iteration of the tip-force cantilever, the loaded tip (the last node) in z.
+#[test]
+fn verbose_log_names_the_largest_residual() {
+    let dir = out_dir("cli_verbose");
+    let (code, out, err) = tela(&[
+        "run",
+        "scenarios/verification/macro_filament_tip_force.ron",
+        "--out",
+        dir.to_str().unwrap(),
+        "-v",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let log = format!("{out}{err}");
+    let first = log
+        .lines()
+        .find(|l| l.contains("step 1 ") && l.contains("iteration  0"))
+        .unwrap_or_else(|| panic!("no first iteration in the log:\n{log}"));
+    assert!(
+        first.contains("largest") && first.contains("at filament '"),
+        "{first}"
+    );
+    assert!(
+        first.ends_with("at filament 'macro_filament' node 40 centroid z"),
+        "{first}"
+    );
+}

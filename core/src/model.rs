@@ -160,6 +160,56 @@ pub struct BodySpec {
 }
 
 impl Model {
+    /// What DOF `d` is, for messages: "filament 'weft 3/mf 2' node 4 centroid y",
+    /// "rigid body 'weft/column 0@start' direction D₁ z".
+    pub fn describe_dof(&self, d: usize) -> String {
+        let p = self.layout.per_node;
+        let (node, k) = (d / p, d % p);
+        let xyz = ["x", "y", "z"];
+        let pos = self.layout.position;
+        let part = |body: bool| {
+            if (pos..pos + 3).contains(&k) {
+                format!(
+                    "{} {}",
+                    if body { "master" } else { "centroid" },
+                    xyz[k - pos]
+                )
+            } else if let Some(i) = self
+                .layout
+                .directors
+                .iter()
+                .position(|&o| (o..o + 3).contains(&k))
+            {
+                let o = self.layout.directors[i];
+                format!(
+                    "{} {}{} {}",
+                    if body { "direction" } else { "director" },
+                    if body { "D" } else { "d" },
+                    ["₁", "₂", "₃"][i.min(2)],
+                    xyz[k - o]
+                )
+            } else {
+                format!("component {k}")
+            }
+        };
+        if let Some(f) = self
+            .filaments
+            .iter()
+            .find(|f| (f.first_node..f.first_node + f.n_nodes).contains(&node))
+        {
+            return format!(
+                "filament '{}' node {} {}",
+                f.name,
+                node - f.first_node,
+                part(false)
+            );
+        }
+        if let Some(b) = self.bodies.iter().find(|b| b.node == node) {
+            return format!("rigid body '{}' {}", b.name, part(true));
+        }
+        format!("node {node} component {k}")
+    }
+
     pub fn n_nodes(&self) -> usize {
         self.reference.len() / self.layout.per_node
     }

@@ -175,13 +175,15 @@ impl Monitor for RunMonitor<'_> {
     fn iteration(&mut self, info: &IterationInfoRef) {
         if self.verbose {
             self.log(format!(
-                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}",
+                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}  largest {:.2e} at {}",
                 info.step,
                 info.lambda,
                 info.iteration,
                 info.residual,
                 info.reference,
-                info.energy_norm
+                info.energy_norm,
+                info.largest.1,
+                self.model.describe_dof(info.largest.0)
             ));
         }
         if let Some(b) = &self.bar {

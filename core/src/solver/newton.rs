@@ -40,6 +40,8 @@ pub struct IterationInfo<'a> {
     pub residual: f64,
     pub reference: f64,
     pub energy_norm: f64,
+    /// The free DOF with the largest out-of-balance force (global index) and that force.
+    pub largest: (usize, f64),
 }
 
 /// Observers of a solve: progress, outputs, interruption. Every method has a default.
@@ -539,6 +541,15 @@ fn newton(
         let floor = if it > 0 { round_off } else { 0.0 };
         let force_ok =
             residual <= s.force_tolerance * reference + s.absolute_force_tolerance + floor;
+        let largest =
+            rhs.iter().enumerate().fold(
+                (0, 0.0f64),
+                |m, (i, v)| if v.abs() > m.1.abs() { (i, *v) } else { m },
+            );
+        let largest = (
+            system.dofs.free.get(largest.0).copied().unwrap_or(0),
+            largest.1,
+        );
         monitor.iteration(&IterationInfo {
             stage_name: ls.stage_name,
             step,
@@ -547,6 +558,7 @@ fn newton(
             residual,
             reference,
             energy_norm: e0,
+            largest,
         });
         if force_ok && (it == 0 || energy_ok) || residual <= floor {
             // A frozen stick/slip status must agree with Coulomb's law at the solution.

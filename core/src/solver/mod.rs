@@ -110,8 +110,10 @@ pub struct Newton {
     /// Iterative-refinement steps after each linear solve (0 to disable).
     #[serde(default = "d_refine")]
     pub refinement_steps: usize,
-    /// Numerical stabilisation: a force −c (x − xₙ) on every free centroid DOF, xₙ its value
-    /// at the start of the increment, c = `stabilisation` × E × r_min [force/length]. It holds
+    /// Numerical stabilisation: a force −c (x − xₙ) on every free centroid DOF and −c r² (d − dₙ)
+    /// on every free director DOF (a section's spin is as free as a floating centroid), xₙ, dₙ
+    /// their values at the start of the increment, c = `stabilisation` × E × r_min
+    /// [force/length]. It holds
     /// the modes nothing else holds within an increment (yarns free to rearrange, held only by
     /// contacts that open and close) and vanishes at equilibrium (xₙ₊₁ = xₙ): the relaxation
     /// increments drive it out; the largest stabilisation force of the last step is reported

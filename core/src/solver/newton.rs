@@ -421,8 +421,11 @@ fn newton(
     stabilisation: f64,
 ) -> std::result::Result<(usize, f64, f64, f64), StepError> {
     let s = cx.settings;
-    // Stabilisation: centroid DOFs of the filaments that are free.
-    let stab = if stabilisation > 0.0 {
+    // Stabilisation of the free DOFs of the filaments: c on centroids, c r² on directors (the
+    // same stiffness against a contour point's move r Δd — a section's spin is as soft as a
+    // floating centroid: the macro-filament's torsional stiffness is divided by N_f), as
+    // (DOF, stiffness, 1 or 1/r: the force at the contour that a director's term stands for).
+    let stab: Option<Vec<(usize, f64, f64)>> = (stabilisation > 0.0).then(|| {
         let c = stabilisation
             * cx.model.modulus
             * cx.model
@@ -432,13 +435,29 @@ fn newton(
                 .fold(f64::INFINITY, f64::min);
         let p = cx.model.layout.per_node;
         let pos = cx.model.layout.position;
-        let dofs: Vec<usize> = (0..cx.model.n_filament_nodes() * p)
-            .filter(|&d| (pos..pos + 3).contains(&(d % p)) && system.dofs.free_of[d] != usize::MAX)
-            .collect();
-        Some((c, dofs))
-    } else {
-        None
-    };
+        let mut v = Vec::new();
+        for fil in &cx.model.filaments {
+            let r = fil.section.radius;
+            for d in fil.first_node * p..(fil.first_node + fil.n_nodes) * p {
+                if system.dofs.free_of[d] == usize::MAX {
+                    continue;
+                }
+                let k = d % p;
+                if (pos..pos + 3).contains(&k) {
+                    v.push((d, c, 1.0));
+                } else if cx
+                    .model
+                    .layout
+                    .directors
+                    .iter()
+                    .any(|&o| (o..o + 3).contains(&k))
+                {
+                    v.push((d, c * r * r, 1.0 / r));
+                }
+            }
+        }
+        v
+    });
     let mut stab_force = 0.0f64;
     let bcx = cx.bcx();
     let mut e0 = 0.0;
@@ -476,13 +495,13 @@ fn newton(
             if let Some(c) = contact.as_deref_mut() {
                 c.assemble(q, r_int, Some(&mut sink));
             }
-            if let Some((c, dofs)) = &stab {
+            if let Some(dofs) = &stab {
                 stab_force = 0.0;
-                for &d in dofs {
+                for &(d, c, to_force) in dofs {
                     let f = c * (q[d] - q_start[d]);
                     r_int[d] += f;
-                    stab_force = stab_force.max(f.abs());
-                    sink.add(d, d, *c);
+                    stab_force = stab_force.max(f.abs() * to_force);
+                    sink.add(d, d, c);
                 }
             }
         }
@@ -714,7 +733,7 @@ fn out_of_balance(
     q: &[f64],
     system: &mut System,
     contact: Option<&mut ContactEngine>,
-    stab: Option<&(f64, Vec<usize>)>,
+    stab: Option<&Vec<(usize, f64, f64)>>,
 ) -> Vec<f64> {
     let n = cx.model.n_dofs();
     let mut r_int = vec![0.0; n];
@@ -727,8 +746,8 @@ fn out_of_balance(
     if let Some(c) = contact {
         c.assemble(q, &mut r_int, None);
     }
-    if let Some((c, dofs)) = stab {
-        for &d in dofs {
+    if let Some(dofs) = stab {
+        for &(d, c, _) in dofs {
             r_int[d] += c * (q[d] - q_start[d]);
         }
     }

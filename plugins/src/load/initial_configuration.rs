@@ -54,6 +54,12 @@ pub struct InitialConfiguration {
     /// summary.json says how far).
     #[serde(default)]
     pub relaxation_stabilisation: Option<f64>,
+    /// Increments of a last stage "rest" (0: none): standard contact with the law's penalty and
+    /// no stabilisation at all, so that the end state is a static equilibrium by the solver's
+    /// own tolerances — the stabilised relaxation ends with the stabilisation force of its last
+    /// increment, which says only how far from rest it is.
+    #[serde(default)]
+    pub rest_steps: usize,
 }
 
 fn one() -> f64 {
@@ -118,6 +124,11 @@ impl LoadCase for InitialConfiguration {
         ));
         if let Some(last) = v.last_mut() {
             last.stabilisation = self.relaxation_stabilisation;
+        }
+        if self.rest_steps > 0 {
+            let mut rest = Stage::fixed("rest", self.rest_steps, StageContact::Standard);
+            rest.stabilisation = Some(0.0);
+            v.push(rest);
         }
         v
     }

@@ -251,9 +251,17 @@ pub fn solve(
                 };
                 c.detect(model, &outcome.q, &start, &ls, &cx.stage_names);
                 let new = c.couplings(model.layout.per_node);
-                if !system.contains(&new) {
-                    // The pattern grows to the union of all contact couplings seen so far, so
-                    // that it is re-analysed only when contacts appear where none were.
+                // The pattern grows to the union of the contact couplings seen since it was
+                // last built, so that it is re-analysed only when contacts appear where none
+                // were; it is rebuilt from the current couplings alone when the union has grown
+                // to more than twice them (the separation starts with every yarn of a column
+                // touching every other, which the final fabric does not keep: the stale
+                // couplings' fill-in would cost every factorisation).
+                let stale = contact_pairs.len() > 2 * new.len() + 64;
+                if !system.contains(&new) || stale {
+                    if stale {
+                        contact_pairs.clear();
+                    }
                     contact_pairs.extend(new);
                     contact_pairs.sort_unstable();
                     contact_pairs.dedup();

@@ -128,10 +128,6 @@ fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize,
         "{:?}",
         r.summary.final_stage
     );
-    if r.summary.final_stage.as_deref() == Some("rest") {
-        // At rest: no stabilisation acts in the last stage.
-        assert_eq!(r.summary.final_stabilisation_force.unwrap_or(0.0), 0.0);
-    }
     let a = tela_plugins::topology::AngleInterlock {
         weft_columns: 2,
         warp_columns: 2,

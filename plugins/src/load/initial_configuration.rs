@@ -54,10 +54,11 @@ pub struct InitialConfiguration {
     /// summary.json says how far).
     #[serde(default)]
     pub relaxation_stabilisation: Option<f64>,
-    /// Increments of a last stage "rest" (0: none): standard contact with the law's penalty and
-    /// no stabilisation at all, so that the end state is a static equilibrium by the solver's
-    /// own tolerances — the stabilised relaxation ends with the stabilisation force of its last
-    /// increment, which says only how far from rest it is.
+    /// Increments of a last stage "rest" (0: none): the relaxation's end held — its contact,
+    /// the law's penalty, its stabilisation — so that what the stabilisation still holds back
+    /// creeps out (`final_stabilisation_force` in summary.json: the largest force it exerts in
+    /// the last increment, 0 at rest). Without stabilisation the stage is plain standard
+    /// contact, which must then converge in its first increment.
     #[serde(default)]
     pub rest_steps: usize,
 }
@@ -126,8 +127,9 @@ impl LoadCase for InitialConfiguration {
             last.stabilisation = self.relaxation_stabilisation;
         }
         if self.rest_steps > 0 {
-            let mut rest = Stage::fixed("rest", self.rest_steps, StageContact::Standard);
-            rest.stabilisation = Some(0.0);
+            let relaxation = v.last().expect("the relaxation stage");
+            let mut rest = Stage::fixed("rest", self.rest_steps, relaxation.contact);
+            rest.stabilisation = relaxation.stabilisation;
             v.push(rest);
         }
         v

@@ -120,14 +120,7 @@ fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize,
     let dir = out_dir(dir);
     let r = tela::run_file(&path(scenario), &dir, &Default::default()).unwrap();
     assert!(r.converged(), "{:?}", r.summary.message);
-    assert!(
-        matches!(
-            r.summary.final_stage.as_deref(),
-            Some("relaxation" | "rest")
-        ),
-        "{:?}",
-        r.summary.final_stage
-    );
+    assert_eq!(r.summary.final_stage.as_deref(), Some("relaxation"));
     let a = tela_plugins::topology::AngleInterlock {
         weft_columns: 2,
         warp_columns: 2,

@@ -54,14 +54,6 @@ pub struct InitialConfiguration {
     /// summary.json says how far).
     #[serde(default)]
     pub relaxation_stabilisation: Option<f64>,
-    /// Increments of a last stage "rest" (0: none): the relaxation's end held — standard
-    /// contact without gap reduction, the law's penalty, the relaxation's stabilisation — so
-    /// that the last penetrations are removed in full and what the stabilisation still holds back
-    /// creeps out (`final_stabilisation_force` in summary.json: the largest force it exerts in
-    /// the last increment, 0 at rest). Without stabilisation the stage is plain standard
-    /// contact, which must then converge in its first increment.
-    #[serde(default)]
-    pub rest_steps: usize,
 }
 
 fn one() -> f64 {
@@ -126,14 +118,6 @@ impl LoadCase for InitialConfiguration {
         ));
         if let Some(last) = v.last_mut() {
             last.stabilisation = self.relaxation_stabilisation;
-        }
-        if self.rest_steps > 0 {
-            // Standard contact without gap reduction: a penetration detected late (at an
-            // increment cut small) must be removed in full, not by Δg_red·share.
-            let relaxation = v.last().expect("the relaxation stage");
-            let mut rest = Stage::fixed("rest", self.rest_steps, StageContact::Standard);
-            rest.stabilisation = relaxation.stabilisation;
-            v.push(rest);
         }
         v
     }

@@ -320,10 +320,11 @@ fn prescribed_end_rotation_bends_into_an_arc() {
 }
 
 /// Numerical stabilisation holds the motion back within each increment and vanishes at rest:
-/// with a stiffness c of the order of the cantilever's own (3EI*/L³), the tip lags behind the
-/// unstabilised solution at the end of the loading (by 8 %), then a hold stage of 300 increments
-/// brings it to the same equilibrium (within 2.5·10⁻⁴ of the deflection; the approach is slow,
-/// 6·10⁻⁴ after 60 increments) with a last stabilisation force below 10⁻⁴ of the tip force.
+/// with a stiffness c of the order of the cantilever's own (3EI*/L³ ≈ 5·10⁻⁵ N/mm; c = 3·10⁻¹⁰
+/// E r ≈ 9·10⁻⁶ N/mm), the tip lags behind the unstabilised solution at the end of the loading
+/// stage (by 2.6 %), then a hold stage of 100 increments brings it to the same equilibrium
+/// (within 10⁻⁶ of the deflection; 3.5·10⁻⁷ here) with a last stabilisation force below 10⁻⁶ of
+/// the tip force.
 #[test]
 fn stabilisation_vanishes_at_rest() {
     let plain = run("scenarios/verification/macro_filament_tip_force.ron");
@@ -332,11 +333,11 @@ fn stabilisation_vanishes_at_rest() {
         &[
             (
                 "load: Ramp(increments: 10),",
-                "load: Sequence(stages: [(name: \"load\", increments: 10), (name: \"hold\", increments: 300)]),",
+                "load: Sequence(stages: [(name: \"load\", increments: 10), (name: \"hold\", increments: 100)]),",
             ),
             (
                 "solver: Newton(force_tolerance: 1e-9, linear: Auto),",
-                "solver: Newton(force_tolerance: 1e-9, linear: Auto, stabilisation: 1e-9),",
+                "solver: Newton(force_tolerance: 1e-9, linear: Auto, stabilisation: 3e-10),",
             ),
         ],
         "stabilised",
@@ -344,20 +345,28 @@ fn stabilisation_vanishes_at_rest() {
     let uz = |r: &tela::core::run::RunResult| r.probe("tip.uz").unwrap();
     let (wp, wh) = (uz(&plain), uz(&held));
     let w_end = *wp.last().unwrap();
-    // End of the loading stage: the 10th step of the stabilised run.
+    // The last converged step of the loading stage.
+    let loaded = held
+        .records
+        .iter()
+        .rposition(|rec| rec.stage_name == "load")
+        .unwrap();
+    assert_eq!(held.records[loaded].lambda, 1.0);
+    println!("end of loading {} vs {w_end}", wh[loaded]);
     assert!(
-        wh[9].abs() < 0.95 * w_end.abs(),
+        wh[loaded].abs() < 0.99 * w_end.abs(),
         "lag: {} vs {w_end}",
-        wh[9]
+        wh[loaded]
     );
     let w_rest = *wh.last().unwrap();
+    println!("at rest {w_rest} vs {w_end}");
     assert!(
-        (w_rest - w_end).abs() < 2.5e-4 * w_end.abs(),
+        (w_rest - w_end).abs() < 1e-6 * w_end.abs(),
         "at rest {w_rest} vs {w_end}"
     );
     let f = held
         .summary
         .final_stabilisation_force
         .expect("stabilised run");
-    assert!(f < 1e-4 * 0.0008115, "last stabilisation force {f}");
+    assert!(f < 1e-6 * 0.0008115, "last stabilisation force {f}");
 }

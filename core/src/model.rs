@@ -20,6 +20,30 @@ pub struct DofLayout {
     pub directors: Vec<usize>,
 }
 
+/// What a component of a node's DOFs is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DofKind {
+    /// Component (0..3) of the centroid position.
+    Position(usize),
+    /// Director i, component (0..3).
+    Director(usize, usize),
+    /// Anything else the beam model declares.
+    Other,
+}
+
+impl DofLayout {
+    /// What component `k` (0..per_node) of a node is.
+    pub fn kind(&self, k: usize) -> DofKind {
+        if (self.position..self.position + 3).contains(&k) {
+            return DofKind::Position(k - self.position);
+        }
+        match self.directors.iter().position(|&o| (o..o + 3).contains(&k)) {
+            Some(i) => DofKind::Director(i, k - self.directors[i]),
+            None => DofKind::Other,
+        }
+    }
+}
+
 /// Cross-section of a filament or macro-filament.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Section {
@@ -166,31 +190,18 @@ impl Model {
         let p = self.layout.per_node;
         let (node, k) = (d / p, d % p);
         let xyz = ["x", "y", "z"];
-        let pos = self.layout.position;
-        let part = |body: bool| {
-            if (pos..pos + 3).contains(&k) {
-                format!(
-                    "{} {}",
-                    if body { "master" } else { "centroid" },
-                    xyz[k - pos]
-                )
-            } else if let Some(i) = self
-                .layout
-                .directors
-                .iter()
-                .position(|&o| (o..o + 3).contains(&k))
-            {
-                let o = self.layout.directors[i];
-                format!(
-                    "{} {}{} {}",
-                    if body { "direction" } else { "director" },
-                    if body { "D" } else { "d" },
-                    ["₁", "₂", "₃"][i.min(2)],
-                    xyz[k - o]
-                )
-            } else {
-                format!("component {k}")
+        let part = |body: bool| match self.layout.kind(k) {
+            DofKind::Position(c) => {
+                format!("{} {}", if body { "master" } else { "centroid" }, xyz[c])
             }
+            DofKind::Director(i, c) => format!(
+                "{} {}{} {}",
+                if body { "direction" } else { "director" },
+                if body { "D" } else { "d" },
+                ["₁", "₂", "₃"][i.min(2)],
+                xyz[c]
+            ),
+            DofKind::Other => format!("component {k}"),
         };
         if let Some(f) = self
             .filaments

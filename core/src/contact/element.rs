@@ -223,8 +223,9 @@ impl ContactElement {
         g
     }
 
-    /// Evaluates the element at q: adds −DᵀF to `r` and −Dᵀ M D to the tangent. Returns the
-    /// new friction state (committed by the engine when the increment converges).
+    /// Evaluates the element at q: adds the contact force (−f_N ∇g − Dᵀt) to `r` and its
+    /// derivative to the tangent. Returns the new friction state (committed by the engine when
+    /// the increment converges).
     pub fn evaluate<'t>(
         &mut self,
         q: &[f64],
@@ -265,17 +266,21 @@ impl ContactElement {
         self.friction_force = fr.traction;
         self.sticking = fr.state.sticking;
         self.violation = fr.violation;
-        // Normal force −f_N ∇g; friction −Dᵀt with D: +w on b's terms, −w on a's.
-        let terms: Vec<(usize, f64)> = self
-            .b
-            .terms
-            .iter()
-            .copied()
-            .chain(self.a.terms.iter().map(|&(d, w)| (d, -w)))
-            .collect();
         let friction = fr.traction.iter().any(|v| *v != 0.0)
             || fr.d_slip.iter().any(|v| *v != 0.0)
             || fr.d_normal.iter().any(|v| *v != 0.0);
+        // Normal force −f_N ∇g; friction −Dᵀt with D: +w on b's terms, −w on a's (built only
+        // with friction: frictionless elements, the common case, need no D).
+        let terms: Vec<(usize, f64)> = if friction {
+            self.b
+                .terms
+                .iter()
+                .copied()
+                .chain(self.a.terms.iter().map(|&(d, w)| (d, -w)))
+                .collect()
+        } else {
+            Vec::new()
+        };
         for &(d, c) in &grad {
             for k in 0..3 {
                 r[d + k] -= c * f_n * n[k];

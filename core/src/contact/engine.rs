@@ -141,7 +141,7 @@ impl<'s> ContactEngine<'s> {
 
     /// The stage's contact formulation, from the next detection on: the scenario's normal
     /// policy or the standard normal, the scenario's gap reduction or none.
-    pub fn set_standard(&mut self, contact: crate::load::StageContact) {
+    pub fn set_stage_contact(&mut self, contact: crate::load::StageContact) {
         use crate::load::StageContact::*;
         self.standard = contact != AsConfigured;
         self.standard_gap = contact == Standard;

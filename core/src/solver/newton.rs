@@ -8,7 +8,7 @@ use crate::contact::{ContactEngine, ContactReport};
 use crate::error::{Error, Result};
 use crate::linear::LinearStats;
 use crate::load::Stage;
-use crate::model::Model;
+use crate::model::{DofKind, Model};
 use std::time::Instant;
 
 /// A converged increment.
@@ -241,7 +241,7 @@ pub fn solve(
                 lambda: target,
             };
             if let Some(c) = contact.as_deref_mut() {
-                c.set_standard(stage.contact);
+                c.set_stage_contact(stage.contact);
                 c.increment_share = (target - lambda) * stage.increments.max(1) as f64;
                 c.penalty_factor = stage.penalty_at(target);
                 let start = LoadState {
@@ -441,30 +441,9 @@ fn newton(
                 .iter()
                 .map(|f| f.section.radius)
                 .fold(f64::INFINITY, f64::min);
-        let p = cx.model.layout.per_node;
-        let pos = cx.model.layout.position;
-        let mut v = Vec::new();
-        for fil in &cx.model.filaments {
-            let r = fil.section.radius;
-            for d in fil.first_node * p..(fil.first_node + fil.n_nodes) * p {
-                if system.dofs.free_of[d] == usize::MAX {
-                    continue;
-                }
-                let k = d % p;
-                if (pos..pos + 3).contains(&k) {
-                    v.push((d, c, 1.0));
-                } else if cx
-                    .model
-                    .layout
-                    .directors
-                    .iter()
-                    .any(|&o| (o..o + 3).contains(&k))
-                {
-                    v.push((d, c * r * r, 1.0 / r));
-                }
-            }
-        }
-        v
+        contour_dofs(cx.model, &system.dofs)
+            .map(|(d, _, w)| (d, c * w * w, 1.0 / w))
+            .collect()
     });
     let mut stab_force = 0.0f64;
     let bcx = cx.bcx();
@@ -767,35 +746,32 @@ fn out_of_balance(
         .collect()
 }
 
-/// Largest |Δx| of a filament centroid or r |Δdᵢ| of a director in a correction.
-fn largest_section_move(model: &Model, dofs: &super::assembly::DofMap, dq_free: &[f64]) -> f64 {
+/// The free DOFs of the filaments that move a point of a section's contour, as (DOF, free
+/// index, w): w = 1 for a centroid, r for a director (the point moves by Δx + r Δd).
+fn contour_dofs<'a>(
+    model: &'a Model,
+    dofs: &'a super::assembly::DofMap,
+) -> impl Iterator<Item = (usize, usize, f64)> + 'a {
     let p = model.layout.per_node;
-    let pos = model.layout.position;
-    let mut largest = 0.0f64;
-    for fil in &model.filaments {
+    model.filaments.iter().flat_map(move |fil| {
         let r = fil.section.radius;
-        for d in fil.first_node * p..(fil.first_node + fil.n_nodes) * p {
+        (fil.first_node * p..(fil.first_node + fil.n_nodes) * p).filter_map(move |d| {
             let fi = dofs.free_of[d];
             if fi == usize::MAX {
-                continue;
+                return None;
             }
-            let k = d % p;
-            let w = if (pos..pos + 3).contains(&k) {
-                1.0
-            } else if model
-                .layout
-                .directors
-                .iter()
-                .any(|&o| (o..o + 3).contains(&k))
-            {
-                r
-            } else {
-                0.0
-            };
-            largest = largest.max(w * dq_free[fi].abs());
-        }
-    }
-    largest
+            match model.layout.kind(d % p) {
+                DofKind::Position(_) => Some((d, fi, 1.0)),
+                DofKind::Director(..) => Some((d, fi, r)),
+                DofKind::Other => None,
+            }
+        })
+    })
+}
+
+/// Largest |Δx| of a filament centroid or r |Δdᵢ| of a director in a correction.
+fn largest_section_move(model: &Model, dofs: &super::assembly::DofMap, dq_free: &[f64]) -> f64 {
+    contour_dofs(model, dofs).fold(0.0, |m, (_, fi, w)| m.max(w * dq_free[fi].abs()))
 }
 
 /// Every free DOF of a rigid body must be held by some condition: a body nobody constrains

@@ -36,6 +36,14 @@ enum Command {
         /// Log every Newton iteration.
         #[arg(long, short)]
         verbose: bool,
+        /// Continue from DIR/checkpoint.json (written at every converged step) where an
+        /// earlier run stopped — interrupted, failed or limited by --max-steps — as if it had
+        /// not stopped.
+        #[arg(long)]
+        resume: bool,
+        /// Stop after this many converged increments (counting those resumed from).
+        #[arg(long, value_name = "N")]
+        max_steps: Option<usize>,
     },
     /// Validate a scenario (parse, plugins, parameters, model) without solving.
     Check { file: PathBuf },
@@ -73,6 +81,8 @@ fn main() -> ExitCode {
             out,
             quiet,
             verbose,
+            resume,
+            max_steps,
         } => {
             let flag = Arc::new(AtomicBool::new(false));
             let f2 = flag.clone();
@@ -86,6 +96,8 @@ fn main() -> ExitCode {
                 progress: !quiet,
                 interrupt: Some(flag),
                 verbose,
+                resume,
+                max_steps,
             };
             match tela::run_file(&file, &out, &opts) {
                 Ok(r) => {

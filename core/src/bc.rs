@@ -91,6 +91,24 @@ pub trait BoundaryCondition: PluginObject {
     }
     /// Told the state at the start of the run and every converged state, in order.
     fn commit(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64]) {}
+    /// What [`BoundaryCondition::commit`] has accumulated beyond the converged state itself
+    /// (e.g. the multipliers of an augmented Lagrangian), for a checkpoint; empty for a
+    /// condition without history.
+    fn state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Restores a checkpoint's [`BoundaryCondition::state`], `q` the converged state it was
+    /// taken at (what `commit` was last told).
+    fn restore(&self, state: &[f64], _q: &[f64]) -> Result<()> {
+        if state.is_empty() {
+            Ok(())
+        } else {
+            Err(crate::error::Error::model(format!(
+                "the checkpoint holds {} state values for a condition that keeps none",
+                state.len()
+            )))
+        }
+    }
     /// Largest violation of this condition's constraints at `q` [length], if it has any.
     fn violation(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64]) -> Option<f64> {
         None

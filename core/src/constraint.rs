@@ -133,6 +133,13 @@ impl Constraints {
         }
     }
 
+    /// Sets the multipliers (a checkpoint's).
+    pub fn set_multipliers(&self, v: &[f64]) {
+        let mut mu = self.multipliers.lock().expect("multipliers");
+        mu.clear();
+        mu.extend_from_slice(v);
+    }
+
     /// The constraint forces μ (one per row), for reports.
     pub fn multipliers(&self) -> Vec<f64> {
         self.multipliers.lock().expect("multipliers").clone()

@@ -25,6 +25,58 @@ pub struct RunOptions {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Log every Newton iteration, not only converged steps.
     pub verbose: bool,
+    /// Continue from the output directory's `checkpoint.json` (the last converged step of an
+    /// earlier run of the scenario) instead of starting from the reference state.
+    pub resume: bool,
+    /// Stop (as if interrupted) once this many increments have converged, counting those of
+    /// the run resumed from.
+    pub max_steps: Option<usize>,
+}
+
+/// `checkpoint.json`: the solver's state at the last converged step and the run's own
+/// history, written atomically after every converged step. Floats are written in their
+/// shortest round-trip form and read back exactly, so a resumed run continues digit for digit.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+struct Checkpoint {
+    format: u32,
+    tela_version: String,
+    scenario_sha256: String,
+    state: solver::SolverState,
+    probe_rows: Vec<Vec<f64>>,
+}
+
+const CHECKPOINT_FORMAT: u32 = 1;
+
+/// Where a resumed run started.
+#[derive(Debug, Clone, Serialize)]
+pub struct Resumed {
+    /// Converged increments of the run it continues.
+    pub step: usize,
+    pub stage: String,
+    pub lambda: f64,
+    /// The scenario hash of the run it continues (differs from `scenario_sha256` when the
+    /// scenario was edited in between).
+    pub scenario_sha256: String,
+}
+
+fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let c: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+        Error::Other(format!(
+            "{}: not a readable checkpoint (line {}, column {}): {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        ))
+    })?;
+    if c.format != CHECKPOINT_FORMAT {
+        return Err(Error::Other(format!(
+            "{}: checkpoint format {} (this tela reads format {CHECKPOINT_FORMAT})",
+            path.display(),
+            c.format
+        )));
+    }
+    Ok(c)
 }
 
 /// `summary.json`.
@@ -47,6 +99,9 @@ pub struct Summary {
     pub steps: usize,
     pub newton_iterations: usize,
     pub cutbacks: usize,
+    /// Set when the run continued an earlier one from its checkpoint (`tela run --resume`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_from: Option<Resumed>,
     pub final_stage: Option<String>,
     pub final_load_factor: Option<f64>,
     pub final_residual: Option<f64>,
@@ -128,6 +183,8 @@ struct RunMonitor<'a> {
     verbose: bool,
     tool_labels: Vec<Option<String>>,
     last_contact: Vec<ContactElement>,
+    hash: String,
+    max_steps: Option<usize>,
 }
 
 impl RunMonitor<'_> {
@@ -175,13 +232,15 @@ impl Monitor for RunMonitor<'_> {
     fn iteration(&mut self, info: &IterationInfoRef) {
         if self.verbose {
             self.log(format!(
-                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}  largest {:.2e} at {}",
+                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}  applied {:.2e}·{:.2e}  largest {:.2e} at {}",
                 info.step,
                 info.lambda,
                 info.iteration,
                 info.residual,
                 info.reference,
                 info.energy_norm,
+                info.applied.0,
+                info.applied.1,
                 info.largest.1,
                 self.model.describe_dof(info.largest.0)
             ));
@@ -240,13 +299,74 @@ impl Monitor for RunMonitor<'_> {
             "step {:>4}  {:<12} λ={:.5}  {:>2} iterations  |r|={:.3e}  energy={:.6e}",
             rec.step, rec.stage_name, rec.lambda, rec.iterations, rec.residual, rec.energy
         ));
+        if self.verbose {
+            if let Some(line) = deepest_contact(self.model, q, contact, &self.tool_labels) {
+                self.log(line);
+            }
+        }
         Ok(())
     }
     fn interrupted(&self) -> bool {
         self.interrupt
             .as_ref()
             .is_some_and(|f| f.load(Ordering::SeqCst))
+            || self
+                .max_steps
+                .is_some_and(|m| self.records.last().is_some_and(|r| r.step >= m))
     }
+    fn wants_checkpoints(&self) -> bool {
+        true
+    }
+    fn checkpoint(&mut self, state: &solver::SolverState) -> Result<()> {
+        let c = Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            tela_version: crate::VERSION.to_string(),
+            scenario_sha256: self.hash.clone(),
+            state: state.clone(),
+            probe_rows: self.rows.clone(),
+        };
+        let json = serde_json::to_vec(&c).map_err(|e| Error::Other(e.to_string()))?;
+        write_atomic(&self.out.join("checkpoint.json"), &json)
+    }
+}
+
+/// "deepest penetration …" of a converged step: where the largest −g/r is, between what, along
+/// which normal (the verbose log's pointer to the pair a separation has not yet resolved).
+fn deepest_contact(
+    model: &Model,
+    q: &[f64],
+    contact: &[ContactElement],
+    tool_labels: &[Option<String>],
+) -> Option<String> {
+    use crate::contact::element::Pair;
+    let el = contact
+        .iter()
+        .filter(|e| e.gap < 0.0)
+        .max_by(|a, b| (-a.gap / a.scale.radius).total_cmp(&(-b.gap / b.scale.radius)))?;
+    let name = |f: usize| model.filaments[f].name.as_str();
+    let between = match el.pair {
+        Pair::Filaments { a, b } => format!("'{}' and '{}'", name(a), name(b)),
+        Pair::Tool { filament, tool } => format!(
+            "'{}' and tool {}",
+            name(filament),
+            tool_labels
+                .get(tool)
+                .and_then(|l| l.clone())
+                .unwrap_or_else(|| tool.to_string())
+        ),
+    };
+    let x = el.a.position(q);
+    Some(format!(
+        "           deepest penetration {:.3} r between {between} at ({:.4}, {:.4}, {:.4}), normal ({:.3}, {:.3}, {:.3}), force {:.3e}",
+        -el.gap / el.scale.radius,
+        x.x,
+        x.y,
+        x.z,
+        el.normal.x,
+        el.normal.y,
+        el.normal.z,
+        el.normal_force
+    ))
 }
 
 /// The last converged state: a small header (magic, step, stage, λ, length) then the DOF
@@ -280,9 +400,27 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         tool_labels,
     } = scenario.prepare().map_err(|e| e.in_file(&path))?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let checkpoint = if opts.resume {
+        let c = read_checkpoint(&out.join("checkpoint.json"))?;
+        if c.scenario_sha256 != hash {
+            eprintln!(
+                "warning: {} has changed since the checkpoint was written (sha256 {} then, {} now); resuming with the scenario as it is now",
+                path.display(),
+                &c.scenario_sha256[..12.min(c.scenario_sha256.len())],
+                &hash[..12.min(hash.len())]
+            );
+        }
+        Some(c)
+    } else {
+        None
+    };
     let mut writers = Vec::new();
     for o in &scenario.outputs {
-        writers.push(o.open(out, &model)?);
+        let mut w = o.open(out, &model)?;
+        if let Some(c) = &checkpoint {
+            w.resume(&c.state.records)?;
+        }
+        writers.push(w);
     }
     let bar = opts.progress.then(|| {
         let b = ProgressBar::new(1000);
@@ -308,7 +446,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         verbose: opts.verbose,
         tool_labels: tool_labels.clone(),
         last_contact: Vec::new(),
+        hash: hash.clone(),
+        max_steps: opts.max_steps,
     };
+    if let Some(c) = &checkpoint {
+        monitor.records = c.state.records.clone();
+        monitor.rows = c.probe_rows.clone();
+    }
     let mut engine = match &scenario.contact {
         Some(c) => {
             let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
@@ -326,6 +470,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         &scenario.solver,
         engine.as_mut(),
         &mut monitor,
+        checkpoint.as_ref().map(|c| &c.state),
     )
     .map_err(|e| e.in_file(&path))?;
     if let Some(b) = &monitor.bar {
@@ -351,6 +496,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         PathBuf::from("summary.json"),
         PathBuf::from("history.csv"),
         PathBuf::from("state.bin"),
+        PathBuf::from("checkpoint.json"),
     ];
     for w in &mut monitor.writers {
         w.finish()?;
@@ -425,6 +571,14 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         steps: monitor.records.len(),
         newton_iterations: outcome.iterations,
         cutbacks: outcome.cutbacks,
+        resumed_from: checkpoint.as_ref().map(|c| Resumed {
+            step: c.state.step,
+            stage: stages
+                .get(c.state.stage)
+                .map_or(String::new(), |s| s.name.clone()),
+            lambda: c.state.lambda,
+            scenario_sha256: c.scenario_sha256.clone(),
+        }),
         final_stage: last.map(|r| r.stage_name.clone()),
         final_load_factor: last.map(|r| r.lambda),
         final_residual: last.map(|r| r.residual),

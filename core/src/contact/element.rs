@@ -78,7 +78,7 @@ impl Particle {
 }
 
 /// What a contact element is between (for outputs, history and weave-driven policies).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum Pair {
     /// Filament `a` against filament `b` (a ≤ b; equal for self-contact).
     Filaments { a: usize, b: usize },

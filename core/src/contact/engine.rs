@@ -71,8 +71,17 @@ impl Validate for ContactSettings {
     }
 }
 
+/// The contact history of a checkpoint (`ContactEngine::state`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct ContactState {
+    /// (key, traction, sticking) of every element that carried a force at the last step.
+    pub friction: Vec<((Pair, i64), [f64; 3], bool)>,
+    /// (key, first gap, first λ) of `StageContact::Closing`, when the stage uses it.
+    pub closing: Option<Vec<((Pair, i64), f64, f64)>>,
+}
+
 /// Contact figures of a converged step (into `summary.json`).
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ContactReport {
     pub step: usize,
     pub elements: usize,
@@ -90,12 +99,30 @@ pub struct ContactReport {
     pub detection_s: f64,
 }
 
+/// g* = g − min(g_a, 0): the law sees only the penetration beyond the element's allowance g_a
+/// (kept in `g_initial`), for `StageContact::Closing`.
+#[derive(Debug, Serialize)]
+struct Allowance;
+impl crate::registry::PluginObject for Allowance {
+    fn plugin_name(&self) -> &'static str {
+        "Allowance"
+    }
+}
+impl GapReduction for Allowance {
+    fn adjusted_gap(&self, g: f64, allowance: f64, _share: f64) -> f64 {
+        g - allowance.min(0.0)
+    }
+}
+
 pub struct ContactEngine<'s> {
     pub settings: &'s ContactSettings,
     /// Standard normals (from the sections) instead of the scenario's policy, and no gap
     /// reduction instead of the scenario's, for stages that ask for them.
     standard: bool,
     standard_gap: bool,
+    /// `StageContact::Closing`: (gap, λ) at which each element (pair, abscissa) was first seen
+    /// in the stage.
+    closing: Option<HashMap<(Pair, i64), (f64, f64)>>,
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
@@ -129,6 +156,7 @@ impl<'s> ContactEngine<'s> {
             settings,
             standard: false,
             standard_gap: false,
+            closing: None,
             modulus,
             elements: Vec::new(),
             history: HashMap::new(),
@@ -145,6 +173,11 @@ impl<'s> ContactEngine<'s> {
         use crate::load::StageContact::*;
         self.standard = contact != AsConfigured;
         self.standard_gap = contact == Standard;
+        match (contact, &self.closing) {
+            (Closing, None) => self.closing = Some(HashMap::new()),
+            (Closing, Some(_)) => {}
+            _ => self.closing = None,
+        }
     }
 
     pub fn symmetric(&self) -> bool {
@@ -242,6 +275,15 @@ impl<'s> ContactEngine<'s> {
                 };
             }
         }
+        // Closing: the allowance of each element at the end of the increment.
+        if let Some(first) = &mut self.closing {
+            for el in &mut elements {
+                let (g0, l0) = *first
+                    .entry(el.key)
+                    .or_insert((el.g_initial.min(0.0), start.lambda));
+                el.g_initial = g0 * (1.0 - target.lambda).max(0.0) / (1.0 - l0).max(1e-12);
+            }
+        }
         self.pending = elements.iter().map(|e| e.friction).collect();
         self.elements = elements;
         self.detection_s = t0.elapsed().as_secs_f64();
@@ -273,7 +315,9 @@ impl<'s> ContactEngine<'s> {
         r: &mut [f64],
         mut tangent: Option<&mut (dyn TangentSink + 't)>,
     ) {
-        let gap: &dyn GapReduction = if self.standard_gap {
+        let gap: &dyn GapReduction = if self.closing.is_some() {
+            &Allowance
+        } else if self.standard_gap {
             &NoReduction
         } else {
             &*self.settings.gap
@@ -339,6 +383,45 @@ impl<'s> ContactEngine<'s> {
                 self.history.remove(&el.key);
             }
         }
+    }
+
+    /// The history a checkpoint keeps: the friction states and the closing allowances, sorted
+    /// by key (a `HashMap`'s order is not reproducible).
+    pub fn state(&self) -> ContactState {
+        let mut friction: Vec<_> = self
+            .history
+            .iter()
+            .map(|(k, h)| (*k, [h.traction.x, h.traction.y, h.traction.z], h.sticking))
+            .collect();
+        friction.sort_by_key(|e| e.0);
+        let closing = self.closing.as_ref().map(|m| {
+            let mut v: Vec<_> = m.iter().map(|(k, &(g, l))| (*k, g, l)).collect();
+            v.sort_by_key(|e| e.0);
+            v
+        });
+        ContactState { friction, closing }
+    }
+
+    /// Restores a checkpoint's [`ContactEngine::state`].
+    pub fn restore(&mut self, s: &ContactState) {
+        self.history = s
+            .friction
+            .iter()
+            .map(|&(k, t, sticking)| {
+                (
+                    k,
+                    FrictionState {
+                        traction: nalgebra::Vector3::from(t),
+                        sticking,
+                        frozen: None,
+                    },
+                )
+            })
+            .collect();
+        self.closing = s
+            .closing
+            .as_ref()
+            .map(|v| v.iter().map(|&(k, g, l)| (k, (g, l))).collect());
     }
 
     pub fn report(&self, step: usize) -> ContactReport {

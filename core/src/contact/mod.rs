@@ -19,7 +19,7 @@ pub mod element;
 pub mod engine;
 mod standard;
 
-pub use engine::{ContactEngine, ContactReport, ContactSettings};
+pub use engine::{ContactEngine, ContactReport, ContactSettings, ContactState};
 pub use standard::{standard_normal, NoReduction, Standard};
 
 use crate::bc::LoadState;

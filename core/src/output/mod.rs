@@ -32,6 +32,11 @@ pub struct Frame<'a> {
 /// A writer bound to an output directory.
 pub trait OutputWriter {
     fn write(&mut self, frame: &Frame) -> Result<()>;
+    /// A resumed run: the converged steps of the run it continues (whose frames this writer
+    /// wrote then), so that its series goes on from them.
+    fn resume(&mut self, _records: &[crate::solver::StepRecord]) -> Result<()> {
+        Ok(())
+    }
     /// Called once at the end (also after a failure or an interruption).
     fn finish(&mut self) -> Result<()> {
         Ok(())

@@ -105,7 +105,30 @@ fn colour(i: usize) -> String {
     format!("hsl({h:.0},65%,50%)")
 }
 
+impl SectionWriter {
+    fn file_name(&self, plane: usize, step: usize) -> String {
+        format!(
+            "{}{:.3}_{:06}.svg",
+            if self.axis == 0 { "x" } else { "y" },
+            self.params.at[plane],
+            step
+        )
+    }
+}
+
 impl OutputWriter for SectionWriter {
+    fn resume(&mut self, records: &[crate::solver::StepRecord]) -> Result<()> {
+        for r in records {
+            for pi in 0..self.planes.len() {
+                let name = self.file_name(pi, r.step);
+                if self.dir.join(&name).is_file() {
+                    self.files.push(PathBuf::from("sections").join(name));
+                    self.last = r.step;
+                }
+            }
+        }
+        Ok(())
+    }
     fn write(&mut self, frame: &Frame) -> Result<()> {
         let step = frame.record.step;
         if (step % self.params.every != 0 && !frame.last) || (step == self.last && step != 0) {
@@ -167,12 +190,7 @@ impl OutputWriter for SectionWriter {
                 }
             }
             let svg = self.svg(&shapes, frame, plane);
-            let name = format!(
-                "{}{:.3}_{:06}.svg",
-                if self.axis == 0 { "x" } else { "y" },
-                self.params.at[pi],
-                step
-            );
+            let name = self.file_name(pi, step);
             write_atomic(&self.dir.join(&name), svg.as_bytes())?;
             self.files.push(PathBuf::from("sections").join(name));
         }

@@ -80,15 +80,37 @@ struct PvdWriter {
     last_step: usize,
 }
 
+impl PvdWriter {
+    fn frame_file(&self, step: usize) -> PathBuf {
+        PathBuf::from(&self.params.name).join(format!("{}_{:06}.vtu", self.params.name, step))
+    }
+    fn contacts_file(&self, step: usize) -> PathBuf {
+        PathBuf::from(&self.params.name).join(format!("contacts_{:06}.vtu", step))
+    }
+}
+
 impl OutputWriter for PvdWriter {
+    fn resume(&mut self, records: &[crate::solver::StepRecord]) -> Result<()> {
+        for r in records {
+            let time = r.stage as f64 + r.lambda;
+            let (rel, crel) = (self.frame_file(r.step), self.contacts_file(r.step));
+            if self.dir.join(&rel).is_file() {
+                self.written.push((time, rel));
+                self.last_step = r.step;
+            }
+            if self.dir.join(&crel).is_file() {
+                self.contacts.push((time, crel));
+            }
+        }
+        Ok(())
+    }
     fn write(&mut self, frame: &Frame) -> Result<()> {
         let step = frame.record.step;
         if step % self.params.every != 0 && !frame.last || step == self.last_step && step != 0 {
             return Ok(());
         }
         self.last_step = step;
-        let rel =
-            PathBuf::from(&self.params.name).join(format!("{}_{:06}.vtu", self.params.name, step));
+        let rel = self.frame_file(step);
         let vtk = to_vtk(frame);
         let mut bytes = Vec::new();
         vtk.write_xml(&mut bytes)
@@ -98,7 +120,7 @@ impl OutputWriter for PvdWriter {
         let time = frame.record.stage as f64 + frame.record.lambda;
         self.written.push((time, rel));
         if !frame.contact.is_empty() {
-            let crel = PathBuf::from(&self.params.name).join(format!("contacts_{:06}.vtu", step));
+            let crel = self.contacts_file(step);
             let mut bytes = Vec::new();
             contacts_vtk(frame)
                 .write_xml(&mut bytes)

@@ -5,8 +5,8 @@ pub mod assembly;
 mod newton;
 
 pub use newton::{
-    solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, StepRecord,
-    Timings,
+    solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, SolverState,
+    StepRecord, Timings,
 };
 
 use crate::linear::LinearSolver;
@@ -89,6 +89,23 @@ pub struct Newton {
     /// whose full Newton steps stretch the element chords they turn.
     #[serde(default)]
     pub line_search: bool,
+    /// With the line search: when a Newton correction is not a descent direction of the energy
+    /// (the tangent is indefinite: compressed or buckling macro-filaments, the curvature of the
+    /// sections' contours in contact) or the line search keeps less than 5 % of it, the next
+    /// iterations solve with K + μ·diag|K| (Marquardt's scaling: each DOF damped relative to its
+    /// own stiffness), μ raised tenfold from 10⁻⁴ at each such iteration and lowered tenfold
+    /// after each full step, back to plain Newton below 10⁻⁸. Only the tangent changes, not the
+    /// residual: the converged state is the same equilibrium. Off by default.
+    #[serde(default)]
+    pub adaptive_damping: bool,
+    /// With the line search: a correction whose full step multiplies the residual norm by more
+    /// than this factor is halved until it does not (at most 8 times), before the regula falsi.
+    /// The energy slope alone accepts steps that keep descending along the correction while the
+    /// force across it explodes — a transverse move of a bending-soft macro-filament's node by
+    /// δ stretches its element chords by δ²/2L, axial forces of EA·δ²/2L² that Newton then
+    /// cannot undo. None (default): no such test.
+    #[serde(default)]
+    pub max_residual_growth: Option<f64>,
     /// Iteration after which the contact status (open/closed) and the stick/slip status are
     /// frozen for the rest of the increment (they must then agree with the law at convergence).
     #[serde(default = "d_freeze")]
@@ -139,6 +156,8 @@ impl Default for Newton {
             refinement_steps: d_refine(),
             stabilisation: 0.0,
             line_search: false,
+            adaptive_damping: false,
+            max_residual_growth: None,
             geometric_update: true,
             max_correction: None,
             freeze_friction_after: d_freeze(),
@@ -153,6 +172,14 @@ impl Validate for Newton {
         positive("force_tolerance", self.force_tolerance)?;
         positive("energy_tolerance", self.energy_tolerance)?;
         crate::registry::non_negative("stabilisation", self.stabilisation)?;
+        if let Some(g) = self.max_residual_growth {
+            if !(g > 1.0) {
+                return Err(ParamError::new(
+                    "max_residual_growth",
+                    format!("must be > 1, got {g}"),
+                ));
+            }
+        }
         crate::registry::non_negative("absolute_force_tolerance", self.absolute_force_tolerance)?;
         if self.max_iterations == 0 {
             return Err(ParamError::new("max_iterations", "must be at least 1"));

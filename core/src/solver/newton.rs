@@ -12,7 +12,7 @@ use crate::model::{DofKind, Model};
 use std::time::Instant;
 
 /// A converged increment.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct StepRecord {
     /// Converged increments so far, counting this one (1-based, across stages).
     pub step: usize,
@@ -42,6 +42,40 @@ pub struct IterationInfo<'a> {
     pub energy_norm: f64,
     /// The free DOF with the largest out-of-balance force (global index) and that force.
     pub largest: (usize, f64),
+    /// How much of the previous Newton correction was applied: (the bounded correction's
+    /// factor, the line search's α); (1, 1) at the first iteration.
+    pub applied: (f64, f64),
+}
+
+/// Everything the load stepping carries from one converged increment to the next: a run
+/// restarted from it continues as if it had not stopped (the same increments, iterations and
+/// digits). Given to [`Monitor::checkpoint`] after every converged increment.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct SolverState {
+    /// Converged increments so far.
+    pub step: usize,
+    /// Stage of the last converged increment and its λ.
+    pub stage: usize,
+    pub lambda: f64,
+    /// The next increment's size, Δλ (after its growth).
+    pub increment: f64,
+    /// The converged DOF vector.
+    pub q: Vec<f64>,
+    /// The secant predictor's last increment and its Δλ (stages without contact).
+    pub predictor: Option<(Vec<f64>, f64)>,
+    /// Every condition's [`BoundaryCondition::state`], in scenario order.
+    pub conditions: Vec<Vec<f64>>,
+    /// The contact engine's history.
+    pub contact: Option<crate::contact::ContactState>,
+    /// The contact couplings in the tangent's pattern (the factorisation's ordering, hence
+    /// its round-off, depends on them).
+    pub contact_pairs: Vec<[usize; 2]>,
+    pub iterations: usize,
+    pub cutbacks: usize,
+    pub analyses: usize,
+    pub timings: Timings,
+    pub contact_reports: Vec<ContactReport>,
+    pub records: Vec<StepRecord>,
 }
 
 /// Observers of a solve: progress, outputs, interruption. Every method has a default.
@@ -64,6 +98,14 @@ pub trait Monitor {
     /// Polled between iterations; `true` stops the solve keeping the last converged state.
     fn interrupted(&self) -> bool {
         false
+    }
+    /// Whether [`Monitor::checkpoint`] should be called (building the state copies q).
+    fn wants_checkpoints(&self) -> bool {
+        false
+    }
+    /// Called after [`Monitor::converged`] with the state a restart needs.
+    fn checkpoint(&mut self, _state: &SolverState) -> Result<()> {
+        Ok(())
     }
 }
 
@@ -91,7 +133,7 @@ pub struct SolveOutcome {
 }
 
 /// Wall time spent per stage of the Newton loop [s].
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Timings {
     pub assembly: f64,
     pub factorization: f64,
@@ -132,6 +174,7 @@ pub fn solve(
     settings: &Newton,
     mut contact: Option<&mut ContactEngine>,
     monitor: &mut dyn Monitor,
+    resume: Option<&SolverState>,
 ) -> Result<SolveOutcome> {
     let cx = Ctx {
         model,
@@ -174,8 +217,12 @@ pub fn solve(
     }
     let dofmap = DofMap::new(model.n_dofs(), &all);
     let base_extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
-    let mut contact_pairs: Vec<[usize; 2]> = Vec::new();
-    let mut system = System::new(model, dofmap.clone(), &base_extra);
+    let mut contact_pairs: Vec<[usize; 2]> =
+        resume.map(|r| r.contact_pairs.clone()).unwrap_or_default();
+    let mut system = {
+        let all: Vec<[usize; 2]> = base_extra.iter().chain(&contact_pairs).copied().collect();
+        System::new(model, dofmap.clone(), &all)
+    };
     let symmetric =
         conditions.iter().all(|c| c.symmetric()) && contact.as_ref().is_none_or(|c| c.symmetric());
     let mut timings = Timings::default();
@@ -218,18 +265,64 @@ pub fn solve(
         }
         check_bodies(model, conditions, &bcx, &ls0, &q0, &mut system)?;
     }
+    let mut step = 0;
+    if let Some(r) = resume {
+        if r.q.len() != model.n_dofs() || r.conditions.len() != conditions.len() {
+            return Err(Error::model(format!(
+                "the checkpoint does not fit this scenario's model: {} DOFs and {} conditions, the model has {} and {}",
+                r.q.len(),
+                r.conditions.len(),
+                model.n_dofs(),
+                conditions.len()
+            )));
+        }
+        if r.stage >= stages.len() {
+            return Err(Error::model(format!(
+                "the checkpoint is in stage {} of a load case with {} stages",
+                r.stage + 1,
+                stages.len()
+            )));
+        }
+        for (c, st) in conditions.iter().zip(&r.conditions) {
+            c.restore(st, &r.q)?;
+        }
+        if let (Some(c), Some(st)) = (contact.as_deref_mut(), &r.contact) {
+            c.restore(st);
+        }
+        step = r.step;
+        outcome.q = r.q.clone();
+        outcome.records = r.records.clone();
+        outcome.iterations = r.iterations;
+        outcome.cutbacks = r.cutbacks;
+        // The restarted process has analysed the pattern once more.
+        outcome.analyses = r.analyses + 1;
+        outcome.contact = r.contact_reports.clone();
+        timings.assembly += r.timings.assembly;
+        timings.factorization += r.timings.factorization;
+        timings.solve += r.timings.solve;
+        timings.analysis += r.timings.analysis;
+    }
     monitor.prepared(&outcome.condition_dofs);
     let n = model.n_dofs();
     let mut r_int = vec![0.0; n];
     let mut f_ext = vec![0.0; n];
-    let mut step = 0;
     'stages: for (si, stage) in stages.iter().enumerate() {
-        monitor.stage_started(si, stage);
         let mut lambda = 0.0;
         let mut dl = (1.0 / stage.increments.max(1) as f64).min(stage.max_increment);
-        let mut cut_here = 0;
         // Last converged increment of this stage, for the secant predictor.
         let mut last_step: Option<(Vec<f64>, f64)> = None;
+        if let Some(r) = resume {
+            if si < r.stage {
+                continue;
+            }
+            if si == r.stage {
+                lambda = r.lambda;
+                dl = r.increment;
+                last_step = r.predictor.clone();
+            }
+        }
+        monitor.stage_started(si, stage);
+        let mut cut_here = 0;
         while lambda < 1.0 - 1e-12 {
             let mut target = (lambda + dl).min(1.0);
             if 1.0 - target < 1e-9 {
@@ -364,6 +457,26 @@ pub fn solve(
                     if iterations <= settings.easy_iterations {
                         dl = (dl * settings.growth).min(stage.max_increment);
                     }
+                    if monitor.wants_checkpoints() {
+                        let state = SolverState {
+                            step,
+                            stage: si,
+                            lambda,
+                            increment: dl,
+                            q: outcome.q.clone(),
+                            predictor: last_step.clone(),
+                            conditions: conditions.iter().map(|c| c.state()).collect(),
+                            contact: contact.as_deref().map(|c| c.state()),
+                            contact_pairs: contact_pairs.clone(),
+                            iterations: outcome.iterations,
+                            cutbacks: outcome.cutbacks,
+                            analyses: outcome.analyses,
+                            timings: timings.clone(),
+                            contact_reports: outcome.contact.clone(),
+                            records: outcome.records.clone(),
+                        };
+                        monitor.checkpoint(&state)?;
+                    }
                 }
                 Err(StepError::Interrupted) => {
                     outcome.status = Err(Error::Interrupted {
@@ -457,6 +570,9 @@ fn newton(
     let mut history: Vec<(usize, usize)> = Vec::new();
     let mut round_off = 0.0;
     let mut frozen = false;
+    let mut applied = (1.0, 1.0);
+    // Marquardt damping μ of the tangent (`adaptive_damping`), 0: plain Newton.
+    let mut damping = 0.0f64;
     let rmin = cx
         .model
         .filaments
@@ -565,6 +681,7 @@ fn newton(
             reference,
             energy_norm: e0,
             largest,
+            applied,
         });
         if force_ok && (it == 0 || energy_ok) || residual <= floor {
             // A frozen stick/slip status must agree with Coulomb's law at the solution.
@@ -593,6 +710,14 @@ fn newton(
             return Err(StepError::Failed(format!(
                 "Newton diverged (residual {residual:.3e} at iteration {it}, started at {first_residual:.3e})"
             )));
+        }
+        if damping > 0.0 {
+            for j in 0..nf {
+                if let Some(sl) = system.k.slot(j, j) {
+                    let v = system.k.values[sl];
+                    system.k.values[sl] = v + damping * v.abs();
+                }
+            }
         }
         let t = Instant::now();
         linear
@@ -641,17 +766,27 @@ fn newton(
             // The largest move of a point of a section: |Δx| of a centroid, r |Δdᵢ| of a
             // director (a contour point moves by Δx + r Δd).
             let largest = largest_section_move(cx.model, &system.dofs, &rhs);
+            applied.0 = 1.0;
             if largest > limit {
                 let f = limit / largest;
                 rhs.iter_mut().for_each(|v| *v *= f);
+                applied.0 = f;
             }
         }
         // Line search on the energy slope s(α) = Δqᵀ g(q + αΔq) (g the out-of-balance force):
         // a full step that overshoots the minimum of the energy along Δq (s(1) < −½ s(0), as
         // when a transverse move of a flexible filament stretches its element chords) is cut
         // to the root of s by regula falsi, in at most four evaluations of the residual.
+        applied.1 = 1.0;
         if s.line_search {
             let s0: f64 = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum();
+            if s0 <= 0.0 && s.adaptive_damping && residual > floor {
+                // Not a descent direction: no step; the next iteration solves damped (for μ
+                // large enough K + μ·diag|K| is positive definite and its correction descends).
+                damping = if damping > 0.0 { damping * 10.0 } else { 1e-4 };
+                applied.1 = 0.0;
+                continue;
+            }
             if s0 > 0.0 {
                 let mut slope =
                     |alpha: f64, trial: &mut Vec<f64>, contact: Option<&mut ContactEngine>| {
@@ -667,18 +802,37 @@ fn newton(
                         }
                         let g =
                             out_of_balance(cx, ls, q_start, trial, system, contact, stab.as_ref());
-                        rhs.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>()
+                        (
+                            rhs.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>(),
+                            norm(g.iter().copied()),
+                        )
                     };
                 let mut trial = Vec::with_capacity(q.len());
-                let s1 = slope(1.0, &mut trial, contact.as_deref_mut());
+                let (s1, g1) = slope(1.0, &mut trial, contact.as_deref_mut());
                 // A full step that blows up the residual counts as an overshoot.
                 let s1 = if s1.is_finite() { s1 } else { -s0 };
-                if s1 < -0.5 * s0 {
+                let exploded = |g: f64| {
+                    s.max_residual_growth
+                        .is_some_and(|k| !g.is_finite() || g > k * residual)
+                };
+                if exploded(g1) {
+                    // Backtrack by halving until the residual no longer explodes.
+                    let mut alpha = 1.0;
+                    for _ in 0..8 {
+                        alpha *= 0.5;
+                        let (_, ga) = slope(alpha, &mut trial, contact.as_deref_mut());
+                        if !exploded(ga) {
+                            break;
+                        }
+                    }
+                    rhs.iter_mut().for_each(|v| *v *= alpha);
+                    applied.1 = alpha;
+                } else if s1 < -0.5 * s0 {
                     let (mut lo, mut slo, mut hi, mut shi) = (0.0, s0, 1.0, s1);
                     let mut alpha = 1.0;
                     for _ in 0..4 {
                         alpha = lo + (hi - lo) * slo / (slo - shi);
-                        let sa = slope(alpha, &mut trial, contact.as_deref_mut());
+                        let (sa, _) = slope(alpha, &mut trial, contact.as_deref_mut());
                         if !sa.is_finite() {
                             hi = alpha;
                             shi = -s0;
@@ -694,6 +848,17 @@ fn newton(
                         }
                     }
                     rhs.iter_mut().for_each(|v| *v *= alpha);
+                    applied.1 = alpha;
+                }
+            }
+            if s.adaptive_damping {
+                if applied.1 < 0.05 {
+                    damping = if damping > 0.0 { damping * 10.0 } else { 1e-4 };
+                } else if applied.1 == 1.0 && damping > 0.0 {
+                    damping /= 10.0;
+                    if damping < 1e-8 {
+                        damping = 0.0;
+                    }
                 }
             }
         }

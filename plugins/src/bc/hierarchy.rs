@@ -426,6 +426,15 @@ macro_rules! constraint_condition {
                 self.constraints.update(k, &rows);
                 self.remember(q);
             }
+            fn state(&self) -> Vec<f64> {
+                self.constraints.multipliers()
+            }
+            fn restore(&self, state: &[f64], q: &[f64]) -> Result<()> {
+                use $crate::bc::hierarchy::ConstraintRows;
+                self.constraints.set_multipliers(state);
+                self.remember(q);
+                Ok(())
+            }
             fn violation(
                 &self,
                 cx: &tela_core::bc::BcContext,

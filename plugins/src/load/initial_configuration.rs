@@ -38,6 +38,14 @@ pub struct InitialConfiguration {
     /// the law's penalty sets the final penetrations.
     #[serde(default = "one")]
     pub separation_penalty: f64,
+    /// Factor on the law's penalty at the end of the separation (default: `separation_penalty`,
+    /// constant), reached geometrically from `separation_penalty`. A deep penetration is removed
+    /// by at most Δg_red per increment, and by less when the contact force that reduction takes,
+    /// at most ε·Δg_red per unit length, does not overcome the yarns' bending and tension: the
+    /// late separation, where binders wrap tightly round the columns, needs a stiffer penalty
+    /// than the start from superimposed yarns can converge with.
+    #[serde(default)]
+    pub separation_penalty_end: Option<f64>,
     /// Keep the scenario's gap reduction in the relaxation (with standard normals). At the
     /// switch, pairs beside a crossing's edge that the weave-driven normal measured along e_z
     /// (and could not separate: the binder wraps round the column there) are measured along
@@ -47,6 +55,14 @@ pub struct InitialConfiguration {
     /// contact's equilibrium once the relaxation has removed them (the report checks it).
     #[serde(default)]
     pub gradual_relaxation: bool,
+    /// Close the penetrations the relaxation finds gradually over the whole relaxation instead
+    /// (`StageContact::Closing`): an element first seen with penetration g₀ at λ₀ of the stage
+    /// is allowed g₀ (1 − λ)/(1 − λ₀), zero at its end. With the reduction per increment
+    /// (`gradual_relaxation`) the force on a deep penetration restarts at ε·Δg_red at every
+    /// increment whatever it was at the last one's equilibrium, so that smaller increments do
+    /// not make the steps smaller; the allowance is a function of λ and the force continuous.
+    #[serde(default)]
+    pub closing_relaxation: bool,
     /// Numerical stabilisation of the relaxation (× E r_min; the solver's `stabilisation` for
     /// the other stages): after the switch to standard normals, yarns resting on one another
     /// at zero gap have no contact stiffness and float; −c (x − xₙ) holds them within an
@@ -68,14 +84,27 @@ impl Validate for InitialConfiguration {
         if self.relaxation_steps == 0 {
             return Err(ParamError::new("relaxation_steps", "must be at least 1"));
         }
+        if self.gradual_relaxation && self.closing_relaxation {
+            return Err(ParamError::new(
+                "closing_relaxation",
+                "choose one of gradual_relaxation and closing_relaxation",
+            ));
+        }
         if let Some(c) = self.relaxation_stabilisation {
             non_negative("relaxation_stabilisation", c)?;
         }
-        if !(self.separation_penalty > 0.0 && self.separation_penalty <= 1.0) {
-            return Err(ParamError::new(
-                "separation_penalty",
-                format!("must be in (0, 1], got {}", self.separation_penalty),
-            ));
+        for (field, v) in [
+            ("separation_penalty", Some(self.separation_penalty)),
+            ("separation_penalty_end", self.separation_penalty_end),
+        ] {
+            if let Some(v) = v {
+                if !(v > 0.0 && v <= 1.0) {
+                    return Err(ParamError::new(
+                        field,
+                        format!("must be in (0, 1], got {v}"),
+                    ));
+                }
+            }
         }
         Ok(())
     }
@@ -85,6 +114,7 @@ register_plugin!(tela_core::load::LoadCase, InitialConfiguration);
 impl LoadCase for InitialConfiguration {
     fn stages(&self) -> Vec<Stage> {
         let soft = self.separation_penalty;
+        let separated = self.separation_penalty_end.unwrap_or(soft);
         let with = |mut s: Stage, penalty: (f64, f64)| {
             s.penalty = penalty;
             s
@@ -102,19 +132,21 @@ impl LoadCase for InitialConfiguration {
                 self.separation_steps,
                 StageContact::AsConfigured,
             ),
-            (soft, soft),
+            (soft, separated),
         ));
         v.push(with(
             Stage::fixed(
                 "relaxation",
                 self.relaxation_steps,
-                if self.gradual_relaxation {
+                if self.closing_relaxation {
+                    StageContact::Closing
+                } else if self.gradual_relaxation {
                     StageContact::StandardNormals
                 } else {
                     StageContact::Standard
                 },
             ),
-            (soft, 1.0),
+            (separated, 1.0),
         ));
         if let Some(last) = v.last_mut() {
             last.stabilisation = self.relaxation_stabilisation;

@@ -42,8 +42,9 @@ pub enum StageContact {
     /// switch from another normal policy is removed Δg_red per increment, not in one.
     StandardNormals,
     /// Standard normals, and every penetration the stage finds is closed gradually over the
-    /// stage: a contact element (pair, abscissa) first seen at λ₀ with gap g₀ < 0 is allowed
-    /// the penetration g₀ (1 − λ)/(1 − λ₀), zero at the stage's end (standard contact there).
+    /// stage: the elements of a pair of filaments first seen at λ₀ with deepest gap g₀ < 0 are
+    /// allowed the penetration g₀ (1 − λ)/(1 − λ₀), zero at the stage's end (standard contact
+    /// there).
     /// Unlike a reduction per increment from the gap at its start, the allowance is a function
     /// of λ: the contact force is continuous from one increment to the next, and a cut-back
     /// makes the increment's work smaller.

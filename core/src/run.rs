@@ -404,7 +404,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         let c = read_checkpoint(&out.join("checkpoint.json"))?;
         if c.scenario_sha256 != hash {
             eprintln!(
-                "warning: {} has changed since the checkpoint was written (sha256 {} then, {} now); resuming with the scenario as it is now",
+                "warning: {} is not the scenario the checkpoint was written with (sha256 {} then, {} now); resuming with it as it is",
                 path.display(),
                 &c.scenario_sha256[..12.min(c.scenario_sha256.len())],
                 &hash[..12.min(hash.len())]

@@ -76,8 +76,8 @@ impl Validate for ContactSettings {
 pub struct ContactState {
     /// (key, traction, sticking) of every element that carried a force at the last step.
     pub friction: Vec<((Pair, i64), [f64; 3], bool)>,
-    /// (key, first gap, first λ) of `StageContact::Closing`, when the stage uses it.
-    pub closing: Option<Vec<((Pair, i64), f64, f64)>>,
+    /// (pair, deepest gap, λ) when `StageContact::Closing` first saw the pair.
+    pub closing: Option<Vec<(Pair, f64, f64)>>,
 }
 
 /// Contact figures of a converged step (into `summary.json`).
@@ -120,9 +120,8 @@ pub struct ContactEngine<'s> {
     /// reduction instead of the scenario's, for stages that ask for them.
     standard: bool,
     standard_gap: bool,
-    /// `StageContact::Closing`: (gap, λ) at which each element (pair, abscissa) was first seen
-    /// in the stage.
-    closing: Option<HashMap<(Pair, i64), (f64, f64)>>,
+    /// `StageContact::Closing`: (deepest gap, λ) of each pair when the stage first saw it.
+    closing: Option<HashMap<Pair, (f64, f64)>>,
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
@@ -275,12 +274,20 @@ impl<'s> ContactEngine<'s> {
                 };
             }
         }
-        // Closing: the allowance of each element at the end of the increment.
+        // Closing: the allowance of each element at the end of the increment, from its pair's
+        // deepest penetration when first seen (per pair, not per element: an element's key
+        // changes as the filaments slide, and a new key would restart from its full depth).
         if let Some(first) = &mut self.closing {
+            let mut deepest: HashMap<Pair, f64> = HashMap::new();
+            for el in &elements {
+                let d = deepest.entry(el.pair).or_insert(0.0);
+                *d = d.min(el.g_initial);
+            }
+            for (pair, g) in deepest {
+                first.entry(pair).or_insert((g, start.lambda));
+            }
             for el in &mut elements {
-                let (g0, l0) = *first
-                    .entry(el.key)
-                    .or_insert((el.g_initial.min(0.0), start.lambda));
+                let (g0, l0) = first[&el.pair];
                 el.g_initial = g0 * (1.0 - target.lambda).max(0.0) / (1.0 - l0).max(1e-12);
             }
         }
@@ -395,7 +402,7 @@ impl<'s> ContactEngine<'s> {
             .collect();
         friction.sort_by_key(|e| e.0);
         let closing = self.closing.as_ref().map(|m| {
-            let mut v: Vec<_> = m.iter().map(|(k, &(g, l))| (*k, g, l)).collect();
+            let mut v: Vec<_> = m.iter().map(|(p, &(g, l))| (*p, g, l)).collect();
             v.sort_by_key(|e| e.0);
             v
         });

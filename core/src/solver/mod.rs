@@ -98,8 +98,10 @@ pub struct Newton {
     /// residual: the converged state is the same equilibrium. Off by default.
     #[serde(default)]
     pub adaptive_damping: bool,
-    /// With the line search: a correction whose full step multiplies the residual norm by more
-    /// than this factor is halved until it does not (at most 8 times), before the regula falsi.
+    /// With the line search: a correction whose full step takes the residual norm above this
+    /// factor times the increment's first residual (or above the current one, if that is
+    /// higher) is halved until it does not (at most 8 times), before the regula falsi. Against
+    /// the first residual, not the last: a cap per iteration lets the residual compound.
     /// The energy slope alone accepts steps that keep descending along the correction while the
     /// force across it explodes — a transverse move of a bending-soft macro-filament's node by
     /// δ stretches its element chords by δ²/2L, axial forces of EA·δ²/2L² that Newton then

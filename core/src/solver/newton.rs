@@ -811,9 +811,11 @@ fn newton(
                 let (s1, g1) = slope(1.0, &mut trial, contact.as_deref_mut());
                 // A full step that blows up the residual counts as an overshoot.
                 let s1 = if s1.is_finite() { s1 } else { -s0 };
+                // Against the increment's first residual: a cap per iteration would let the
+                // residual compound (×3 in each of five iterations is ×240).
                 let exploded = |g: f64| {
                     s.max_residual_growth
-                        .is_some_and(|k| !g.is_finite() || g > k * residual)
+                        .is_some_and(|k| !g.is_finite() || g > (k * first_residual).max(residual))
                 };
                 if exploded(g1) {
                     // Backtrack by halving until the residual no longer explodes.

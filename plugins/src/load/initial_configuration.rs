@@ -56,8 +56,9 @@ pub struct InitialConfiguration {
     #[serde(default)]
     pub gradual_relaxation: bool,
     /// Close the penetrations the relaxation finds gradually over the whole relaxation instead
-    /// (`StageContact::Closing`): an element first seen with penetration g₀ at λ₀ of the stage
-    /// is allowed g₀ (1 − λ)/(1 − λ₀), zero at its end. With the reduction per increment
+    /// (`StageContact::Closing`): the elements of a pair of filaments whose deepest
+    /// penetration was g₀ when the stage first saw it at λ₀ are allowed g₀ (1 − λ)/(1 − λ₀),
+    /// zero at its end. With the reduction per increment
     /// (`gradual_relaxation`) the force on a deep penetration restarts at ε·Δg_red at every
     /// increment whatever it was at the last one's equilibrium, so that smaller increments do
     /// not make the steps smaller; the allowance is a function of λ and the force continuous.

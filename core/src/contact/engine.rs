@@ -78,6 +78,9 @@ pub struct ContactState {
     pub friction: Vec<((Pair, i64), [f64; 3], bool)>,
     /// (pair, deepest gap, λ) when `StageContact::Closing` first saw the pair.
     pub closing: Option<Vec<(Pair, f64, f64)>>,
+    /// (pair, allowed penetration depth) of a ratcheting gap reduction.
+    #[serde(default)]
+    pub ratchet: Vec<(Pair, f64)>,
 }
 
 /// Contact figures of a converged step (into `summary.json`).
@@ -122,6 +125,10 @@ pub struct ContactEngine<'s> {
     standard_gap: bool,
     /// `StageContact::Closing`: (deepest gap, λ) of each pair when the stage first saw it.
     closing: Option<HashMap<Pair, (f64, f64)>>,
+    /// A ratcheting gap reduction: each pair's allowed penetration depth after its last
+    /// converged increment, and the candidates of the current increment.
+    ratchet: HashMap<Pair, f64>,
+    ratchet_pending: HashMap<Pair, f64>,
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
@@ -156,6 +163,8 @@ impl<'s> ContactEngine<'s> {
             standard: false,
             standard_gap: false,
             closing: None,
+            ratchet: HashMap::new(),
+            ratchet_pending: HashMap::new(),
             modulus,
             elements: Vec::new(),
             history: HashMap::new(),
@@ -291,6 +300,18 @@ impl<'s> ContactEngine<'s> {
                 el.g_initial = g0 * (1.0 - target.lambda).max(0.0) / (1.0 - l0).max(1e-12);
             }
         }
+        // Ratchet: no pair starts deeper than its last converged target.
+        self.ratchet_pending.clear();
+        if self.closing.is_none() && !self.standard_gap && s.gap.ratchet() {
+            for el in &mut elements {
+                if let Some(&depth) = self.ratchet.get(&el.pair) {
+                    el.g_initial = el.g_initial.max(-depth);
+                }
+                let target = s.gap.adjusted_gap(0.0, el.g_initial, self.increment_share);
+                let d = self.ratchet_pending.entry(el.pair).or_insert(0.0);
+                *d = d.max(target);
+            }
+        }
         self.pending = elements.iter().map(|e| e.friction).collect();
         self.elements = elements;
         self.detection_s = t0.elapsed().as_secs_f64();
@@ -383,6 +404,7 @@ impl<'s> ContactEngine<'s> {
 
     /// The increment converged: its friction states become the history.
     pub fn commit(&mut self) {
+        self.ratchet = std::mem::take(&mut self.ratchet_pending);
         for (el, st) in self.elements.iter().zip(&self.pending) {
             if el.normal_force > 0.0 {
                 self.history.insert(el.key, *st);
@@ -406,7 +428,13 @@ impl<'s> ContactEngine<'s> {
             v.sort_by_key(|e| e.0);
             v
         });
-        ContactState { friction, closing }
+        let mut ratchet: Vec<(Pair, f64)> = self.ratchet.iter().map(|(p, &d)| (*p, d)).collect();
+        ratchet.sort_by_key(|e| e.0);
+        ContactState {
+            friction,
+            closing,
+            ratchet,
+        }
     }
 
     /// Restores a checkpoint's [`ContactEngine::state`].
@@ -429,6 +457,7 @@ impl<'s> ContactEngine<'s> {
             .closing
             .as_ref()
             .map(|v| v.iter().map(|&(k, g, l)| (k, (g, l))).collect());
+        self.ratchet = s.ratchet.iter().copied().collect();
     }
 
     pub fn report(&self, step: usize) -> ContactReport {

@@ -58,6 +58,14 @@ pub trait GapReduction: PluginObject {
     /// increment's size relative to its stage's nominal increment (1 for a nominal increment,
     /// ½ after a cut-back), so that a reduction per increment scales with it.
     fn adjusted_gap(&self, g: f64, g_initial: f64, share: f64) -> f64;
+    /// Whether a pair of filaments may not start an increment with a reference gap deeper than
+    /// the zero-force gap its last converged increment aimed at (`ContactEngine` keeps that
+    /// per pair). Without it a penetration that other forces deepen between increments is
+    /// forgiven at each new start, and a pair can creep through itself under any persistent
+    /// force above the reduction's ε·Δg_red per unit length.
+    fn ratchet(&self) -> bool {
+        false
+    }
 }
 
 /// Scale of a contact: the axial modulus of the filaments and the smaller radius, so that laws

@@ -15,6 +15,15 @@ use tela_core::prelude::*;
 pub struct Gradual {
     /// Largest reduction Δg_red of a penetration per increment [length].
     pub max_reduction: f64,
+    /// Ratchet: g_ini of the elements of a pair of filaments is never deeper than the
+    /// zero-force gap of that pair's last converged increment (its deepest g_ini + Δg_red).
+    /// The paper's g_ini is the gap at the start of each increment: a penetration that other
+    /// forces deepen between increments is then forgiven at every start, and the macro-filaments
+    /// of a binder pulled round a yarn's edge creep through it, increment after increment, under
+    /// any persistent force above ε·Δg_red per unit length. With the ratchet a pair's target
+    /// only moves towards separation, and a deepening is resisted by the whole of its excess.
+    #[serde(default)]
+    pub ratchet: bool,
 }
 
 impl Validate for Gradual {
@@ -28,6 +37,9 @@ impl GapReduction for Gradual {
     fn adjusted_gap(&self, g: f64, g_initial: f64, share: f64) -> f64 {
         g - (g_initial + self.max_reduction * share).min(0.0)
     }
+    fn ratchet(&self) -> bool {
+        self.ratchet
+    }
 }
 
 #[cfg(test)]
@@ -36,7 +48,10 @@ mod tests {
 
     #[test]
     fn an_increment_removes_at_most_the_reduction() {
-        let r = Gradual { max_reduction: 0.1 };
+        let r = Gradual {
+            max_reduction: 0.1,
+            ratchet: false,
+        };
         // Deep start: the law sees no penetration until g < g_ini + Δ = −0.4.
         assert!((r.adjusted_gap(-0.4, -0.5, 1.0) - 0.0).abs() < 1e-15);
         assert!(r.adjusted_gap(-0.45, -0.5, 1.0) < 0.0 && r.adjusted_gap(-0.35, -0.5, 1.0) > 0.0);

@@ -1,0 +1,109 @@
+//! The gradual reduction's ratchet (`Gradual(ratchet: true)`), on the contact engine itself:
+//! two crossing filaments, the upper one 0.5 r deep in the lower one, Δg_red = 0.1 r.
+//!
+//! The paper's g_ini is the gap at each increment's start: when other forces push the pair
+//! 0.2 r deeper between two increments, the next increment starts from the deeper gap and
+//! asks again for only Δg_red — the deepening is forgiven. With the ratchet the pair's target,
+//! the zero-force gap of its last converged increment (−0.5 r + 0.1 r = −0.4 r), stays: the
+//! next increment starts from −0.4 r, and the law sees the whole excess. A pair that separated
+//! faster than asked starts from where it is (the ratchet never deepens a target).
+
+use tela::core::bc::LoadState;
+use tela::core::contact::ContactEngine;
+
+const R: f64 = 0.1;
+
+fn scenario(ratchet: bool) -> tela::core::scenario::Scenario {
+    tela::init();
+    let text = format!(
+        r#"Scenario(
+    title: "ratchet",
+    topology: Explicit(filaments: [
+        (name: "lower", from: (0, -5, -0.1), to: (0, 5, -0.1), elements: 20, radius: 0.1),
+        (name: "upper", from: (-5, 0, 0.05), to: (5, 0, 0.05), elements: 20, radius: 0.1),
+    ]),
+    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
+    beam: EnhancedDirectorBeam(),
+    contact: (law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01), spacing: 0.5, gap: Gradual(max_reduction: 0.01, ratchet: {ratchet})),
+    load: Ramp(increments: 10),
+)"#
+    );
+    tela::core::scenario::parse(&text, std::path::Path::new("ratchet.ron")).unwrap()
+}
+
+/// The deepest reference gap g_ini of the elements built from `q`.
+fn deepest_reference(
+    engine: &mut ContactEngine,
+    model: &tela::core::model::Model,
+    q: &[f64],
+) -> f64 {
+    let names = vec!["load".to_string()];
+    let ls = |lambda| LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda,
+    };
+    engine.detect(model, q, &ls(0.0), &ls(0.1), &names);
+    assert!(
+        !engine.elements.is_empty(),
+        "the filaments must be in contact"
+    );
+    engine
+        .elements
+        .iter()
+        .map(|e| e.g_initial)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The upper filament moved down by `dz`.
+fn lowered(model: &tela::core::model::Model, q: &[f64], dz: f64) -> Vec<f64> {
+    let mut q = q.to_vec();
+    let f = model
+        .filaments
+        .iter()
+        .position(|f| f.name == "upper")
+        .unwrap();
+    let fil = &model.filaments[f];
+    let p = model.layout.per_node;
+    for n in fil.first_node..fil.first_node + fil.n_nodes {
+        q[n * p + 2] -= dz;
+    }
+    q
+}
+
+fn reference_after_deepening(ratchet: bool, dz: f64) -> f64 {
+    let s = scenario(ratchet);
+    let model = s.build().unwrap();
+    let settings = s.contact.as_ref().unwrap();
+    let mut engine = ContactEngine::new(settings, 276000.0, &model, &["load".to_string()]).unwrap();
+    let q0 = model.reference.clone();
+    let g0 = deepest_reference(&mut engine, &model, &q0);
+    assert!((g0 + 0.5 * R).abs() < 1e-3 * R, "start gap {g0}");
+    // The increment converges where it started (the pair held there by other forces).
+    engine.commit();
+    deepest_reference(&mut engine, &model, &lowered(&model, &q0, dz))
+}
+
+#[test]
+fn a_deepened_pair_keeps_its_target() {
+    // Pushed 0.2 r deeper between increments: −0.7 r at the next start.
+    let paper = reference_after_deepening(false, 0.2 * R);
+    assert!(
+        (paper + 0.7 * R).abs() < 1e-3 * R,
+        "without the ratchet: {paper}"
+    );
+    let ratchet = reference_after_deepening(true, 0.2 * R);
+    assert!(
+        (ratchet + 0.4 * R).abs() < 1e-3 * R,
+        "with the ratchet the reference stays at the last target −0.4 r: {ratchet}"
+    );
+}
+
+#[test]
+fn a_pair_that_separated_faster_starts_where_it_is() {
+    // Lifted 0.3 r (beyond the asked 0.1 r): −0.2 r at the next start, with or without.
+    for ratchet in [false, true] {
+        let g = reference_after_deepening(ratchet, -0.3 * R);
+        assert!((g + 0.2 * R).abs() < 1e-3 * R, "ratchet {ratchet}: {g}");
+    }
+}

@@ -123,7 +123,12 @@ pub struct Newton {
     pub max_correction: Option<f64>,
     /// Apply Newton corrections through the beam model's node update (for the director beam:
     /// the rotational part of the director increments applied as a finite rotation), instead
-    /// of adding them.
+    /// of adding them. Off (`false`) where stiff linear conditions tie directors — periodic
+    /// directors of the macro-filaments (`Periodic(directors: true)`): the finite rotation of
+    /// two tied directors differs at second order from the linear correction that satisfies
+    /// their constraint, and the condition's penalty (100 E r) turns that into forces of
+    /// 10²–10³ N (the 7-macro-filament cell's relaxation failed on them at every increment
+    /// size; with additive corrections it converges without a cut-back).
     #[serde(default = "yes")]
     pub geometric_update: bool,
     /// Iterative-refinement steps after each linear solve (0 to disable).

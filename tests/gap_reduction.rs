@@ -1,12 +1,17 @@
-//! The gradual reduction's ratchet (`Gradual(ratchet: true)`), on the contact engine itself:
-//! two crossing filaments, the upper one 0.5 r deep in the lower one, Δg_red = 0.1 r.
+//! Gap reductions across increments, on the contact engine itself: two crossing filaments, the
+//! upper one 0.5 r deep in the lower one.
 //!
+//! **The gradual reduction's ratchet** (`Gradual(ratchet: true)`, Δg_red = 0.1 r).
 //! The paper's g_ini is the gap at each increment's start: when other forces push the pair
 //! 0.2 r deeper between two increments, the next increment starts from the deeper gap and
 //! asks again for only Δg_red — the deepening is forgiven. With the ratchet the pair's target,
 //! the zero-force gap of its last converged increment (−0.5 r + 0.1 r = −0.4 r), stays: the
 //! next increment starts from −0.4 r, and the law sees the whole excess. A pair that separated
 //! faster than asked starts from where it is (the ratchet never deepens a target).
+//!
+//! **The closing stage** (`StageContact::Closing`, the relaxation's `closing_relaxation`): a
+//! pair first seen at λ₀ with deepest gap g₀ is allowed g₀ (1 − λ)/(1 − λ₀) — a function of λ,
+//! kept from the pair's first sight whatever the gap does, zero at the stage's end.
 
 use tela::core::bc::LoadState;
 use tela::core::contact::ContactEngine;
@@ -31,11 +36,22 @@ fn scenario(ratchet: bool) -> tela::core::scenario::Scenario {
     tela::core::scenario::parse(&text, std::path::Path::new("ratchet.ron")).unwrap()
 }
 
-/// The deepest reference gap g_ini of the elements built from `q`.
+/// The deepest reference gap g_ini of the elements built from `q` for the increment 0 → 0.1.
 fn deepest_reference(
     engine: &mut ContactEngine,
     model: &tela::core::model::Model,
     q: &[f64],
+) -> f64 {
+    deepest_in(engine, model, q, 0.0, 0.1)
+}
+
+/// The same for the increment λ₀ → λ₁.
+fn deepest_in(
+    engine: &mut ContactEngine,
+    model: &tela::core::model::Model,
+    q: &[f64],
+    l0: f64,
+    l1: f64,
 ) -> f64 {
     let names = vec!["load".to_string()];
     let ls = |lambda| LoadState {
@@ -43,7 +59,7 @@ fn deepest_reference(
         stage_name: "load",
         lambda,
     };
-    engine.detect(model, q, &ls(0.0), &ls(0.1), &names);
+    engine.detect(model, q, &ls(l0), &ls(l1), &names);
     assert!(
         !engine.elements.is_empty(),
         "the filaments must be in contact"
@@ -106,4 +122,39 @@ fn a_pair_that_separated_faster_starts_where_it_is() {
         let g = reference_after_deepening(ratchet, -0.3 * R);
         assert!((g + 0.2 * R).abs() < 1e-3 * R, "ratchet {ratchet}: {g}");
     }
+}
+
+#[test]
+fn closing_allows_a_shrinking_share_of_the_first_penetration() {
+    use tela::core::load::StageContact;
+    let s = scenario(false);
+    let model = s.build().unwrap();
+    let settings = s.contact.as_ref().unwrap();
+    let mut engine = ContactEngine::new(settings, 276000.0, &model, &["load".to_string()]).unwrap();
+    engine.set_stage_contact(StageContact::Closing);
+    let q0 = model.reference.clone();
+    // First sight, increment 0 → ¼: three quarters of −0.5 r allowed at its end.
+    let a = deepest_in(&mut engine, &model, &q0, 0.0, 0.25);
+    assert!((a + 0.375 * R).abs() < 1e-3 * R, "{a}");
+    engine.commit();
+    // ¼ → ½, the pair pushed 0.2 r deeper meanwhile: the allowance is still from the first
+    // sight, −0.5 r × ½ (the deepening is not forgiven).
+    let b = deepest_in(
+        &mut engine,
+        &model,
+        &lowered(&model, &q0, 0.2 * R),
+        0.25,
+        0.5,
+    );
+    assert!((b + 0.25 * R).abs() < 1e-3 * R, "{b}");
+    engine.commit();
+    // The stage's last increment: nothing allowed, standard contact.
+    let c = deepest_in(&mut engine, &model, &q0, 0.5, 1.0);
+    assert!(c.abs() < 1e-12 * R, "{c}");
+    // A pair the stage sees first at λ₀ = ½ shrinks over the rest: after a new stage starts,
+    // the memory is gone and the pair is first seen again.
+    engine.set_stage_contact(StageContact::Standard);
+    engine.set_stage_contact(StageContact::Closing);
+    let d = deepest_in(&mut engine, &model, &q0, 0.5, 0.75);
+    assert!((d + 0.25 * R).abs() < 1e-3 * R, "{d}");
 }

@@ -312,7 +312,7 @@ impl Monitor for RunMonitor<'_> {
             .is_some_and(|f| f.load(Ordering::SeqCst))
             || self
                 .max_steps
-                .is_some_and(|m| self.records.last().is_some_and(|r| r.step >= m))
+                .is_some_and(|m| self.records.last().map_or(0, |r| r.step) >= m)
     }
     fn wants_checkpoints(&self) -> bool {
         true

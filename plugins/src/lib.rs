@@ -44,6 +44,7 @@ pub fn link() -> &'static [&'static str] {
         "ContactForces",
         "Gradual",
         "WeaveDriven",
+        "WeaveDrivenOverlap",
         "PlainWeave",
         "AngleInterlock",
         "YarnTwist",

@@ -78,9 +78,9 @@ pub struct ContactState {
     pub friction: Vec<((Pair, i64), [f64; 3], bool)>,
     /// (pair, deepest gap, λ) when `StageContact::Closing` first saw the pair.
     pub closing: Option<Vec<(Pair, f64, f64)>>,
-    /// (pair, allowed penetration depth) of a ratcheting gap reduction.
+    /// ((pair, normal kind), allowed penetration depth) of a ratcheting gap reduction.
     #[serde(default)]
-    pub ratchet: Vec<(Pair, f64)>,
+    pub ratchet: Vec<((Pair, i8), f64)>,
 }
 
 /// Contact figures of a converged step (into `summary.json`).
@@ -100,6 +100,18 @@ pub struct ContactReport {
     pub sticking: usize,
     /// Detection time of the increment [s].
     pub detection_s: f64,
+}
+
+/// The ratchet's normal kind: ±1 for a vertical normal ±e_z (a weave-driven one), 0 for any
+/// other. A pair's depth measured along one normal says nothing about its depth along another
+/// (two macro-filaments side by side are 2r deep along e_z and not at all along their own
+/// normal), so a pair whose policy switches normal starts afresh.
+fn normal_kind(n: &nalgebra::Vector3<f64>) -> i8 {
+    if n.x == 0.0 && n.y == 0.0 && n.z.abs() == 1.0 {
+        n.z.signum() as i8
+    } else {
+        0
+    }
 }
 
 /// g* = g − min(g_a, 0): the law sees only the penetration beyond the element's allowance g_a
@@ -127,8 +139,8 @@ pub struct ContactEngine<'s> {
     closing: Option<HashMap<Pair, (f64, f64)>>,
     /// A ratcheting gap reduction: each pair's allowed penetration depth after its last
     /// converged increment, and the candidates of the current increment.
-    ratchet: HashMap<Pair, f64>,
-    ratchet_pending: HashMap<Pair, f64>,
+    ratchet: HashMap<(Pair, i8), f64>,
+    ratchet_pending: HashMap<(Pair, i8), f64>,
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
@@ -304,11 +316,12 @@ impl<'s> ContactEngine<'s> {
         self.ratchet_pending.clear();
         if self.closing.is_none() && !self.standard_gap && s.gap.ratchet() {
             for el in &mut elements {
-                if let Some(&depth) = self.ratchet.get(&el.pair) {
+                let key = (el.pair, normal_kind(&el.normal));
+                if let Some(&depth) = self.ratchet.get(&key) {
                     el.g_initial = el.g_initial.max(-depth);
                 }
                 let target = s.gap.adjusted_gap(0.0, el.g_initial, self.increment_share);
-                let d = self.ratchet_pending.entry(el.pair).or_insert(0.0);
+                let d = self.ratchet_pending.entry(key).or_insert(0.0);
                 *d = d.max(target);
             }
         }
@@ -428,7 +441,8 @@ impl<'s> ContactEngine<'s> {
             v.sort_by_key(|e| e.0);
             v
         });
-        let mut ratchet: Vec<(Pair, f64)> = self.ratchet.iter().map(|(p, &d)| (*p, d)).collect();
+        let mut ratchet: Vec<((Pair, i8), f64)> =
+            self.ratchet.iter().map(|(p, &d)| (*p, d)).collect();
         ratchet.sort_by_key(|e| e.0);
         ContactState {
             friction,

@@ -8,4 +8,4 @@ pub mod weave_driven;
 pub use gradual::Gradual;
 pub use linear_penalty::LinearPenalty;
 pub use penalty_coulomb::{Penalty, PenaltyCoulomb};
-pub use weave_driven::WeaveDriven;
+pub use weave_driven::{WeaveDriven, WeaveDrivenOverlap};

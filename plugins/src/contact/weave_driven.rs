@@ -17,6 +17,36 @@ pub struct WeaveDriven;
 impl Validate for WeaveDriven {}
 register_plugin!(tela_core::contact::NormalDirectionPolicy, WeaveDriven, unit);
 
+/// Eq. (10) for interpenetrating pairs only: ∓e_z between macro-filaments of two ordered yarns
+/// whose sections overlap (centrelines closer than the sum of the radii), the standard normal
+/// for the others. `WeaveDriven` applies ∓e_z to every pair of two ordered yarns: two
+/// macro-filaments side by side at the same height — a binder's edge macro-filament beside a
+/// weft's, where the binder wraps round the weft bundle — then count as 2r deep and are pushed
+/// apart vertically although they do not touch. A pair cannot change its order without
+/// interpenetrating first, and there the vertical normal applies.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, Params)]
+pub struct WeaveDrivenOverlap;
+impl Validate for WeaveDrivenOverlap {}
+register_plugin!(
+    tela_core::contact::NormalDirectionPolicy,
+    WeaveDrivenOverlap,
+    unit
+);
+
+impl NormalDirectionPolicy for WeaveDrivenOverlap {
+    fn normal(&self, g: &ContactElementGeometry, model: &Model) -> Vector3<f64> {
+        let (ri, rj) = (
+            model.filaments[g.filament_i].section.radius,
+            model.filaments[g.filament_j].section.radius,
+        );
+        let d = g.centre_j - g.centre_i;
+        if (d - g.tangent * g.tangent.dot(&d)).norm() >= ri + rj {
+            return standard_normal(g);
+        }
+        WeaveDriven.normal(g, model)
+    }
+}
+
 impl NormalDirectionPolicy for WeaveDriven {
     fn normal(&self, g: &ContactElementGeometry, model: &Model) -> Vector3<f64> {
         let (fi, fj) = (

@@ -158,3 +158,70 @@ fn closing_allows_a_shrinking_share_of_the_first_penetration() {
     let d = deepest_in(&mut engine, &model, &q0, 0.5, 0.75);
     assert!((d + 0.25 * R).abs() < 1e-3 * R, "{d}");
 }
+
+/// `WeaveDrivenOverlap` applies eq. (10) only where the sections overlap: at the crossing of a
+/// 2 × 2 plain weave's superimposed yarns (axes intersecting) it gives the weave's vertical
+/// normal like `WeaveDriven`; for the same pair with the centres 2.5 r apart across the
+/// crossing (side by side, not touching) it gives the standard normal, where `WeaveDriven`
+/// still gives e_z and so a 2r-deep "penetration".
+#[test]
+fn overlap_policy_is_vertical_only_for_overlapping_sections() {
+    use nalgebra::Vector3;
+    use tela::core::contact::{ContactElementGeometry, NormalDirectionPolicy};
+    use tela::plugins::contact::{WeaveDriven, WeaveDrivenOverlap};
+    tela::init();
+    let text = r#"Scenario(
+    title: "overlap",
+    topology: PlainWeave(warp: 2, weft: 2, spacing: 2.0, filaments_per_yarn: 1, filament_radius: 0.1, element_length: 0.1),
+    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
+    beam: EnhancedDirectorBeam(),
+    load: Ramp(increments: 1),
+)"#;
+    let s = tela::core::scenario::parse(text, std::path::Path::new("overlap.ron")).unwrap();
+    let model = s.build().unwrap();
+    let find = |n: &str| model.filaments.iter().position(|f| f.name == n).unwrap();
+    let (i, j) = (find("warp0.f0"), find("weft0.f0"));
+    // Their crossing in the reference state (both in z = 0), found from the centrelines.
+    let xi = |s: f64| model.point_at(&model.reference, i, s);
+    let xj = |s: f64| model.point_at(&model.reference, j, s);
+    let (mut si, mut sj) = (0.0, 0.0);
+    let mut best = f64::INFINITY;
+    let n = model.filaments[i].n_nodes - 1;
+    for a in 0..=10 * n {
+        for b in 0..=10 * n {
+            let (sa, sb) = (a as f64 / 10.0, b as f64 / 10.0);
+            let d = (xi(sa) - xj(sb)).norm();
+            if d < best {
+                (best, si, sj) = (d, sa, sb);
+            }
+        }
+    }
+    assert!(best < 1e-9, "the yarns' axes cross in z = 0 ({best})");
+    let ti = (xi(si + 0.1) - xi(si)).normalize();
+    let tj = (xj(sj + 0.1) - xj(sj)).normalize();
+    let geometry = |offset: Vector3<f64>| ContactElementGeometry {
+        centre_i: xi(si),
+        centre_j: xi(si) + offset,
+        tangent: ti,
+        tangent_i: ti,
+        tangent_j: tj,
+        filament_i: i,
+        filament_j: j,
+        abscissa_i: si,
+        abscissa_j: sj,
+    };
+    // Superimposed: both give the weave's vertical normal.
+    let on = geometry(Vector3::zeros());
+    let v = WeaveDriven.normal(&on, &model);
+    assert_eq!(v.z.abs(), 1.0);
+    assert_eq!(WeaveDrivenOverlap.normal(&on, &model), v);
+    // Side by side across the warp's axis, 2.5 r apart: the standard normal (horizontal).
+    let across = ti.cross(&Vector3::z()).normalize() * (2.5 * R);
+    let beside = geometry(across);
+    assert_eq!(WeaveDriven.normal(&beside, &model).z.abs(), 1.0);
+    let n = WeaveDrivenOverlap.normal(&beside, &model);
+    assert!(
+        (n - across.normalize()).norm() < 1e-12,
+        "standard normal expected, got {n:?}"
+    );
+}

@@ -427,8 +427,8 @@ impl<'s> ContactEngine<'s> {
         }
     }
 
-    /// The history a checkpoint keeps: the friction states and the closing allowances, sorted
-    /// by key (a `HashMap`'s order is not reproducible).
+    /// The history a checkpoint keeps: the friction states, the closing allowances and the
+    /// ratchet depths, sorted by key (a `HashMap`'s order is not reproducible).
     pub fn state(&self) -> ContactState {
         let mut friction: Vec<_> = self
             .history

@@ -116,19 +116,26 @@ fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
 /// between the bounds of a stack without interpenetration: at least the tallest stack of yarns
 /// each one macro-filament thick (2 r_M), at most each its hexagonal bundle unflattened; and the
 /// cross-section pictures of the last step.
-fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize, dir: &str) {
+fn interlock_cell_reaches_equilibrium(
+    scenario: &str,
+    columns: usize,
+    filaments_per_yarn: usize,
+    dir: &str,
+) {
     let dir = out_dir(dir);
     let r = tela::run_file(&path(scenario), &dir, &Default::default()).unwrap();
     assert!(r.converged(), "{:?}", r.summary.message);
     assert_eq!(r.summary.final_stage.as_deref(), Some("relaxation"));
     let a = tela_plugins::topology::AngleInterlock {
-        weft_columns: 2,
-        warp_columns: 2,
+        weft_columns: columns,
+        warp_columns: columns,
         filaments_per_yarn,
         element_length: 0.5,
         ..Default::default()
     };
-    assert_eq!(r.summary.filaments, 16 * filaments_per_yarn);
+    // Per pair of columns: 5 + 4 wefts, 4 + 3 warps (the paper's 8 × 8 cell: 36 + 28 = 64).
+    let half = columns / 2;
+    assert_eq!(r.summary.filaments, 16 * half * filaments_per_yarn);
     use tela_plugins::topology::angle_interlock::Yarn;
     let yarns = a.yarns();
     let wefts = yarns
@@ -136,7 +143,11 @@ fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize,
         .filter(|y| matches!(y, Yarn::Weft { .. }))
         .count();
     let warps = yarns.len() - wefts;
-    assert_eq!((wefts, warps), (9, 7), "5 + 4 wefts, 4 + 3 warps");
+    assert_eq!(
+        (wefts, warps),
+        (9 * half, 7 * half),
+        "5 + 4 wefts, 4 + 3 warps per pair of columns"
+    );
     // Every warp crosses every weft once; every pair of yarns of a column is stacked.
     let column = |y: &Yarn| match *y {
         Yarn::Weft { column, .. } => (0, column),
@@ -146,7 +157,9 @@ fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize,
         .flat_map(|i| (i + 1..yarns.len()).map(move |j| (i, j)))
         .filter(|&(i, j)| column(&yarns[i]) == column(&yarns[j]))
         .count();
-    assert_eq!(pairs_in_columns, 10 + 6 + 6 + 3);
+    // C(5,2) + C(4,2) stacked pairs per pair of weft columns, C(4,2) + C(3,2) per pair of warp
+    // columns.
+    assert_eq!(pairs_in_columns, half * (10 + 6 + 6 + 3));
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(
@@ -186,7 +199,19 @@ fn interlock_cell_reaches_equilibrium(scenario: &str, filaments_per_yarn: usize,
 
 #[test]
 fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
-    interlock_cell_reaches_equilibrium("scenarios/quickstart.ron", 1, "quickstart_interlock");
+    interlock_cell_reaches_equilibrium("scenarios/quickstart.ron", 2, 1, "quickstart_interlock");
+}
+
+/// The paper's 8 × 8-column cell with one macro-filament per yarn (64 yarns, 1108 crossings and
+/// stacked pairs): the same oracles as the quick start's.
+#[test]
+fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
+    interlock_cell_reaches_equilibrium(
+        "scenarios/paper/angle_interlock_1.ron",
+        8,
+        1,
+        "interlock_1",
+    );
 }
 
 /// The plain weave with repeats (4 × 4 yarns) under the same hierarchical conditions: every

@@ -343,3 +343,67 @@ fn verbose_log_names_the_largest_residual() {
         "{first}"
     );
 }
+
+/// The line-search safeguards (`adaptive_damping`, `max_residual_growth`) change the path, not
+/// the equilibrium: the elastica cantilever loaded in one increment (cut back as needed) ends
+/// at the same tip deflection with and without them (the plain run is the one
+/// `verification.rs` checks against the elastica), and the halving of exploding steps did
+/// run (dyadic line-search factors in the `-v` log, which the regula falsi does not produce).
+#[test]
+fn line_search_safeguards_keep_the_equilibrium() {
+    let text =
+        std::fs::read_to_string(path("scenarios/verification/cantilever_tip_force.ron")).unwrap();
+    let run = |tag: &str, extra: &str| {
+        let dir = out_dir(&format!("cli_safeguards_{tag}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut t = text.clone();
+        for (a, b) in [
+            (
+                "Ramp(increments: 10, max_increment: 0.1)",
+                "Ramp(increments: 1, max_increment: 1.0)",
+            ),
+            (
+                "Newton(force_tolerance: 1e-9)",
+                &format!(
+                    "Newton(force_tolerance: 1e-9, line_search: true, max_iterations: 200{extra})"
+                ),
+            ),
+        ] {
+            assert!(
+                t.contains(a),
+                "cantilever_tip_force.ron no longer contains {a:?}"
+            );
+            t = t.replace(a, b);
+        }
+        let f = dir.join("scenario.ron");
+        std::fs::write(&f, t).unwrap();
+        let (code, out, err) = tela(&[
+            "run",
+            f.to_str().unwrap(),
+            "-o",
+            dir.to_str().unwrap(),
+            "-v",
+        ]);
+        assert_eq!(code, 0, "{tag}: {err}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        (
+            s["probes"]["tip.uz"].as_f64().unwrap(),
+            format!("{out}{err}"),
+        )
+    };
+    let (plain, _) = run("plain", "");
+    let (guarded, log) = run(
+        "guarded",
+        ", adaptive_damping: true, max_residual_growth: Some(2.0)",
+    );
+    assert!(
+        (guarded / plain - 1.0).abs() < 1e-8,
+        "tip deflection {guarded} with the safeguards, {plain} without"
+    );
+    assert!(
+        log.contains("·5.00e-1") || log.contains("·2.50e-1"),
+        "no halved step in the log"
+    );
+}

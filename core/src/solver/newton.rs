@@ -783,7 +783,7 @@ fn newton(
             if s0 <= 0.0 && s.adaptive_damping && residual > floor {
                 // Not a descent direction: no step; the next iteration solves damped (for μ
                 // large enough K + μ·diag|K| is positive definite and its correction descends).
-                damping = if damping > 0.0 { damping * 10.0 } else { 1e-4 };
+                damping = raised(damping);
                 applied.1 = 0.0;
                 continue;
             }
@@ -855,7 +855,7 @@ fn newton(
             }
             if s.adaptive_damping {
                 if applied.1 < 0.05 {
-                    damping = if damping > 0.0 { damping * 10.0 } else { 1e-4 };
+                    damping = raised(damping);
                 } else if applied.1 == 1.0 && damping > 0.0 {
                     damping /= 10.0;
                     if damping < 1e-8 {
@@ -876,6 +876,15 @@ fn newton(
         "no convergence in {} Newton iterations",
         s.max_iterations
     )))
+}
+
+/// The next Marquardt damping μ after a failed correction: 10⁻⁴ from plain Newton, ×10 after.
+fn raised(damping: f64) -> f64 {
+    if damping > 0.0 {
+        damping * 10.0
+    } else {
+        1e-4
+    }
 }
 
 /// The out-of-balance force f_ext − f_int over the free DOFs at `q` (no tangent), for the

@@ -17,13 +17,19 @@ fn bits(v: &[f64]) -> Vec<u64> {
 }
 
 fn resumes_exactly(rel: &str) {
+    resumes_exactly_after(rel, 0);
+}
+
+/// Stops after `k` converged increments (0: half of them) and resumes.
+fn resumes_exactly_after(rel: &str, k: usize) {
     let tag = rel.replace(['/', '.'], "_");
     let full_dir = out_dir(&format!("restart_full_{tag}"));
     let full = run_in(rel, &full_dir, &Default::default());
     assert!(full.converged(), "{rel}: {:?}", full.summary.message);
     let n = full.records.len();
     assert!(n >= 4, "{rel}: only {n} increments");
-    let k = n / 2;
+    let k = if k == 0 { n / 2 } else { k };
+    assert!(k < n, "{rel}: {n} increments");
 
     let dir = out_dir(&format!("restart_part_{tag}"));
     let part = run_in(
@@ -63,8 +69,8 @@ fn resumes_exactly(rel: &str) {
     assert_eq!(resumed.records.len(), n, "{rel}");
     for (a, b) in resumed.records.iter().zip(&full.records) {
         assert_eq!(
-            (a.step, a.stage, a.iterations, a.cutbacks),
-            (b.step, b.stage, b.iterations, b.cutbacks),
+            (a.step, a.stage, a.iterations, a.cutbacks, a.augmentation),
+            (b.step, b.stage, b.iterations, b.cutbacks, b.augmentation),
             "{rel}"
         );
         assert_eq!(
@@ -154,4 +160,11 @@ fn a_checkpoint_of_another_model_is_refused() {
     .err()
     .expect("a checkpoint of another model must be refused");
     assert!(e.to_string().contains("does not fit"), "{e}");
+}
+
+/// Stopped in the middle of the augmented-Lagrangian passes at the end of the load (one pass
+/// prepared, its shifts in the checkpoint), resumed: the same passes, the same digits.
+#[test]
+fn augmented_passes_resume_digit_for_digit() {
+    resumes_exactly_after("scenarios/verification/crossing_filaments_augmented.ron", 5);
 }

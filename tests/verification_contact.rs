@@ -301,3 +301,70 @@ fn compressed_coil_turns_are_held_apart_by_self_contact() {
         "without self-contact the turns should interpenetrate ({closest_free})"
     );
 }
+
+/// Augmented-Lagrangian passes against a computed oracle. With the soft penalty alone the
+/// crossing penetrates p ≈ 5 % r and the beams carry F = k_s (δ − p), k_s = 24 EI / L³; the
+/// penalty's stiffness at the crossing is then k_p = F / p. Each Uzawa pass solves the same
+/// springs in series with the multiplier of the last one, so that the penetration contracts by
+/// k_s / (k_s + k_p) per pass (within 30 %: the regularised law is not quite linear); the
+/// passes stop below the tolerance 10⁻⁴ r, where the force is the crossed-beam oracle's
+/// (within 1 %, as with the stiff penalty) and the penalty no longer shows.
+#[test]
+fn augmented_passes_remove_the_penalty_penetration_at_the_predicted_rate() {
+    let rel = "scenarios/verification/crossing_filaments_augmented.ron";
+    let soft = run_modified(
+        rel,
+        &[("augmentation: (tolerance: 1e-4, passes: 10),", "")],
+        "no_augmentation",
+    );
+    let ei = 276000.0 * PI * 0.1f64.powi(4) / 4.0;
+    let (delta, ks) = (0.1, 24.0 * ei / 1000.0);
+    let c = contact_summary(&soft);
+    let p = c.max_penetration_ratio * 0.1;
+    assert!(p > 0.03 * 0.1, "the soft penalty penetrates {p}");
+    let f = c.normal_force;
+    assert!(
+        (f / (ks * (delta - p)) - 1.0).abs() < 0.01,
+        "soft penalty: force {f} vs k_s (δ − p) = {}",
+        ks * (delta - p)
+    );
+    let rate = ks / (ks + f / p);
+
+    let r = run(rel);
+    let passes: Vec<usize> = r.records.iter().map(|x| x.augmentation).collect();
+    let depth: Vec<f64> = r
+        .records
+        .iter()
+        .map(|x| r.summary.contact[x.step - 1].max_penetration_ratio)
+        .collect();
+    let first = passes
+        .iter()
+        .position(|&k| k == 1)
+        .expect("augmented passes");
+    assert_eq!(
+        first,
+        soft.records.len(),
+        "passes start at the end of the load"
+    );
+    assert!(passes[first..].iter().zip(1..).all(|(&k, i)| k == i));
+    assert!(passes.len() - first >= 2, "passes {passes:?}");
+    for w in depth[first - 1..].windows(2) {
+        let ratio = w[1] / w[0];
+        assert!(
+            (ratio / rate - 1.0).abs() < 0.3,
+            "contraction {ratio} per pass vs k_s/(k_s + k_p) = {rate} ({depth:?})"
+        );
+    }
+    let c = contact_summary(&r);
+    assert!(c.max_penetration_ratio < 1e-4, "{depth:?}");
+    assert!(
+        depth[depth.len() - 2] >= 1e-4,
+        "one pass more than needed: {depth:?}"
+    );
+    let fc = ks * delta;
+    assert!(
+        (c.normal_force / fc - 1.0).abs() < 0.01,
+        "augmented: force {} vs crossed-beam theory {fc}",
+        c.normal_force
+    );
+}

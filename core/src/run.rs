@@ -258,6 +258,25 @@ impl Monitor for RunMonitor<'_> {
             "  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"
         ));
     }
+    fn augmentation(
+        &mut self,
+        stage: &str,
+        pass: usize,
+        penetration: f64,
+        shifted: usize,
+        failed: Option<&str>,
+    ) {
+        self.log(match failed {
+            None => format!(
+                "  augmentation {pass} at the end of '{stage}': deepest penetration {:.3} % r, {shifted} elements shifted",
+                100.0 * penetration
+            ),
+            Some(reason) => format!(
+                "  augmentation {pass} at the end of '{stage}' did not converge ({reason}): kept the last equilibrium, deepest penetration {:.3} % r",
+                100.0 * penetration
+            ),
+        });
+    }
     fn converged(
         &mut self,
         rec: &StepRecord,

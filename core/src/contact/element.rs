@@ -102,6 +102,10 @@ pub struct ContactElement {
     /// Relative position x_b − x_a at the start of the increment, and its gap.
     pub start: Vector3<f64>,
     pub g_initial: f64,
+    /// Augmented-Lagrangian shift (≥ 0, a length): the law sees g* − shift, so that the
+    /// element carries at zero gap the force the penalty gave it at the penetration `shift`
+    /// (Uzawa's multiplier λ_N = f_N(−shift); `ContactEngine::augment`).
+    pub shift: f64,
     /// Friction state at the start of the increment.
     pub friction: FrictionState,
     /// Results of the last evaluation.
@@ -146,6 +150,7 @@ impl ContactElement {
             scale,
             start,
             g_initial: gap,
+            shift: 0.0,
             friction: FrictionState::default(),
             gap,
             normal_force: 0.0,
@@ -239,7 +244,7 @@ impl ContactElement {
         let rel = self.b.position(q) - self.a.position(q);
         let (mut grad, mut hess) = (Vec::with_capacity(12), Vec::new());
         let g = self.normal_gap(q, &mut grad, &mut hess);
-        let g_star = gap.adjusted_gap(g, self.g_initial, share);
+        let g_star = gap.adjusted_gap(g, self.g_initial, share) - self.shift;
         let (fn_unit, dfn_unit) = match self.frozen_active {
             // Frozen open: no force whatever the gap.
             Some(false) => (0.0, 0.0),

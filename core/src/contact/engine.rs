@@ -62,12 +62,44 @@ pub struct ContactSettings {
     /// detection, fixed for the increment).
     #[serde(default)]
     pub point: ContactPoint,
+    /// Augmented-Lagrangian (Uzawa) passes at the end of every stage that gives the full law's
+    /// response (standard or closing contact, or no gap reduction): none by default.
+    #[serde(default)]
+    pub augmentation: Option<Augmentation>,
+}
+
+fn d_passes() -> usize {
+    10
+}
+
+/// `augmentation: Some((tolerance: 0.01, passes: 10))`: at the end of a stage with the full
+/// contact law, while the deepest penetration exceeds `tolerance` × the smaller radius, every
+/// element's law is shifted by what it penetrates (Uzawa: λ_N ← f_N(g − s), s ← max(0, s − g))
+/// and the equilibrium is solved again at the same load. The penalty then sets how fast the
+/// passes converge, not how deep the final state penetrates: the forces a penalty of the
+/// fibres' modulus would need, without its conditioning (Laursen, *Computational Contact and
+/// Impact Mechanics*, 2002, §5.3; Wriggers, *Computational Contact Mechanics*, 2006, §6.3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Augmentation {
+    /// Largest penetration accepted, × the smaller radius of each element's pair.
+    pub tolerance: f64,
+    /// Most passes per stage (default 10).
+    #[serde(default = "d_passes")]
+    pub passes: usize,
 }
 
 impl Validate for ContactSettings {
     fn validate(&self) -> std::result::Result<(), ParamError> {
         positive("spacing", self.spacing)?;
-        positive("margin", self.margin)
+        positive("margin", self.margin)?;
+        if let Some(a) = &self.augmentation {
+            positive("augmentation.tolerance", a.tolerance)?;
+            if a.passes == 0 {
+                return Err(ParamError::new("augmentation.passes", "must be at least 1"));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -81,6 +113,9 @@ pub struct ContactState {
     /// ((pair, normal kind), allowed penetration depth) of a ratcheting gap reduction.
     #[serde(default)]
     pub ratchet: Vec<((Pair, i8), f64)>,
+    /// (key, shift) of the augmented-Lagrangian passes.
+    #[serde(default)]
+    pub shifts: Vec<((Pair, i64), f64)>,
 }
 
 /// Contact figures of a converged step (into `summary.json`).
@@ -144,6 +179,9 @@ pub struct ContactEngine<'s> {
     modulus: f64,
     pub elements: Vec<ContactElement>,
     history: HashMap<(Pair, i64), FrictionState>,
+    /// Augmented-Lagrangian shifts by element key, and those before the last pass.
+    shifts: HashMap<(Pair, i64), f64>,
+    shifts_before: HashMap<(Pair, i64), f64>,
     pending: Vec<FrictionState>,
     detection_s: f64,
     /// Size of the current increment relative to its stage's nominal increment.
@@ -180,6 +218,8 @@ impl<'s> ContactEngine<'s> {
             modulus,
             elements: Vec::new(),
             history: HashMap::new(),
+            shifts: HashMap::new(),
+            shifts_before: HashMap::new(),
             pending: Vec::new(),
             detection_s: 0.0,
             increment_share: 1.0,
@@ -198,6 +238,46 @@ impl<'s> ContactEngine<'s> {
             (Closing, Some(_)) => {}
             _ => self.closing = None,
         }
+        // The multipliers of augmented passes stand for the full law's forces: a stage that
+        // forgives part of the gaps starts without them.
+        if !self.full_law() {
+            self.shifts.clear();
+        }
+    }
+
+    /// Whether the current stage's elements give the full law's response at the stage's end
+    /// (standard contact, closing contact — its allowance vanishes at λ = 1 — or a scenario
+    /// gap reduction that is the identity).
+    pub fn full_law(&self) -> bool {
+        self.closing.is_some() || self.standard_gap || self.settings.gap.identity()
+    }
+
+    /// Largest penetration −g/r over the current elements (at their last evaluation).
+    pub fn max_penetration(&self) -> f64 {
+        self.elements
+            .iter()
+            .map(|e| -e.gap / e.scale.radius)
+            .fold(0.0, f64::max)
+    }
+
+    /// One Uzawa update from the converged state of the current elements: s ← max(0, s − g),
+    /// so that each element carries at zero gap the force it carries now. Shifts of keys the
+    /// last detection did not see are dropped (their sections have moved apart or slid).
+    /// Returns the number of elements with a shift.
+    pub fn augment(&mut self) -> usize {
+        self.shifts_before = std::mem::take(&mut self.shifts);
+        for el in &self.elements {
+            let s = (el.shift - el.gap).max(0.0);
+            if s > 0.0 {
+                self.shifts.insert(el.key, s);
+            }
+        }
+        self.shifts.len()
+    }
+
+    /// Undoes the last [`ContactEngine::augment`] (its pass did not converge).
+    pub fn revert_augmentation(&mut self) {
+        self.shifts = std::mem::take(&mut self.shifts_before);
     }
 
     pub fn symmetric(&self) -> bool {
@@ -283,9 +363,10 @@ impl<'s> ContactEngine<'s> {
             }
         }
         // Friction history: the traction of the same (pair, abscissa) at the end of the last
-        // increment, projected on the new tangent plane.
+        // increment, projected on the new tangent plane; the augmented shift of the key.
         for el in &mut elements {
             el.point = s.point;
+            el.shift = self.shifts.get(&el.key).copied().unwrap_or(0.0);
             if let Some(h) = self.history.get(&el.key) {
                 let t = h.traction - el.normal * el.normal.dot(&h.traction);
                 el.friction = FrictionState {
@@ -444,10 +525,14 @@ impl<'s> ContactEngine<'s> {
         let mut ratchet: Vec<((Pair, i8), f64)> =
             self.ratchet.iter().map(|(p, &d)| (*p, d)).collect();
         ratchet.sort_by_key(|e| e.0);
+        let mut shifts: Vec<((Pair, i64), f64)> =
+            self.shifts.iter().map(|(k, &s)| (*k, s)).collect();
+        shifts.sort_by_key(|e| e.0);
         ContactState {
             friction,
             closing,
             ratchet,
+            shifts,
         }
     }
 
@@ -472,6 +557,7 @@ impl<'s> ContactEngine<'s> {
             .as_ref()
             .map(|v| v.iter().map(|&(k, g, l)| (k, (g, l))).collect());
         self.ratchet = s.ratchet.iter().copied().collect();
+        self.shifts = s.shifts.iter().copied().collect();
     }
 
     pub fn report(&self, step: usize) -> ContactReport {

@@ -19,7 +19,7 @@ pub mod element;
 pub mod engine;
 mod standard;
 
-pub use engine::{ContactEngine, ContactReport, ContactSettings, ContactState};
+pub use engine::{Augmentation, ContactEngine, ContactReport, ContactSettings, ContactState};
 pub use standard::{standard_normal, NoReduction, Standard};
 
 use crate::bc::LoadState;
@@ -64,6 +64,12 @@ pub trait GapReduction: PluginObject {
     /// forgiven at each new start, and a pair can creep through itself under any persistent
     /// force above the reduction's ε·Δg_red per unit length.
     fn ratchet(&self) -> bool {
+        false
+    }
+    /// Whether the reduction is the identity (g* = g): a stage with it gives the full law's
+    /// response, which augmented-Lagrangian passes may then enforce (`ContactSettings::
+    /// augmentation`). A reduction that forgives part of the gap must say false (the default).
+    fn identity(&self) -> bool {
         false
     }
 }

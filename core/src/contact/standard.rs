@@ -47,4 +47,7 @@ impl GapReduction for NoReduction {
     fn adjusted_gap(&self, g: f64, _g_initial: f64, _share: f64) -> f64 {
         g
     }
+    fn identity(&self) -> bool {
+        true
+    }
 }

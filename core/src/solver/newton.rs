@@ -28,6 +28,9 @@ pub struct StepRecord {
     pub cutbacks: usize,
     /// Largest stabilisation force on a DOF at convergence (0 without stabilisation).
     pub stabilisation_force: f64,
+    /// Augmented-Lagrangian pass this equilibrium is (0: an ordinary increment).
+    #[serde(default)]
+    pub augmentation: usize,
 }
 
 /// One Newton iteration, for progress displays.
@@ -59,6 +62,10 @@ pub struct SolverState {
     pub lambda: f64,
     /// The next increment's size, Δλ (after its growth).
     pub increment: f64,
+    /// Augmented-Lagrangian passes done at the end of the stage, and whether another one has
+    /// been prepared (the shifts updated) and is to be solved.
+    #[serde(default)]
+    pub augmentation: (usize, bool),
     /// The converged DOF vector.
     pub q: Vec<f64>,
     /// The secant predictor's last increment and its Δλ (stages without contact).
@@ -85,6 +92,18 @@ pub trait Monitor {
     fn stage_started(&mut self, _index: usize, _stage: &Stage) {}
     fn iteration(&mut self, _info: &IterationInfo) {}
     fn cutback(&mut self, _stage: &str, _from: f64, _to: f64, _reason: &str) {}
+    /// An augmented-Lagrangian pass: its number, the deepest penetration (× r) it starts from,
+    /// the elements with a shift; `failed`: the pass did not converge (its shifts are undone and
+    /// the stage ends with the last converged state).
+    fn augmentation(
+        &mut self,
+        _stage: &str,
+        _pass: usize,
+        _penetration: f64,
+        _shifted: usize,
+        _failed: Option<&str>,
+    ) {
+    }
     /// Called at each converged increment with the state, reactions and DOF map.
     fn converged(
         &mut self,
@@ -311,6 +330,8 @@ pub fn solve(
         let mut dl = (1.0 / stage.increments.max(1) as f64).min(stage.max_increment);
         // Last converged increment of this stage, for the secant predictor.
         let mut last_step: Option<(Vec<f64>, f64)> = None;
+        // Augmented-Lagrangian passes done at the end of the stage, and whether one is due.
+        let (mut passes, mut augmenting) = (0, false);
         if let Some(r) = resume {
             if si < r.stage {
                 continue;
@@ -319,11 +340,12 @@ pub fn solve(
                 lambda = r.lambda;
                 dl = r.increment;
                 last_step = r.predictor.clone();
+                (passes, augmenting) = r.augmentation;
             }
         }
         monitor.stage_started(si, stage);
         let mut cut_here = 0;
-        while lambda < 1.0 - 1e-12 {
+        while lambda < 1.0 - 1e-12 || augmenting {
             let mut target = (lambda + dl).min(1.0);
             if 1.0 - target < 1e-9 {
                 target = 1.0;
@@ -427,7 +449,9 @@ pub fn solve(
                         energy,
                         cutbacks: cut_here,
                         stabilisation_force,
+                        augmentation: if augmenting { passes } else { 0 },
                     };
+                    augmenting = false;
                     // Reactions at the converged state: r = f_int − f_ext on prescribed DOFs.
                     let mut reactions = vec![0.0; n];
                     for d in 0..n {
@@ -457,12 +481,29 @@ pub fn solve(
                     if iterations <= settings.easy_iterations {
                         dl = (dl * settings.growth).min(stage.max_increment);
                     }
+                    // The stage's end: augmented passes while the penetration is too deep.
+                    if let Some(c) = contact.as_deref_mut() {
+                        if let Some(aug) = c.settings.augmentation {
+                            let deepest = c.max_penetration();
+                            if lambda >= 1.0 - 1e-12
+                                && c.full_law()
+                                && passes < aug.passes
+                                && deepest > aug.tolerance
+                            {
+                                passes += 1;
+                                augmenting = true;
+                                let shifted = c.augment();
+                                monitor.augmentation(&stage.name, passes, deepest, shifted, None);
+                            }
+                        }
+                    }
                     if monitor.wants_checkpoints() {
                         let state = SolverState {
                             step,
                             stage: si,
                             lambda,
                             increment: dl,
+                            augmentation: (passes, augmenting),
                             q: outcome.q.clone(),
                             predictor: last_step.clone(),
                             conditions: conditions.iter().map(|c| c.state()).collect(),
@@ -484,6 +525,19 @@ pub fn solve(
                         step,
                     });
                     break 'stages;
+                }
+                Err(StepError::Failed(reason)) if augmenting => {
+                    // No smaller step to cut back to: the pass's shifts are undone and the
+                    // stage ends at its last equilibrium (the report says how deep it is).
+                    augmenting = false;
+                    if let Some(c) = contact.as_deref_mut() {
+                        c.revert_augmentation();
+                        let deepest = outcome
+                            .contact
+                            .last()
+                            .map_or(0.0, |r| r.max_penetration_ratio);
+                        monitor.augmentation(&stage.name, passes, deepest, 0, Some(&reason));
+                    }
                 }
                 Err(StepError::Failed(reason)) => {
                     cut_here += 1;

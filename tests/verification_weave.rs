@@ -3,6 +3,7 @@
 //! plane, interpenetrating.
 
 mod common;
+use common::interlock::*;
 use common::*;
 
 /// After the separation (weave-driven normals, gradual reduction) and the relaxation with
@@ -79,27 +80,6 @@ fn fabric_report_reads_the_weave() {
         .contains("4 of 4 crossings respected"));
 }
 
-/// What a crossing of the interlock cell holds: the yarns of weft column i and of warp column j
-/// that meet above the point (x_i, y_j), counted from the topology's yarn list.
-fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
-    use tela_plugins::topology::angle_interlock::Yarn;
-    let yarns = a.yarns();
-    let mut best = 0;
-    for i in 0..a.weft_columns {
-        for j in 0..a.warp_columns {
-            let n = yarns
-                .iter()
-                .filter(|y| match y {
-                    Yarn::Weft { column, .. } => *column == i,
-                    Yarn::Warp { column, .. } => *column == j,
-                })
-                .count();
-            best = best.max(n);
-        }
-    }
-    best
-}
-
 /// The quick start — the initial configuration of the angle-interlock cell (1 macro-filament
 /// per yarn) from the weave pattern alone — reaches static equilibrium under the hierarchical
 /// conditions with:
@@ -110,92 +90,6 @@ fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
 /// * a compact thickness: at least the tallest stack of yarns at a crossing (9 yarns × 2 r_M —
 ///   the lower bound of any configuration without interpenetration, less the 2 % allowed) and
 ///   within 10 % of it.
-/// A 2 × 2-column angle-interlock cell run to the end of its relaxation: the counts of yarns and
-/// of stacked pairs from the topology, every crossing and stacked pair in its order,
-/// penetrations below 2 % r_M, every hierarchical constraint satisfied, and the thickness
-/// between the bounds of a stack without interpenetration: at least the tallest stack of yarns
-/// each one macro-filament thick (2 r_M), at most each its hexagonal bundle unflattened; and the
-/// cross-section pictures of the last step.
-fn interlock_cell_reaches_equilibrium(
-    scenario: &str,
-    columns: usize,
-    filaments_per_yarn: usize,
-    dir: &str,
-) {
-    let dir = out_dir(dir);
-    let r = tela::run_file(&path(scenario), &dir, &Default::default()).unwrap();
-    assert!(r.converged(), "{:?}", r.summary.message);
-    assert_eq!(r.summary.final_stage.as_deref(), Some("relaxation"));
-    let a = tela_plugins::topology::AngleInterlock {
-        weft_columns: columns,
-        warp_columns: columns,
-        filaments_per_yarn,
-        element_length: 0.5,
-        ..Default::default()
-    };
-    // Per pair of columns: 5 + 4 wefts, 4 + 3 warps (the paper's 8 × 8 cell: 36 + 28 = 64).
-    let half = columns / 2;
-    assert_eq!(r.summary.filaments, 16 * half * filaments_per_yarn);
-    use tela_plugins::topology::angle_interlock::Yarn;
-    let yarns = a.yarns();
-    let wefts = yarns
-        .iter()
-        .filter(|y| matches!(y, Yarn::Weft { .. }))
-        .count();
-    let warps = yarns.len() - wefts;
-    assert_eq!(
-        (wefts, warps),
-        (9 * half, 7 * half),
-        "5 + 4 wefts, 4 + 3 warps per pair of columns"
-    );
-    // Every warp crosses every weft once; every pair of yarns of a column is stacked.
-    let column = |y: &Yarn| match *y {
-        Yarn::Weft { column, .. } => (0, column),
-        Yarn::Warp { column, .. } => (1, column),
-    };
-    let pairs_in_columns = (0..yarns.len())
-        .flat_map(|i| (i + 1..yarns.len()).map(move |j| (i, j)))
-        .filter(|&(i, j)| column(&yarns[i]) == column(&yarns[j]))
-        .count();
-    // C(5,2) + C(4,2) stacked pairs per pair of weft columns, C(4,2) + C(3,2) per pair of warp
-    // columns.
-    assert_eq!(pairs_in_columns, half * (10 + 6 + 6 + 3));
-    let rep: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert_eq!(
-        rep["crossings_checked"].as_u64().unwrap() as usize,
-        wefts * warps + pairs_in_columns
-    );
-    assert_eq!(rep["crossings_in_order"], rep["crossings_checked"]);
-    let pen = rep["max_penetration_ratio"].as_f64().unwrap();
-    assert!(pen < 0.02, "penetration {pen} r");
-    for c in &r.summary.constraints {
-        assert!(c.relative_to_radius < 1e-3, "{c:?}");
-    }
-    assert!(!r.summary.constraints.is_empty());
-    let rm = 0.1095;
-    assert_eq!(tallest_stack(&a), 9);
-    let lower = tallest_stack(&a) as f64 * 2.0 * rm;
-    // The unflattened hexagonal bundle of 7 is 2r + 2√3 r tall (1: 2r).
-    let bundle = if filaments_per_yarn == 1 {
-        2.0 * rm
-    } else {
-        (2.0 + 2.0 * 3f64.sqrt()) * rm
-    };
-    let upper = tallest_stack(&a) as f64 * bundle;
-    let t = rep["thickness"].as_f64().unwrap();
-    println!("thickness {t}: bounds [{lower}, {upper}]");
-    assert!(
-        t >= lower * (1.0 - 0.02) && t <= 1.10 * upper,
-        "thickness {t}, bounds [{lower}, {upper}]"
-    );
-    // Cross-section pictures of the last step, both directions.
-    let svgs: Vec<_> = std::fs::read_dir(dir.join("sections"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    assert!(svgs.iter().any(|f| f.starts_with('x')) && svgs.iter().any(|f| f.starts_with('y')));
-}
 
 #[test]
 fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {

@@ -22,6 +22,12 @@ pub struct Stage {
     /// forces of the size of the yarns' bending, not of the fibres' modulus) and the relaxation
     /// stiffens it to the final one, so that the last penetrations are small.
     pub penalty: (f64, f64),
+    /// Factor on the width of the contact law's regularisation at the start and at the end of
+    /// the stage, interpolated geometrically in λ ((1, 1): the law's own). The separation's
+    /// reduced gaps ask the law for forces at penetrations of the size of Δg_red, where a wide
+    /// smooth zone keeps Newton's tangent continuous; the final state wants a narrow one: in a
+    /// quadratic zone of width g₀ the penetration is √(2 g₀ f/ε), not f/ε.
+    pub regularisation: (f64, f64),
     /// Numerical stabilisation of this stage (× E r_min, as the solver's `stabilisation`),
     /// instead of the solver's; None: the solver's.
     pub stabilisation: Option<f64>,
@@ -62,14 +68,23 @@ impl Stage {
             max_increment: inc,
             contact,
             penalty: (1.0, 1.0),
+            regularisation: (1.0, 1.0),
             stabilisation: None,
         }
     }
     /// Penalty factor at load factor `lambda` of the stage.
     pub fn penalty_at(&self, lambda: f64) -> f64 {
-        let (a, b) = self.penalty;
-        a * (b / a).powf(lambda.clamp(0.0, 1.0))
+        geometric(self.penalty, lambda)
     }
+    /// Regularisation factor at load factor `lambda` of the stage.
+    pub fn regularisation_at(&self, lambda: f64) -> f64 {
+        geometric(self.regularisation, lambda)
+    }
+}
+
+/// a (b/a)^λ, λ clamped to [0, 1].
+fn geometric((a, b): (f64, f64), lambda: f64) -> f64 {
+    a * (b / a).powf(lambda.clamp(0.0, 1.0))
 }
 
 pub trait LoadCase: PluginObject {

@@ -375,8 +375,13 @@ fn deepest_contact(
         ),
     };
     let x = el.a.position(q);
+    let shift = if el.shift > 0.0 {
+        format!(", augmented shift {:.3} r", el.shift / el.scale.radius)
+    } else {
+        String::new()
+    };
     Some(format!(
-        "           deepest penetration {:.3} r between {between} at ({:.4}, {:.4}, {:.4}), normal ({:.3}, {:.3}, {:.3}), force {:.3e}",
+        "           deepest penetration {:.3} r between {between} at ({:.4}, {:.4}, {:.4}), normal ({:.3}, {:.3}, {:.3}), force {:.3e}{shift}",
         -el.gap / el.scale.radius,
         x.x,
         x.y,

@@ -27,10 +27,7 @@ fn element(start_traction: Vector3<f64>) -> ContactElement {
         contour: None,
     };
     let pair = Pair::Filaments { a: 0, b: 1 };
-    let scale = LawScale {
-        modulus: 1000.0,
-        radius: 0.1,
-    };
+    let scale = LawScale::new(1000.0, 0.1);
     let normal = Vector3::new(0.1, -0.2, 1.0).normalize();
     let mut el = ContactElement::new(
         pair,
@@ -136,10 +133,7 @@ fn crossing(point: ContactPoint, q: &[f64]) -> ContactElement {
     let a = particle(0, 0.4, normal);
     let b = particle(2, 0.55, -normal);
     let start = b.position(q) - a.position(q) + Vector3::new(0.002, -0.001, 0.0);
-    let scale = LawScale {
-        modulus: 1000.0,
-        radius: r,
-    };
+    let scale = LawScale::new(1000.0, r);
     let mut el = ContactElement::new(
         Pair::Filaments { a: 0, b: 1 },
         0,

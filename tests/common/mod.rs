@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests: running scenarios and the analytic oracles.
 #![allow(dead_code)]
 
+pub mod interlock;
+
 use std::path::{Path, PathBuf};
 use tela::core::run::{RunOptions, RunResult};
 

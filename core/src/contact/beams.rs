@@ -385,10 +385,7 @@ impl BeamDetection<'_> {
             }
             let pair = Pair::Filaments { a: fa, b: fb };
             let key = (s_a * ca.element_length(s_a) / spacing).round() as i64;
-            let scale = LawScale {
-                modulus: self.modulus,
-                radius: rmin,
-            };
+            let scale = LawScale::new(self.modulus, rmin);
             out.push(ContactElement::new(
                 pair, key, pa, pb, normal, weight, scale, rel,
             ));

@@ -188,6 +188,8 @@ pub struct ContactEngine<'s> {
     pub increment_share: f64,
     /// Factor on the law's scale (its penalty) for the elements of the next detection.
     pub penalty_factor: f64,
+    /// Factor on the law's regularisation width for the elements of the next detection.
+    pub regularisation_factor: f64,
 }
 
 impl<'s> ContactEngine<'s> {
@@ -224,6 +226,7 @@ impl<'s> ContactEngine<'s> {
             detection_s: 0.0,
             increment_share: 1.0,
             penalty_factor: 1.0,
+            regularisation_factor: 1.0,
         })
     }
 
@@ -273,6 +276,21 @@ impl<'s> ContactEngine<'s> {
             }
         }
         self.shifts.len()
+    }
+
+    /// The augmented shift of an element key: its own, or, when the sections have slid by
+    /// up to a spacing since the last pass (the detection quantises the abscissa, and a key
+    /// that moved by one would lose its multiplier and restart from the plain penalty), the
+    /// larger of its two neighbours' along the same pair.
+    fn shift_of(&self, (pair, k): (Pair, i64)) -> f64 {
+        if self.shifts.is_empty() {
+            return 0.0;
+        }
+        if let Some(&s) = self.shifts.get(&(pair, k)) {
+            return s;
+        }
+        let near = |d: i64| self.shifts.get(&(pair, k + d)).copied().unwrap_or(0.0);
+        near(-1).max(near(1))
     }
 
     /// Undoes the last [`ContactEngine::augment`] (its pass did not converge).
@@ -341,10 +359,7 @@ impl<'s> ContactEngine<'s> {
                         // The tool point at the start of the increment, for the slip; the gap
                         // is measured against the tool where it will be.
                         let start = (p - shift) - a.position(q);
-                        let scale = LawScale {
-                            modulus: self.modulus * self.penalty_factor,
-                            radius: r,
-                        };
+                        let scale = LawScale::new(self.modulus * self.penalty_factor, r);
                         let mut el = ContactElement::new(
                             pair,
                             key,
@@ -366,7 +381,8 @@ impl<'s> ContactEngine<'s> {
         // increment, projected on the new tangent plane; the augmented shift of the key.
         for el in &mut elements {
             el.point = s.point;
-            el.shift = self.shifts.get(&el.key).copied().unwrap_or(0.0);
+            el.scale.regularisation = self.regularisation_factor;
+            el.shift = self.shift_of(el.key);
             if let Some(h) = self.history.get(&el.key) {
                 let t = h.traction - el.normal * el.normal.dot(&h.traction);
                 el.friction = FrictionState {

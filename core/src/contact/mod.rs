@@ -75,11 +75,25 @@ pub trait GapReduction: PluginObject {
 }
 
 /// Scale of a contact: the axial modulus of the filaments and the smaller radius, so that laws
-/// can take their parameters relative to them.
+/// can take their parameters relative to them, and the stage's factor on the width of a law's
+/// regularisation (1 but in a stage that narrows it: `Stage::regularisation`).
 #[derive(Debug, Clone, Copy)]
 pub struct LawScale {
     pub modulus: f64,
     pub radius: f64,
+    /// Factor on the law's regularisation width (laws without one ignore it).
+    pub regularisation: f64,
+}
+
+impl LawScale {
+    /// The scale of a filament pair or filament–tool contact at full regularisation.
+    pub fn new(modulus: f64, radius: f64) -> Self {
+        Self {
+            modulus,
+            radius,
+            regularisation: 1.0,
+        }
+    }
 }
 
 /// Friction state carried by a contact element from one increment to the next.

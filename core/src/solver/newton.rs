@@ -359,6 +359,7 @@ pub fn solve(
                 c.set_stage_contact(stage.contact);
                 c.increment_share = (target - lambda) * stage.increments.max(1) as f64;
                 c.penalty_factor = stage.penalty_at(target);
+                c.regularisation_factor = stage.regularisation_at(target);
                 let start = LoadState {
                     stage: si,
                     stage_name: &stage.name,
@@ -366,20 +367,16 @@ pub fn solve(
                 };
                 c.detect(model, &outcome.q, &start, &ls, &cx.stage_names);
                 let new = c.couplings(model.layout.per_node);
-                // The pattern grows to the union of the contact couplings seen since it was
-                // last built, so that it is re-analysed only when contacts appear where none
-                // were; it is rebuilt from the current couplings alone when the union has grown
-                // to more than twice them (the separation starts with every yarn of a column
-                // touching every other, which the final fabric does not keep: the stale
-                // couplings' fill-in would cost every factorisation).
-                let stale = contact_pairs.len() > 2 * new.len() + 64;
+                // The pattern holds the contact couplings of the increment it was built for,
+                // and is kept while it contains the current ones. It is rebuilt from the
+                // current couplings alone — not their union with the stale ones — when
+                // contacts appear where none were, or when more than a fifth of it has gone
+                // stale: the fill-in of couplings no longer there costs every factorisation
+                // (the separation starts with every yarn of a column touching every other),
+                // and a symbolic analysis costs less than one numeric factorisation.
+                let stale = contact_pairs.len() > new.len() + new.len() / 5 + 64;
                 if !system.contains(&new) || stale {
-                    if stale {
-                        contact_pairs.clear();
-                    }
-                    contact_pairs.extend(new);
-                    contact_pairs.sort_unstable();
-                    contact_pairs.dedup();
+                    contact_pairs = new;
                     let all: Vec<[usize; 2]> =
                         base_extra.iter().chain(&contact_pairs).copied().collect();
                     let t = Instant::now();

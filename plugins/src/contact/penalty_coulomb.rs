@@ -67,7 +67,8 @@ pub struct PenaltyCoulomb {
     /// `Absolute(value)` [force/length²]. The penetration is about line load / ε.
     #[serde(default = "auto")]
     pub penalty: Penalty,
-    /// Width g₀ of the quadratic regularisation, × the smaller radius.
+    /// Width g₀ of the quadratic regularisation, × the smaller radius (and × the stage's factor,
+    /// 1 but where a load case narrows it: `InitialConfiguration(relaxation_regularisation)`).
     #[serde(default = "d_reg")]
     pub regularisation: f64,
     /// Where the regularisation lies: `Penetration` ([−g₀, 0], default) or `Centred`
@@ -177,7 +178,7 @@ impl ContactLaw for PenaltyCoulomb {
     fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64) {
         let (eps, g0) = (
             self.penalty.value(scale),
-            self.regularisation * scale.radius,
+            self.regularisation * scale.regularisation * scale.radius,
         );
         match self.zone {
             Zone::Penetration => regularised_penalty(g, eps, g0),
@@ -252,6 +253,48 @@ mod tests {
                 "g = {g}"
             );
         }
+    }
+
+    /// A stage's factor on the regularisation width acts as the law's own width times it: the
+    /// same force and stiffness at every gap, for both zones; and in the quadratic zone the
+    /// penetration that carries a line load f is √(2 g₀ f/ε), so that ÷25 on g₀ divides it by 5.
+    #[test]
+    fn stage_regularisation_factor_narrows_the_zone() {
+        for zone in [Zone::Penetration, Zone::Centred] {
+            let law = |reg: f64| PenaltyCoulomb {
+                penalty: Penalty::Relative(2e-2),
+                regularisation: reg,
+                zone,
+                friction: 0.0,
+                slip_length: 0.1,
+            };
+            let mut narrowed = LawScale::new(276000.0, 0.1);
+            narrowed.regularisation = 0.04;
+            let plain = LawScale::new(276000.0, 0.1);
+            for g in [-0.06, -0.02, -0.004, -0.001, -1e-4, 0.0005] {
+                assert_eq!(
+                    law(0.5).normal_force(g, &narrowed),
+                    law(0.02).normal_force(g, &plain),
+                    "{zone:?} g = {g}"
+                );
+            }
+        }
+        let (eps, f) = (2e-2 * 276000.0, 1.0);
+        let depth = |g0: f64| {
+            let (mut lo, mut hi) = (-g0, 0.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if regularised_penalty(mid, eps, g0).0 > f {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            -0.5 * (lo + hi)
+        };
+        let (wide, narrow) = (depth(0.05), depth(0.002));
+        assert!((wide - (2.0 * 0.05 * f / eps).sqrt()).abs() < 1e-12);
+        assert!((wide / narrow - 5.0).abs() < 1e-9, "{wide} / {narrow}");
     }
 
     #[test]

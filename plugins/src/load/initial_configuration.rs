@@ -71,6 +71,13 @@ pub struct InitialConfiguration {
     /// summary.json says how far).
     #[serde(default)]
     pub relaxation_stabilisation: Option<f64>,
+    /// Factor (≤ 1) on the width of the contact law's regularisation at the end of the
+    /// relaxation, reached geometrically from 1 at its start (default: 1, the law's width all
+    /// along). The separation's reduced gaps need a wide smooth zone; in the final state a
+    /// penetration in the quadratic zone of width g₀ is √(2 g₀ f/ε) — ×10 on ε divides it by
+    /// 3.2 only, ÷10 on g₀ by nearly 10 once f/ε < g₀.
+    #[serde(default)]
+    pub relaxation_regularisation: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -97,6 +104,7 @@ impl Validate for InitialConfiguration {
         for (field, v) in [
             ("separation_penalty", Some(self.separation_penalty)),
             ("separation_penalty_end", self.separation_penalty_end),
+            ("relaxation_regularisation", self.relaxation_regularisation),
         ] {
             if let Some(v) = v {
                 if !(v > 0.0 && v <= 1.0) {
@@ -151,7 +159,48 @@ impl LoadCase for InitialConfiguration {
         ));
         if let Some(last) = v.last_mut() {
             last.stabilisation = self.relaxation_stabilisation;
+            last.regularisation = (1.0, self.relaxation_regularisation.unwrap_or(1.0));
         }
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case(text: &str) -> InitialConfiguration {
+        ron::from_str(text).unwrap()
+    }
+
+    /// The stages and their continuations: the separation's penalty from `separation_penalty`
+    /// to its end value, the relaxation's from there to the law's, and the regularisation
+    /// narrowed only in the relaxation, geometrically from 1.
+    #[test]
+    fn stages_carry_the_penalty_and_regularisation_continuations() {
+        let c = case(
+            "(separation_steps: 40, relaxation_steps: 30, separation_penalty: 0.0005, \
+             separation_penalty_end: Some(0.005), relaxation_regularisation: Some(0.04))",
+        );
+        c.validate().unwrap();
+        let s = c.stages();
+        assert_eq!(s.len(), 2);
+        assert_eq!((s[0].name.as_str(), s[0].increments), ("separation", 40));
+        assert_eq!(s[0].penalty, (0.0005, 0.005));
+        assert_eq!(s[0].regularisation, (1.0, 1.0));
+        assert_eq!((s[1].name.as_str(), s[1].increments), ("relaxation", 30));
+        assert_eq!(s[1].penalty, (0.005, 1.0));
+        assert_eq!(s[1].regularisation, (1.0, 0.04));
+        assert!((s[1].regularisation_at(0.5) - 0.2).abs() < 1e-15);
+        assert_eq!(s[1].regularisation_at(1.0), 0.04);
+        let plain = case("()").stages();
+        assert!(plain.iter().all(|s| s.regularisation == (1.0, 1.0)));
+        for bad in [
+            "(relaxation_regularisation: Some(0.0))",
+            "(relaxation_regularisation: Some(2.0))",
+        ] {
+            let e = case(bad).validate().unwrap_err();
+            assert!(e.to_string().contains("relaxation_regularisation"), "{e}");
+        }
     }
 }

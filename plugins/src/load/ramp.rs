@@ -61,6 +61,7 @@ impl LoadCase for Ramp {
             max_increment: self.max_increment,
             contact: Default::default(),
             penalty: (1.0, 1.0),
+            regularisation: (1.0, 1.0),
             stabilisation: None,
         }]
     }
@@ -129,6 +130,7 @@ impl LoadCase for Sequence {
                 max_increment: s.max_increment,
                 contact: Default::default(),
                 penalty: (1.0, 1.0),
+                regularisation: (1.0, 1.0),
                 stabilisation: None,
             })
             .collect()

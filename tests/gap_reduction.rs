@@ -12,6 +12,8 @@
 //! **The closing stage** (`StageContact::Closing`, the relaxation's `closing_relaxation`): a
 //! pair first seen at λ₀ with deepest gap g₀ is allowed g₀ (1 − λ)/(1 − λ₀) — a function of λ,
 //! kept from the pair's first sight whatever the gap does, zero at the stage's end.
+//!
+//! **Augmented-Lagrangian shifts** (`contact.augmentation`) carried over a change of keys.
 
 use tela::core::bc::LoadState;
 use tela::core::contact::ContactEngine;
@@ -224,4 +226,70 @@ fn overlap_policy_is_vertical_only_for_overlapping_sections() {
         (n - across.normalize()).norm() < 1e-12,
         "standard normal expected, got {n:?}"
     );
+}
+
+/// The filaments of the crossing slid by `dy` along the lower one's axis (y).
+fn slid(model: &tela::core::model::Model, q: &[f64], dy: f64) -> Vec<f64> {
+    let mut q = q.to_vec();
+    let fil = model.filaments.iter().find(|f| f.name == "lower").unwrap();
+    let p = model.layout.per_node;
+    for n in fil.first_node..fil.first_node + fil.n_nodes {
+        q[n * p + 1] += dy;
+    }
+    q
+}
+
+/// Augmented-Lagrangian shifts survive a change of element keys: after a pass at the crossing
+/// (0.5 r deep, every element's shift its own penetration), the lower filament slides by one
+/// element spacing along its axis, so that the elements' keys (their quantised abscissae) move by
+/// one and the crossing's edge reaches a key that carried no shift (it did not penetrate
+/// before). Every penetrating element still
+/// finds a shift — its own key's or a neighbour's — and none restarts from the plain penalty;
+/// the pass's largest shift is kept. A stage that reduces gaps drops them all.
+#[test]
+fn augmented_shifts_follow_a_pair_that_slid_by_a_spacing() {
+    use tela::core::load::StageContact;
+    let s = scenario(false);
+    let model = s.build().unwrap();
+    let settings = s.contact.as_ref().unwrap();
+    let mut engine = ContactEngine::new(settings, 276000.0, &model, &["load".to_string()]).unwrap();
+    engine.set_stage_contact(StageContact::Standard);
+    assert!(engine.full_law());
+    let q0 = model.reference.clone();
+    deepest_in(&mut engine, &model, &q0, 0.0, 1.0);
+    let mut r = vec![0.0; q0.len()];
+    engine.assemble(&q0, &mut r, None);
+    let deepest = engine.max_penetration();
+    assert!((deepest - 0.5).abs() < 1e-3, "{deepest} r");
+    let shifted = engine.augment();
+    let before: Vec<i64> = engine.elements.iter().map(|e| e.key.1).collect();
+    assert_eq!(
+        shifted,
+        engine.elements.iter().filter(|e| e.gap < 0.0).count()
+    );
+
+    let spacing = 0.5 * R;
+    let q1 = slid(&model, &q0, spacing);
+    deepest_in(&mut engine, &model, &q1, 1.0, 1.0);
+    let after: Vec<i64> = engine.elements.iter().map(|e| e.key.1).collect();
+    assert!(
+        after.iter().any(|k| !before.contains(k)),
+        "the keys moved: {before:?} → {after:?}"
+    );
+    for el in &engine.elements {
+        if el.gap < 0.0 {
+            assert!(
+                el.shift > 0.0,
+                "key {} (keys before {before:?}): no shift at a penetration of {} r",
+                el.key.1,
+                -el.gap / R
+            );
+        }
+    }
+    let top = engine.elements.iter().map(|e| e.shift).fold(0.0, f64::max);
+    assert!((top / R - deepest).abs() < 1e-3, "{top}");
+    // The separation's reduced gaps: no multipliers.
+    engine.set_stage_contact(StageContact::AsConfigured);
+    deepest_in(&mut engine, &model, &q1, 0.0, 0.1);
+    assert!(engine.elements.iter().all(|e| e.shift == 0.0));
 }

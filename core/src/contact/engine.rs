@@ -72,7 +72,7 @@ fn d_passes() -> usize {
     10
 }
 
-/// `augmentation: Some((tolerance: 0.01, passes: 10))`: at the end of a stage with the full
+/// `augmentation: (tolerance: 0.01, passes: 10)`: at the end of a stage with the full
 /// contact law, while the deepest penetration exceeds `tolerance` × the smaller radius, every
 /// element's law is shifted by what it penetrates (Uzawa: λ_N ← f_N(g − s), s ← max(0, s − g))
 /// and the equilibrium is solved again at the same load. The penalty then sets how fast the
@@ -272,7 +272,9 @@ impl<'s> ContactEngine<'s> {
         for el in &self.elements {
             let s = (el.shift - el.gap).max(0.0);
             if s > 0.0 {
-                self.shifts.insert(el.key, s);
+                // Two elements of a pair may round to one key: the deeper one's shift.
+                let e = self.shifts.entry(el.key).or_insert(0.0);
+                *e = e.max(s);
             }
         }
         self.shifts.len()

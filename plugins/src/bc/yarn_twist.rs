@@ -102,7 +102,6 @@ impl BoundaryCondition for YarnTwist {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::topology::PlainWeave;
 
     #[test]
     fn ends_turn_rigidly_about_the_yarn_axis() {

@@ -583,6 +583,7 @@ impl<'s> ContactEngine<'s> {
             step,
             elements: self.elements.len(),
             detection_s: self.detection_s,
+            max_penetration_ratio: self.max_penetration(),
             ..Default::default()
         };
         for el in &self.elements {
@@ -594,7 +595,6 @@ impl<'s> ContactEngine<'s> {
                     rep.sticking += 1;
                 }
             }
-            rep.max_penetration_ratio = rep.max_penetration_ratio.max(-el.gap / el.scale.radius);
         }
         rep
     }

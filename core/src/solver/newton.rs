@@ -480,13 +480,12 @@ pub fn solve(
                     }
                     // The stage's end: augmented passes while the penetration is too deep.
                     if let Some(c) = contact.as_deref_mut() {
-                        if let Some(aug) = c.settings.augmentation {
+                        let due = c.settings.augmentation.filter(|aug| {
+                            lambda >= 1.0 - 1e-12 && c.full_law() && passes < aug.passes
+                        });
+                        if let Some(aug) = due {
                             let deepest = c.max_penetration();
-                            if lambda >= 1.0 - 1e-12
-                                && c.full_law()
-                                && passes < aug.passes
-                                && deepest > aug.tolerance
-                            {
+                            if deepest > aug.tolerance {
                                 passes += 1;
                                 augmenting = true;
                                 let shifted = c.augment();

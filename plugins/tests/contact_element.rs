@@ -53,7 +53,8 @@ fn check(law: &PenaltyCoulomb, q: &[f64], start: Vector3<f64>) -> (f64, bool) {
     let mut el = element(start);
     let mut r = vec![0.0; n];
     let mut k = Dense(n, vec![0.0; n * n]);
-    el.evaluate(q, law, &NoReduction, 1.0, &mut r, Some(&mut k));
+    el.evaluate(q, law, &NoReduction, 1.0, &mut r);
+    el.add_tangent(&mut k, false);
     let sticking = el.sticking;
     assert!(el.normal_force > 0.0, "the test point must be in contact");
     let h = 1e-7;
@@ -63,10 +64,10 @@ fn check(law: &PenaltyCoulomb, q: &[f64], start: Vector3<f64>) -> (f64, bool) {
         let mut qp = q.to_vec();
         qp[j] += h;
         let mut rp = vec![0.0; n];
-        element(start).evaluate(&qp, law, &NoReduction, 1.0, &mut rp, None);
+        element(start).evaluate(&qp, law, &NoReduction, 1.0, &mut rp);
         qp[j] -= 2.0 * h;
         let mut rm = vec![0.0; n];
-        element(start).evaluate(&qp, law, &NoReduction, 1.0, &mut rm, None);
+        element(start).evaluate(&qp, law, &NoReduction, 1.0, &mut rm);
         for i in 0..n {
             worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
         }
@@ -155,7 +156,8 @@ fn crossing_check(law: &PenaltyCoulomb, point: ContactPoint, q: &[f64]) -> f64 {
     let mut r = vec![0.0; n];
     let mut k = Dense(n, vec![0.0; n * n]);
     let mut el = crossing(point, q);
-    el.evaluate(q, law, &NoReduction, 1.0, &mut r, Some(&mut k));
+    el.evaluate(q, law, &NoReduction, 1.0, &mut r);
+    el.add_tangent(&mut k, false);
     assert!(el.normal_force > 0.0, "the test point must be in contact");
     let h = 1e-7;
     let scale = k.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -167,10 +169,10 @@ fn crossing_check(law: &PenaltyCoulomb, point: ContactPoint, q: &[f64]) -> f64 {
         qp[j] += h;
         // The element keeps the particles and the normal of its detection at q.
         let mut e = crossing(point, q);
-        e.evaluate(&qp, law, &NoReduction, 1.0, &mut rp, None);
+        e.evaluate(&qp, law, &NoReduction, 1.0, &mut rp);
         qp[j] -= 2.0 * h;
         let mut e = crossing(point, q);
-        e.evaluate(&qp, law, &NoReduction, 1.0, &mut rm, None);
+        e.evaluate(&qp, law, &NoReduction, 1.0, &mut rm);
         for i in 0..n {
             worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
         }
@@ -204,7 +206,7 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
     };
     // The gap: the two sections' support functions along N, computed directly.
     let mut el = crossing(ContactPoint::Extreme, &q);
-    el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()], None);
+    el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
     let n = el.normal;
     let node = |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
     let support = |k: usize, xi: f64| {
@@ -220,7 +222,7 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
     );
     // At the detection state the extreme points are the material particles.
     let mut m = crossing(ContactPoint::Material, &q);
-    m.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()], None);
+    m.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
     assert!((m.gap - el.gap).abs() < 1e-14);
     // A spin of section a about its axis (e_x) moves the material particle, not the extreme point.
     let mut spun = q.clone();
@@ -234,7 +236,7 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
     }
     let gap_at = |point, q: &[f64]| {
         let mut e = crossing(point, &crossing_state());
-        e.evaluate(q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()], None);
+        e.evaluate(q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
         e.gap
     };
     let (ge, gm) = (
@@ -262,6 +264,63 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
             };
             let e = crossing_check(&fr, point, &q);
             assert!(e < 1e-6, "{point:?} friction (δ {slip_length}): {e:e}");
+        }
+    }
+}
+
+/// The split a matrix-free solve uses: the within-particle blocks assembled
+/// (`add_tangent(within)`) plus the cross blocks applied (`apply_cross` for both particles)
+/// give the product of the whole assembled tangent, with the extreme-point Hessian and with
+/// friction in stick and in slip.
+#[test]
+fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
+    let q = crossing_state();
+    let n = q.len();
+    let x: Vec<f64> = (0..n).map(|i| ((i * 13 % 7) as f64 - 3.0) * 0.1).collect();
+    let mul = |k: &Dense| -> Vec<f64> {
+        (0..n)
+            .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
+            .collect()
+    };
+    let base = PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        zone: Default::default(),
+        friction: 0.0,
+        slip_length: 0.01,
+    };
+    for (law, what) in [
+        (base.clone(), "frictionless"),
+        (PenaltyCoulomb { friction: 0.5, slip_length: 10.0, ..base.clone() }, "stick"),
+        (PenaltyCoulomb { friction: 0.5, slip_length: 1e-4, ..base.clone() }, "slip"),
+    ] {
+        for point in [ContactPoint::Extreme, ContactPoint::Material] {
+            let mut el = crossing(point, &q);
+            el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; n]);
+            assert!(el.normal_force > 0.0);
+            let mut full = Dense(n, vec![0.0; n * n]);
+            el.add_tangent(&mut full, false);
+            let mut within = Dense(n, vec![0.0; n * n]);
+            el.add_tangent(&mut within, true);
+            let expected = mul(&full);
+            let mut y = mul(&within);
+            for side in 0..2 {
+                el.apply_cross(side, &x, |d, v| {
+                    for k in 0..3 {
+                        y[d + k] += v[k];
+                    }
+                });
+            }
+            let scale = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let err = y
+                .iter()
+                .zip(&expected)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(err <= 1e-13 * scale, "{what} {point:?}: {err:e} of {scale:e}");
+            // The cross blocks are not empty: the split has something to apply.
+            let w = mul(&within);
+            let differ = w.iter().zip(&expected).any(|(a, b)| (a - b).abs() > 1e-6 * scale);
+            assert!(differ, "{what} {point:?}: no cross coupling");
         }
     }
 }

@@ -122,6 +122,24 @@ pub struct ContactElement {
     pub status_violation: f64,
     /// Where the gap is measured (set by the engine from the contact settings).
     pub point: ContactPoint,
+    /// What the tangent needs from the last evaluation.
+    pub linearisation: Linearisation,
+}
+
+/// What the tangent of a contact element needs from its last evaluation, kept by
+/// [`ContactElement::evaluate`]: with it the tangent is assembled
+/// ([`ContactElement::add_tangent`]) or applied to a vector ([`ContactElement::apply_cross`])
+/// without being stored — about a hundred bytes per element instead of a dense 36 × 36 block.
+#[derive(Debug, Clone, Default)]
+pub struct Linearisation {
+    /// df_N/dg and f_N of the element (× its weight).
+    pub df_n: f64,
+    pub f_n: f64,
+    /// Per particle (b, a): (u₁, u₂, |s|) of the extreme point's support s = (d₁·N, d₂·N);
+    /// zero for a particle whose gap is the material one.
+    pub support: [[f64; 3]; 2],
+    /// With friction: ∂t/∂slip·P_T and ∂t/∂f_N·df_N.
+    pub friction: Option<Box<(Matrix3<f64>, Vector3<f64>)>>,
 }
 
 impl ContactElement {
@@ -160,31 +178,22 @@ impl ContactElement {
             frozen_active: None,
             status_violation: 0.0,
             point: ContactPoint::Material,
+            linearisation: Linearisation::default(),
         }
     }
 
-    /// The normal gap at q and its derivatives: ∂g/∂u_k = c_k N for the nodal 3-vectors u_k
-    /// (`grad`: (DOF, c_k)), and the second derivative ∂²g/∂u_k∂u_l = h_kl N Nᵀ (`hess`:
-    /// (DOF k, DOF l, h_kl)), which only the extreme points have.
-    fn normal_gap(
-        &self,
-        q: &[f64],
-        grad: &mut Vec<(usize, f64)>,
-        hess: &mut Vec<(usize, usize, f64)>,
-    ) -> f64 {
+    /// The normal gap at q, and the supports of the two sections along N (`support`: per
+    /// particle (b, a) the unit (u₁, u₂) of s = (d₁·N, d₂·N) and |s|; zero for a particle whose
+    /// gap is the material one). The gap's derivatives follow from them ([`Self::for_gradient`],
+    /// [`Self::for_hessian`]).
+    fn normal_gap(&self, q: &[f64], support: &mut [[f64; 3]; 2]) -> f64 {
         let n = self.normal;
-        grad.clear();
-        hess.clear();
         let mut g = n.dot(&(self.b.constant - self.a.constant));
-        for (p, sign) in [(&self.b, 1.0), (&self.a, -1.0)] {
-            let contour = p
-                .contour
-                .as_ref()
-                .filter(|_| self.point == ContactPoint::Extreme);
-            let Some(c) = contour else {
+        *support = [[0.0; 3]; 2];
+        for (side, (p, sign)) in [(&self.b, 1.0), (&self.a, -1.0)].into_iter().enumerate() {
+            let Some(c) = self.extreme(p) else {
                 for &(d, w) in &p.terms {
                     g += sign * w * n.dot(&Vector3::new(q[d], q[d + 1], q[d + 2]));
-                    grad.push((d, sign * w));
                 }
                 continue;
             };
@@ -193,57 +202,95 @@ impl ContactElement {
             let s2 = c.vector(q, c.directors[1]).dot(&n);
             let norm = s1.hypot(s2);
             g += sign * n.dot(&x0) - c.radius * norm;
-            let (u1, u2) = if norm > 1e-300 {
-                (s1 / norm, s2 / norm)
+            support[side] = if norm > 1e-300 {
+                [s1 / norm, s2 / norm, norm]
             } else {
-                (0.0, 0.0)
+                [0.0; 3]
             };
+        }
+        g
+    }
+
+    /// The contour whose extreme point carries the gap of particle `p`, if it does.
+    fn extreme<'p>(&self, p: &'p Particle) -> Option<&'p Contour> {
+        p.contour
+            .as_ref()
+            .filter(|_| self.point == ContactPoint::Extreme)
+    }
+
+    /// ∂g/∂u_k = c_k N for the nodal 3-vectors u_k: calls `f(side, DOF of u_k, c_k)`, side 0
+    /// for particle b, 1 for particle a.
+    pub fn for_gradient(&self, lin: &Linearisation, mut f: impl FnMut(usize, usize, f64)) {
+        for (side, (p, sign)) in [(&self.b, 1.0), (&self.a, -1.0)].into_iter().enumerate() {
+            let Some(c) = self.extreme(p) else {
+                for &(d, w) in &p.terms {
+                    f(side, d, sign * w);
+                }
+                continue;
+            };
+            let [u1, u2, _] = lin.support[side];
             for &(d, w) in &c.nodes {
-                grad.push((d, sign * w));
-                grad.push((d + c.directors[0], -c.radius * u1 * w));
-                grad.push((d + c.directors[1], -c.radius * u2 * w));
+                f(side, d, sign * w);
+                f(side, d + c.directors[0], -c.radius * u1 * w);
+                f(side, d + c.directors[1], -c.radius * u2 * w);
             }
-            if norm > 1e-300 {
-                // ∂²(−r|s|)/∂s² = −(r/|s|)(I − ŝŝᵀ), s = (d₁·N, d₂·N).
-                let k = -c.radius / norm;
-                let h = [
-                    [k * (1.0 - u1 * u1), -k * u1 * u2],
-                    [-k * u1 * u2, k * (1.0 - u2 * u2)],
-                ];
-                for &(di, wi) in &c.nodes {
-                    for &(dj, wj) in &c.nodes {
-                        for (a, row) in h.iter().enumerate() {
-                            for (b, hab) in row.iter().enumerate() {
-                                hess.push((
-                                    di + c.directors[a],
-                                    dj + c.directors[b],
-                                    hab * wi * wj,
-                                ));
-                            }
+        }
+    }
+
+    /// ∂²g/∂u_k∂u_l = h_kl N Nᵀ, which only the extreme points have (within one section):
+    /// calls `f(side, DOF k, DOF l, h_kl)`.
+    pub fn for_hessian(&self, lin: &Linearisation, mut f: impl FnMut(usize, usize, usize, f64)) {
+        for (side, p) in [&self.b, &self.a].into_iter().enumerate() {
+            let Some(c) = self.extreme(p) else {
+                continue;
+            };
+            let [u1, u2, norm] = lin.support[side];
+            if norm <= 1e-300 {
+                continue;
+            }
+            // ∂²(−r|s|)/∂s² = −(r/|s|)(I − ŝŝᵀ), s = (d₁·N, d₂·N).
+            let k = -c.radius / norm;
+            let h = [
+                [k * (1.0 - u1 * u1), -k * u1 * u2],
+                [-k * u1 * u2, k * (1.0 - u2 * u2)],
+            ];
+            for &(di, wi) in &c.nodes {
+                for &(dj, wj) in &c.nodes {
+                    for (a, row) in h.iter().enumerate() {
+                        for (b, hab) in row.iter().enumerate() {
+                            f(side, di + c.directors[a], dj + c.directors[b], hab * wi * wj);
                         }
                     }
                 }
             }
         }
-        g
     }
 
-    /// Evaluates the element at q: adds the contact force (−f_N ∇g − Dᵀt) to `r` and its
-    /// derivative to the tangent. Returns the new friction state (committed by the engine when
-    /// the increment converges).
-    pub fn evaluate<'t>(
+    /// D = ∂(x_b − x_a)/∂q on the nodal 3-vectors: calls `f(side, DOF, ±w)`.
+    fn for_terms(&self, mut f: impl FnMut(usize, usize, f64)) {
+        for &(d, w) in &self.b.terms {
+            f(0, d, w);
+        }
+        for &(d, w) in &self.a.terms {
+            f(1, d, -w);
+        }
+    }
+
+    /// Evaluates the element at q: adds the contact force (−f_N ∇g − Dᵀt) to `r` and keeps
+    /// what its tangent needs ([`Self::linearisation`]). Returns the new friction state
+    /// (committed by the engine when the increment converges).
+    pub fn evaluate(
         &mut self,
         q: &[f64],
         law: &dyn ContactLaw,
         gap: &dyn GapReduction,
         share: f64,
         r: &mut [f64],
-        tangent: Option<&mut (dyn TangentSink + 't)>,
     ) -> FrictionState {
         let n = self.normal;
         let rel = self.b.position(q) - self.a.position(q);
-        let (mut grad, mut hess) = (Vec::with_capacity(12), Vec::new());
-        let g = self.normal_gap(q, &mut grad, &mut hess);
+        let mut support = [[0.0; 3]; 2];
+        let g = self.normal_gap(q, &mut support);
         let g_star = gap.adjusted_gap(g, self.g_initial, share) - self.shift;
         let (fn_unit, dfn_unit) = match self.frozen_active {
             // Frozen open: no force whatever the gap.
@@ -274,70 +321,125 @@ impl ContactElement {
         let friction = fr.traction.iter().any(|v| *v != 0.0)
             || fr.d_slip.iter().any(|v| *v != 0.0)
             || fr.d_normal.iter().any(|v| *v != 0.0);
-        // Normal force −f_N ∇g; friction −Dᵀt with D: +w on b's terms, −w on a's (built only
-        // with friction: frictionless elements, the common case, need no D).
-        let terms: Vec<(usize, f64)> = if friction {
-            self.b
-                .terms
-                .iter()
-                .copied()
-                .chain(self.a.terms.iter().map(|&(d, w)| (d, -w)))
-                .collect()
-        } else {
-            Vec::new()
+        self.linearisation = Linearisation {
+            df_n,
+            f_n,
+            support,
+            // Frictionless elements, the common case, keep no friction derivatives.
+            friction: friction.then(|| Box::new((fr.d_slip * pt, fr.d_normal * df_n))),
         };
-        for &(d, c) in &grad {
+        // Normal force −f_N ∇g; friction −Dᵀt: +w on b's terms, −w on a's.
+        let lin = &self.linearisation;
+        self.for_gradient(lin, |_, d, c| {
             for k in 0..3 {
                 r[d + k] -= c * f_n * n[k];
             }
-        }
+        });
         if friction {
-            for &(d, w) in &terms {
+            self.for_terms(|_, d, w| {
                 for k in 0..3 {
                     r[d + k] -= w * fr.traction[k];
                 }
+            });
+        }
+        fr.state
+    }
+
+    /// Adds the tangent of the last evaluation to `t`,
+    ///
+    ///   K = −df_N ∇g ∇gᵀ − f_N ∇²g − Dᵀ (∂t/∂slip P_T D + ∂t/∂f_N df_N ∇gᵀ),
+    ///
+    /// all of it, or (`within`) only the blocks that couple a particle's DOFs with its own —
+    /// the part inside one filament's band; the rest is [`Self::apply_cross`].
+    pub fn add_tangent(&self, t: &mut dyn TangentSink, within: bool) {
+        let lin = &self.linearisation;
+        let n = self.normal;
+        let nn = n * n.transpose();
+        let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| {
+            for ci in 0..3 {
+                for cj in 0..3 {
+                    let v = m[(ci, cj)];
+                    if v != 0.0 {
+                        t.add(di + ci, dj + cj, v);
+                    }
+                }
+            }
+        };
+        let keep = |si: usize, sj: usize| !within || si == sj;
+        let mut grad = Vec::with_capacity(12);
+        self.for_gradient(lin, |s, d, c| grad.push((s, d, c)));
+        // −df_N ∇g ∇gᵀ − f_N ∇²g.
+        if lin.df_n != 0.0 {
+            for &(si, di, ci) in &grad {
+                for &(sj, dj, cj) in &grad {
+                    if keep(si, sj) {
+                        block(di, dj, &(nn * (-lin.df_n * ci * cj)));
+                    }
+                }
             }
         }
-        if let Some(t) = tangent {
-            let nn = n * n.transpose();
-            let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| {
-                for ci in 0..3 {
-                    for cj in 0..3 {
-                        let v = m[(ci, cj)];
-                        if v != 0.0 {
-                            t.add(di + ci, dj + cj, v);
-                        }
-                    }
-                }
-            };
-            // −df_N ∇g ∇gᵀ − f_N ∇²g.
-            if df_n != 0.0 {
-                for &(di, ci) in &grad {
-                    for &(dj, cj) in &grad {
-                        block(di, dj, &(nn * (-df_n * ci * cj)));
-                    }
-                }
-            }
-            if f_n != 0.0 {
-                for &(di, dj, h) in &hess {
-                    block(di, dj, &(nn * (-f_n * h)));
-                }
-            }
-            // −Dᵀ (∂t/∂slip P_T D + ∂t/∂f_N df_N ∇g).
-            if friction {
-                let ms = fr.d_slip * pt;
-                let mn = fr.d_normal * n.transpose() * df_n;
-                for &(di, wi) in &terms {
-                    for &(dj, wj) in &terms {
+        if lin.f_n != 0.0 {
+            self.for_hessian(lin, |_, di, dj, h| block(di, dj, &(nn * (-lin.f_n * h))));
+        }
+        // −Dᵀ (∂t/∂slip P_T D + ∂t/∂f_N df_N ∇g).
+        if let Some(fr) = &lin.friction {
+            let (ms, dn) = (&fr.0, &fr.1);
+            let mn = dn * n.transpose();
+            let mut terms = Vec::with_capacity(8);
+            self.for_terms(|s, d, w| terms.push((s, d, w)));
+            for &(si, di, wi) in &terms {
+                for &(sj, dj, wj) in &terms {
+                    if keep(si, sj) {
                         block(di, dj, &(ms * (-wi * wj)));
                     }
-                    for &(dj, cj) in &grad {
+                }
+                for &(sj, dj, cj) in &grad {
+                    if keep(si, sj) {
                         block(di, dj, &(mn * (-wi * cj)));
                     }
                 }
             }
         }
-        fr.state
+    }
+
+    /// y_out += K_(out, other) x: the blocks of the last evaluation's tangent that couple
+    /// particle `out`'s DOFs (0: b, 1: a) to the other particle's, applied to the global vector
+    /// `x` without forming them (rank one in the normal part, at most rank three with
+    /// friction). `y(DOF, v)` receives the 3-vector to add at DOF..DOF+3.
+    pub fn apply_cross(&self, out: usize, x: &[f64], mut y: impl FnMut(usize, Vector3<f64>)) {
+        let lin = &self.linearisation;
+        let n = self.normal;
+        let other = 1 - out;
+        let at = |d: usize| Vector3::new(x[d], x[d + 1], x[d + 2]);
+        // ∇g_otherᵀ x and D_other x.
+        let mut s = 0.0;
+        self.for_gradient(lin, |side, d, c| {
+            if side == other {
+                s += c * n.dot(&at(d));
+            }
+        });
+        if lin.df_n != 0.0 && s != 0.0 {
+            let f = -lin.df_n * s;
+            self.for_gradient(lin, |side, d, c| {
+                if side == out {
+                    y(d, n * (f * c));
+                }
+            });
+        }
+        if let Some(fr) = &lin.friction {
+            let mut du = Vector3::zeros();
+            self.for_terms(|side, d, w| {
+                if side == other {
+                    du += at(d) * w;
+                }
+            });
+            let v = fr.0 * du + fr.1 * s;
+            self.for_terms(|side, d, w| {
+                if side == out {
+                    y(d, v * (-w));
+                }
+            });
+        }
     }
 
     /// Nodes (DOF bases divided by `per_node`) the element couples.

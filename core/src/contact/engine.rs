@@ -183,6 +183,8 @@ pub struct ContactEngine<'s> {
     shifts: HashMap<(Pair, i64), f64>,
     shifts_before: HashMap<(Pair, i64), f64>,
     pending: Vec<FrictionState>,
+    /// Per filament, the elements with a particle on it (`operator::touching`).
+    touching: Vec<Vec<(u32, u8)>>,
     detection_s: f64,
     /// Size of the current increment relative to its stage's nominal increment.
     pub increment_share: f64,
@@ -223,6 +225,7 @@ impl<'s> ContactEngine<'s> {
             shifts: HashMap::new(),
             shifts_before: HashMap::new(),
             pending: Vec::new(),
+            touching: Vec::new(),
             detection_s: 0.0,
             increment_share: 1.0,
             penalty_factor: 1.0,
@@ -425,6 +428,7 @@ impl<'s> ContactEngine<'s> {
             }
         }
         self.pending = elements.iter().map(|e| e.friction).collect();
+        self.touching = super::operator::touching(&elements, model);
         self.elements = elements;
         self.detection_s = t0.elapsed().as_secs_f64();
     }
@@ -464,7 +468,37 @@ impl<'s> ContactEngine<'s> {
         };
         let law = &*self.settings.law;
         for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
-            *pending = el.evaluate(q, law, gap, self.increment_share, r, tangent.as_deref_mut());
+            *pending = el.evaluate(q, law, gap, self.increment_share, r);
+            if let Some(t) = tangent.as_deref_mut() {
+                el.add_tangent(t, false);
+            }
+        }
+    }
+
+    /// Adds the contact forces to `r` and, to the tangent, only the blocks of each element that
+    /// couple a particle's DOFs with its own (inside one filament's band): the blocks between
+    /// filaments are [`ContactEngine::cross_coupling`], applied without being assembled.
+    pub fn assemble_within(&mut self, q: &[f64], r: &mut [f64], tangent: &mut dyn TangentSink) {
+        self.assemble(q, r, None);
+        for el in &self.elements {
+            el.add_tangent(tangent, true);
+        }
+    }
+
+    /// The contact couplings between filaments of the last evaluation, as an operator over the
+    /// free DOFs (`ranges`: each filament's free indices).
+    pub fn cross_coupling<'a>(
+        &'a self,
+        free_of: &'a [usize],
+        free: &'a [usize],
+        ranges: &'a [std::ops::Range<usize>],
+    ) -> super::operator::CrossCoupling<'a> {
+        super::operator::CrossCoupling {
+            elements: &self.elements,
+            touching: &self.touching,
+            free_of,
+            free,
+            ranges,
         }
     }
 

@@ -17,6 +17,7 @@ pub mod beams;
 pub mod broad;
 pub mod element;
 pub mod engine;
+pub mod operator;
 mod standard;
 
 pub use engine::{Augmentation, ContactEngine, ContactReport, ContactSettings, ContactState};

@@ -1,4 +1,5 @@
-//! `Auto`: LDLT while the tangent is symmetric, LU as soon as it is not.
+//! `Auto`: below [`ITERATIVE_FROM`] free DOFs a direct solve — LDLT while the tangent is
+//! symmetric, LU as soon as it is not; from it on the [`super::Krylov`] solver.
 
 use super::ldlt::LdltSolver;
 use super::lu::LuSolver;
@@ -6,16 +7,27 @@ use super::{CscMatrix, LinearError, LinearSolver, LinearStats, SystemSolver};
 use crate::registry::Validate;
 use serde::{Deserialize, Serialize};
 
-/// Picks the direct solver from the tangent's symmetry: supernodal LDLT (AMD) for symmetric
-/// systems, sparse LU for non-symmetric ones. The default.
+/// The default. Below 20 000 free DOFs a direct solver picked by the tangent's symmetry
+/// (supernodal LDLT with AMD for symmetric systems, sparse LU for non-symmetric ones); from
+/// 20 000 on `Krylov` with its defaults (contact between filaments applied element by element).
 #[derive(Debug, Clone, Default, Serialize, Deserialize, crate::Params)]
 pub struct Auto;
 impl Validate for Auto {}
 crate::register_plugin!(crate::linear::LinearSolver, Auto, unit);
 
+/// Free DOFs from which `Auto` solves iteratively ([`super::Krylov`]).
+pub const ITERATIVE_FROM: usize = 20_000;
+
 impl LinearSolver for Auto {
     fn instantiate(&self) -> Box<dyn SystemSolver> {
         Box::new(AutoSolver { inner: None })
+    }
+    fn instantiate_for(&self, n_free: usize) -> Box<dyn SystemSolver> {
+        if n_free >= ITERATIVE_FROM {
+            Box::new(super::iterative::KrylovSolver::new(Default::default()))
+        } else {
+            self.instantiate()
+        }
     }
 }
 

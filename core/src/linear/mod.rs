@@ -4,16 +4,52 @@
 //! The assembler keeps one sparsity pattern ([`CscMatrix`], both triangles stored) for as long
 //! as the couplings hold; a solver is told when the pattern is new ([`SystemSolver::analyse`]:
 //! ordering and symbolic factorisation, done once) and then only refactorises numerically each
-//! iteration ([`SystemSolver::factorize`]). Direct solvers are the first implementations; the
-//! paper's scale will need iterative or block solvers behind the same trait (docs/PERFORMANCE.md).
+//! iteration ([`SystemSolver::factorize`]).
+//!
+//! Two families sit behind the trait. The direct solvers ([`SparseLdlt`], [`SparseLu`]) need the
+//! whole tangent assembled, contact couplings included: the factor's fill grows with them, which
+//! is what stops a direct solve at about a hundred contact-coupled filaments. The Krylov solver
+//! ([`Krylov`]) is given the tangent in two parts (`docs/solver.md`): an assembled matrix —
+//! beams, conditions, stabilisation, and the part of every contact element that couples a
+//! particle's DOFs with its own (inside one filament's band) — whose exact factorisation is the
+//! preconditioner, and an [`Operator`] that applies the contact couplings between filaments
+//! element by element ([`SystemSolver::solve_with`]). Its pattern is fixed for the run, so the
+//! symbolic analysis is done once. [`Auto`] picks by size.
+//!
+//! The interface is shaped for backends that own their data elsewhere (a PETSc shell matrix over
+//! MPI): an operator is only "y = A x over the free DOFs", a preconditioner is set up from the
+//! assembled part once per Newton iteration and applied in place.
 
 mod auto;
+mod iterative;
+pub mod krylov;
 mod ldlt;
 mod lu;
 
 pub use auto::Auto;
+pub use iterative::{Krylov, KrylovMethod};
 pub use ldlt::SparseLdlt;
 pub use lu::SparseLu;
+
+/// A linear operator over the free DOFs.
+pub trait Operator: Sync {
+    /// y = A x.
+    fn apply(&self, x: &[f64], y: &mut [f64]);
+}
+
+impl Operator for CscMatrix {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.mul_vec(x, y)
+    }
+}
+
+/// What one linear solve did (Krylov iterations; zero for a direct solve).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SolveReport {
+    pub iterations: usize,
+    /// Relative residual reached (0 for a direct solve).
+    pub relative_residual: f64,
+}
 
 use crate::registry::PluginObject;
 
@@ -81,6 +117,10 @@ pub struct LinearStats {
     pub analyses: usize,
     pub factorizations: usize,
     pub factor_nnz: usize,
+    /// Krylov iterations over the run (0 for direct solvers).
+    pub krylov_iterations: usize,
+    /// Krylov solves that fell back from CG to GMRES (negative curvature met).
+    pub cg_fallbacks: usize,
 }
 
 /// A solver instance bound to one run (holds the symbolic analysis and the factors).
@@ -93,11 +133,37 @@ pub trait SystemSolver: Send {
     /// Solves in place with the last factorisation.
     fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError>;
     fn stats(&self) -> LinearStats;
+    /// Whether this solver takes the contact couplings between filaments as an operator
+    /// ([`SystemSolver::solve_with`]) rather than assembled into the pattern.
+    fn matrix_free(&self) -> bool {
+        false
+    }
+    /// Solves (A + E) x = b in place, A the last factorised matrix and E the terms applied by
+    /// `extra`, to the relative residual `tolerance` (an iterative solver's forcing term; a
+    /// direct one solves exactly and has no use for `extra`).
+    fn solve_with(
+        &mut self,
+        extra: Option<&dyn Operator>,
+        b: &mut [f64],
+        _tolerance: f64,
+    ) -> Result<SolveReport, LinearError> {
+        if extra.is_some() {
+            return Err(LinearError::Analysis(
+                "a direct solver was given an unassembled operator".into(),
+            ));
+        }
+        self.solve(b)?;
+        Ok(SolveReport::default())
+    }
 }
 
 /// The plugin: parameters of a linear solver, which instantiates [`SystemSolver`]s.
 pub trait LinearSolver: PluginObject {
     fn instantiate(&self) -> Box<dyn SystemSolver>;
+    /// The solver for a system of `n_free` unknowns (`Auto` chooses by size).
+    fn instantiate_for(&self, _n_free: usize) -> Box<dyn SystemSolver> {
+        self.instantiate()
+    }
 }
 
 crate::plugin_kind!(LinearSolver, "linear solver", "linear");

@@ -39,6 +39,28 @@ impl DofMap {
     pub fn n_free(&self) -> usize {
         self.free.len()
     }
+
+    /// The free indices of each filament: one contiguous range each, in order (empty, at the
+    /// running position, for a filament without free DOFs).
+    pub fn filament_ranges(&self, model: &Model) -> Vec<std::ops::Range<usize>> {
+        let p = model.layout.per_node;
+        let mut at = 0;
+        model
+            .filaments
+            .iter()
+            .map(|fil| {
+                let dofs = fil.first_node * p..(fil.first_node + fil.n_nodes) * p;
+                let mut free = self.free_of[dofs].iter().copied().filter(|&i| i != usize::MAX);
+                let r = match (free.next(), free.last()) {
+                    (Some(a), Some(b)) => a..b + 1,
+                    (Some(a), None) => a..a + 1,
+                    _ => at..at,
+                };
+                at = r.end;
+                r
+            })
+            .collect()
+    }
 }
 
 /// The tangent's pattern and values over the free DOFs, with what assembly needs to scatter.

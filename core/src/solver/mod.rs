@@ -2,6 +2,7 @@
 //! the sparse assembled system.
 
 pub mod assembly;
+pub mod forcing;
 mod newton;
 
 pub use newton::{

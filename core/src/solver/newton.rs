@@ -158,6 +158,9 @@ pub struct Timings {
     pub factorization: f64,
     pub solve: f64,
     pub analysis: f64,
+    /// Krylov iterations (iterative linear solvers; the solve time above is theirs).
+    #[serde(default)]
+    pub krylov_iterations: usize,
 }
 
 struct Ctx<'a> {
@@ -245,7 +248,12 @@ pub fn solve(
     let symmetric =
         conditions.iter().all(|c| c.symmetric()) && contact.as_ref().is_none_or(|c| c.symmetric());
     let mut timings = Timings::default();
-    let mut linear = settings.linear.instantiate();
+    let mut linear = settings.linear.instantiate_for(dofmap.n_free());
+    // A solver that takes the contact couplings between filaments as an operator: the pattern
+    // holds beams, conditions and each contact element's within-particle blocks, fixed for the
+    // run (never re-analysed), and the free DOFs of each filament are one block.
+    let split: Option<Vec<std::ops::Range<usize>>> =
+        (linear.matrix_free() && contact.is_some()).then(|| dofmap.filament_ranges(model));
     let t = Instant::now();
     let n_free = system.dofs.n_free();
     let nnz = system.k.nnz();
@@ -320,6 +328,7 @@ pub fn solve(
         timings.factorization += r.timings.factorization;
         timings.solve += r.timings.solve;
         timings.analysis += r.timings.analysis;
+        timings.krylov_iterations += r.timings.krylov_iterations;
     }
     monitor.prepared(&outcome.condition_dofs);
     let n = model.n_dofs();
@@ -366,7 +375,11 @@ pub fn solve(
                     lambda,
                 };
                 c.detect(model, &outcome.q, &start, &ls, &cx.stage_names);
-                let new = c.couplings(model.layout.per_node);
+                let new = if split.is_none() {
+                    c.couplings(model.layout.per_node)
+                } else {
+                    Vec::new()
+                };
                 // The pattern holds the contact couplings of the increment it was built for,
                 // and is kept while it contains the current ones. It is rebuilt from the
                 // current couplings alone — not their union with the stale ones — when
@@ -375,7 +388,7 @@ pub fn solve(
                 // (the separation starts with every yarn of a column touching every other),
                 // and a symbolic analysis costs less than one numeric factorisation.
                 let stale = contact_pairs.len() > new.len() + new.len() / 5 + 64;
-                if !system.contains(&new) || stale {
+                if split.is_none() && (!system.contains(&new) || stale) {
                     contact_pairs = new;
                     let all: Vec<[usize; 2]> =
                         base_extra.iter().chain(&contact_pairs).copied().collect();
@@ -429,6 +442,7 @@ pub fn solve(
                 monitor,
                 &mut timings,
                 stage.stabilisation.unwrap_or(settings.stabilisation),
+                split.as_deref(),
             );
             match res {
                 Ok((iterations, residual, energy, stabilisation_force)) => {
@@ -590,6 +604,7 @@ fn newton(
     monitor: &mut dyn Monitor,
     timings: &mut Timings,
     stabilisation: f64,
+    split: Option<&[std::ops::Range<usize>]>,
 ) -> std::result::Result<(usize, f64, f64, f64), StepError> {
     let s = cx.settings;
     // Stabilisation of the free DOFs of the filaments: c on centroids, c r² on directors (the
@@ -621,6 +636,7 @@ fn newton(
     let mut round_off = 0.0;
     let mut frozen = false;
     let mut applied = (1.0, 1.0);
+    let mut forcing = super::forcing::Forcing::new();
     // Marquardt damping μ of the tangent (`adaptive_damping`), 0: plain Newton.
     let mut damping = 0.0f64;
     let rmin = cx
@@ -646,7 +662,11 @@ fn newton(
                 c.loads(&bcx, ls, q, f_ext, Some(&mut sink));
             }
             if let Some(c) = contact.as_deref_mut() {
-                c.assemble(q, r_int, Some(&mut sink));
+                if split.is_some() {
+                    c.assemble_within(q, r_int, &mut sink);
+                } else {
+                    c.assemble(q, r_int, Some(&mut sink));
+                }
             }
             if let Some(dofs) = &stab {
                 stab_force = 0.0;
@@ -776,14 +796,32 @@ fn newton(
         timings.factorization += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let r_copy = rhs.clone();
-        linear
-            .solve(&mut rhs)
-            .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        let cross = match (split, contact.as_deref()) {
+            (Some(ranges), Some(c)) => {
+                Some(c.cross_coupling(&system.dofs.free_of, &system.dofs.free, ranges))
+            }
+            _ => None,
+        };
+        if let Some(op) = &cross {
+            // Inexact Newton: the Krylov solve to the forcing term.
+            let target = s.force_tolerance * reference + s.absolute_force_tolerance;
+            let tolerance = forcing.next(residual, target);
+            let rep = linear
+                .solve_with(Some(op), &mut rhs, tolerance)
+                .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+            timings.krylov_iterations += rep.iterations;
+        } else {
+            linear
+                .solve(&mut rhs)
+                .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
+        }
+        drop(cross);
         // Iterative refinement: the tangent of flexible filaments (bending stiffness orders of
         // magnitude below the axial one) is ill-conditioned, and one refinement step restores
         // the accuracy that the stiff directions need.
         let bnorm = norm(r_copy.iter().copied());
-        for _ in 0..s.refinement_steps {
+        let refinement = if split.is_some() { 0 } else { s.refinement_steps };
+        for _ in 0..refinement {
             system.k.mul_vec(&rhs, &mut work);
             for (w, b) in work.iter_mut().zip(&r_copy) {
                 *w = b - *w;

@@ -1,0 +1,95 @@
+//! The contact couplings between filaments as an operator: y = K_cross x applied element by
+//! element from each element's [`Linearisation`](super::element::Linearisation), never
+//! assembled.
+//!
+//! A contact element between particles a and b has the tangent blocks K_aa, K_ab, K_ba, K_bb.
+//! The within-particle blocks K_aa, K_bb lie inside one filament's band (a particle's nodes are
+//! the two nodes of one beam element) and are assembled with the beams
+//! ([`ContactEngine::assemble_within`](super::ContactEngine::assemble_within)); the cross blocks
+//! K_ab, K_ba are what couples filaments and what fills a direct factor. They are applied here:
+//! for the normal part K_ab x = −f_N′ (∇_a g)(∇_b g · x), rank one (the weave-driven normals of
+//! the separation are ±e_z, so the product is a handful of multiply-adds per node), with
+//! friction at most rank three more.
+//!
+//! The product is gathered filament by filament — every filament adds the cross blocks of the
+//! elements whose particles lie on it, in element order — so filaments run in parallel on
+//! disjoint slices of y and the result is the same on any number of threads.
+
+use super::element::ContactElement;
+use crate::linear::Operator;
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// For each filament, the (element, particle side) pairs whose particle lies on it (side 0: b,
+/// 1: a); tool elements have no cross blocks and are left out.
+pub fn touching(
+    elements: &[ContactElement],
+    model: &crate::model::Model,
+) -> Vec<Vec<(u32, u8)>> {
+    let per_node = model.layout.per_node;
+    let mut node_filament = vec![u32::MAX; model.n_nodes()];
+    for (f, fil) in model.filaments.iter().enumerate() {
+        node_filament[fil.first_node..fil.first_node + fil.n_nodes].fill(f as u32);
+    }
+    let n_fil = model.filaments.len();
+    let mut lists: Vec<Vec<(u32, u8)>> = vec![Vec::new(); n_fil];
+    for (e, el) in elements.iter().enumerate() {
+        let sides = [&el.b, &el.a];
+        if sides.iter().any(|p| p.terms.is_empty()) {
+            continue;
+        }
+        for (side, p) in sides.into_iter().enumerate() {
+            let f = node_filament[p.terms[0].0 / per_node] as usize;
+            lists[f].push((e as u32, side as u8));
+        }
+    }
+    lists
+}
+
+/// y = K_cross x over the free DOFs.
+pub struct CrossCoupling<'a> {
+    pub elements: &'a [ContactElement],
+    pub touching: &'a [Vec<(u32, u8)>],
+    /// Free index of each global DOF (`usize::MAX` when prescribed) and global DOF of each
+    /// free index.
+    pub free_of: &'a [usize],
+    pub free: &'a [usize],
+    /// Free index range of each filament (contiguous, increasing).
+    pub ranges: &'a [Range<usize>],
+}
+
+impl Operator for CrossCoupling<'_> {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let mut xg = vec![0.0; self.free_of.len()];
+        for (&d, v) in self.free.iter().zip(x) {
+            xg[d] = *v;
+        }
+        y.iter_mut().for_each(|v| *v = 0.0);
+        let mut chunks = Vec::with_capacity(self.ranges.len());
+        let mut rest: &mut [f64] = y;
+        let mut offset = 0;
+        for r in self.ranges {
+            let (_, tail) = rest.split_at_mut(r.start - offset);
+            let (mine, tail) = tail.split_at_mut(r.len());
+            chunks.push((r.start, mine));
+            rest = tail;
+            offset = r.end;
+        }
+        let xg = &xg;
+        chunks
+            .into_par_iter()
+            .zip(self.touching.par_iter())
+            .for_each(|((start, ys), list)| {
+                for &(e, side) in list {
+                    self.elements[e as usize].apply_cross(side as usize, xg, |d, v| {
+                        for k in 0..3 {
+                            let fi = self.free_of[d + k];
+                            if fi != usize::MAX {
+                                ys[fi - start] += v[k];
+                            }
+                        }
+                    });
+                }
+            });
+    }
+}

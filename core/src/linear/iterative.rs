@@ -1,0 +1,323 @@
+//! `Krylov`: the Newton system solved by a Krylov method on the assembled part plus the
+//! contact couplings between filaments applied element by element, preconditioned by the exact
+//! factorisation of the assembled part (docs/solver.md).
+//!
+//! The assembled part holds each filament's beam band, the hierarchical conditions (whose
+//! stiff rows tie filament ends to rigid bodies — a preconditioner that left them out would
+//! leave the Krylov method to resolve a penalty of 100 E r), the stabilisation, and every
+//! contact element's blocks within one particle's own DOFs. Without the cross-filament
+//! couplings it has no fill beyond the bands and the condition hubs: for the paper's 1600
+//! macro-filaments its factor is 16 M entries (0.7 s, docs/PERFORMANCE.md), against the
+//! 10⁹-entry pattern of the contact-coupled tangent at the superimposed start. What the
+//! preconditioner misses — filaments pushing on one another — is what the Krylov iterations
+//! resolve.
+
+use super::krylov::{fgmres, pcg, KrylovReport, Stop};
+use super::ldlt::LdltSolver;
+use super::lu::LuSolver;
+use super::{
+    CscMatrix, LinearError, LinearSolver, LinearStats, Operator, SolveReport, SystemSolver,
+};
+use crate::registry::{ParamError, Validate};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Which Krylov method.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum KrylovMethod {
+    /// Conjugate gradients while the tangent is symmetric, restarted from zero with GMRES at
+    /// the first negative curvature (compressed beams, the contours' curvature in contact);
+    /// GMRES for non-symmetric (frictional) tangents.
+    #[default]
+    Auto,
+    /// Restarted flexible GMRES.
+    Gmres,
+    /// Conjugate gradients (symmetric tangents; falls back to GMRES at negative curvature).
+    Cg,
+}
+
+fn d_restart() -> usize {
+    60
+}
+fn d_max() -> usize {
+    2000
+}
+
+/// Krylov solver with the contact couplings between filaments applied element by element and
+/// the exact factorisation of everything else as preconditioner. Its tolerance is Newton's
+/// forcing term (inexact Newton, Eisenstat–Walker).
+#[derive(Debug, Clone, Serialize, Deserialize, crate::Params)]
+#[serde(deny_unknown_fields, default)]
+pub struct Krylov {
+    /// `Auto` (CG while symmetric, GMRES otherwise or at negative curvature), `Gmres`, `Cg`.
+    pub method: KrylovMethod,
+    /// GMRES restart length (default 60).
+    #[serde(default = "d_restart")]
+    pub restart: usize,
+    /// Most Krylov iterations of one solve (default 2000); a solve that stops there returns
+    /// its best iterate, which Newton uses if it reduces the residual.
+    #[serde(default = "d_max")]
+    pub max_iterations: usize,
+}
+
+impl Default for Krylov {
+    fn default() -> Self {
+        Self {
+            method: KrylovMethod::Auto,
+            restart: d_restart(),
+            max_iterations: d_max(),
+        }
+    }
+}
+
+impl Validate for Krylov {
+    fn validate(&self) -> Result<(), ParamError> {
+        if self.restart == 0 {
+            return Err(ParamError::new("restart", "must be at least 1"));
+        }
+        if self.max_iterations == 0 {
+            return Err(ParamError::new("max_iterations", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+crate::register_plugin!(crate::linear::LinearSolver, Krylov);
+
+impl LinearSolver for Krylov {
+    fn instantiate(&self) -> Box<dyn SystemSolver> {
+        Box::new(KrylovSolver::new(self.clone()))
+    }
+}
+
+/// The assembled part in compressed rows, for a matrix–vector product parallel over rows
+/// (deterministic: each row is summed in column order by one thread).
+#[derive(Default)]
+struct Rows {
+    row_ptr: Vec<usize>,
+    col_idx: Vec<u32>,
+    /// Index into the CSC values of each CSR entry.
+    from_csc: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl Rows {
+    fn analyse(a: &CscMatrix) -> Result<Self, LinearError> {
+        if a.nnz() > u32::MAX as usize || a.n > u32::MAX as usize {
+            return Err(LinearError::Analysis(format!(
+                "{} stored entries: beyond the 32-bit row index of the Krylov solver",
+                a.nnz()
+            )));
+        }
+        let n = a.n;
+        let mut count = vec![0usize; n + 1];
+        for &i in &a.row_idx {
+            count[i + 1] += 1;
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let row_ptr = count.clone();
+        let mut next = count;
+        let mut col_idx = vec![0u32; a.nnz()];
+        let mut from_csc = vec![0u32; a.nnz()];
+        for j in 0..n {
+            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
+                let i = a.row_idx[k];
+                let s = next[i];
+                next[i] += 1;
+                col_idx[s] = j as u32;
+                from_csc[s] = k as u32;
+            }
+        }
+        Ok(Self {
+            row_ptr,
+            col_idx,
+            from_csc,
+            values: vec![0.0; a.nnz()],
+        })
+    }
+
+    fn fill(&mut self, a: &CscMatrix) {
+        let v = &a.values;
+        self.values
+            .par_chunks_mut(1 << 16)
+            .zip(self.from_csc.par_chunks(1 << 16))
+            .for_each(|(dst, src)| dst.iter_mut().zip(src).for_each(|(d, &s)| *d = v[s as usize]));
+    }
+}
+
+impl Operator for Rows {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        y.par_chunks_mut(1024).enumerate().for_each(|(c, ys)| {
+            for (k, yi) in ys.iter_mut().enumerate() {
+                let i = c * 1024 + k;
+                let (a, b) = (self.row_ptr[i], self.row_ptr[i + 1]);
+                *yi = self.col_idx[a..b]
+                    .iter()
+                    .zip(&self.values[a..b])
+                    .map(|(&j, v)| v * x[j as usize])
+                    .sum();
+            }
+        });
+    }
+}
+
+/// A + E: the assembled rows plus the operator's terms.
+struct Sum<'a> {
+    rows: &'a Rows,
+    extra: Option<&'a dyn Operator>,
+    scratch: std::sync::Mutex<Vec<f64>>,
+}
+
+impl Operator for Sum<'_> {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.rows.apply(x, y);
+        if let Some(e) = self.extra {
+            let mut w = self.scratch.lock().unwrap();
+            w.resize(y.len(), 0.0);
+            e.apply(x, &mut w);
+            y.iter_mut().zip(w.iter()).for_each(|(y, w)| *y += w);
+        }
+    }
+}
+
+pub(crate) struct KrylovSolver {
+    params: Krylov,
+    symmetric: bool,
+    inner: Option<Box<dyn SystemSolver>>,
+    rows: Rows,
+    stats: LinearStats,
+}
+
+impl KrylovSolver {
+    pub(crate) fn new(params: Krylov) -> Self {
+        Self {
+            params,
+            symmetric: true,
+            inner: None,
+            rows: Rows::default(),
+            stats: LinearStats::default(),
+        }
+    }
+
+    fn inner(&mut self) -> Result<&mut Box<dyn SystemSolver>, LinearError> {
+        self.inner
+            .as_mut()
+            .ok_or(LinearError::Analysis("not analysed".into()))
+    }
+}
+
+impl SystemSolver for KrylovSolver {
+    fn analyse(&mut self, a: &CscMatrix, symmetric: bool) -> Result<(), LinearError> {
+        let mut inner: Box<dyn SystemSolver> = if symmetric {
+            Box::<LdltSolver>::default()
+        } else {
+            Box::<LuSolver>::default()
+        };
+        inner.analyse(a, symmetric)?;
+        self.rows = Rows::analyse(a)?;
+        self.symmetric = symmetric;
+        self.inner = Some(inner);
+        self.stats.analyses += 1;
+        Ok(())
+    }
+
+    fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearError> {
+        self.inner()?.factorize(a)?;
+        self.rows.fill(a);
+        self.stats.factorizations += 1;
+        Ok(())
+    }
+
+    /// With everything assembled the preconditioner is the exact inverse.
+    fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError> {
+        self.inner()?.solve(b)
+    }
+
+    fn matrix_free(&self) -> bool {
+        true
+    }
+
+    fn solve_with(
+        &mut self,
+        extra: Option<&dyn Operator>,
+        b: &mut [f64],
+        tolerance: f64,
+    ) -> Result<SolveReport, LinearError> {
+        let Some(extra) = extra else {
+            self.solve(b)?;
+            return Ok(SolveReport::default());
+        };
+        let inner = self
+            .inner
+            .as_mut()
+            .ok_or(LinearError::Analysis("not analysed".into()))?;
+        let op = Sum {
+            rows: &self.rows,
+            extra: Some(extra),
+            scratch: Default::default(),
+        };
+        let stop = Stop {
+            relative: tolerance,
+            max_iterations: self.params.max_iterations,
+        };
+        let mut precondition = |v: &mut [f64]| inner.solve(v);
+        let mut x = vec![0.0; b.len()];
+        let use_cg = self.symmetric && self.params.method != KrylovMethod::Gmres;
+        let mut rep = KrylovReport::default();
+        let mut iterations = 0;
+        if use_cg {
+            rep = pcg(&op, &mut precondition, b, &mut x, stop)?;
+            iterations += rep.iterations;
+            if rep.indefinite {
+                self.stats.cg_fallbacks += 1;
+            }
+        }
+        if !use_cg || rep.indefinite {
+            let stop = Stop {
+                max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
+                ..stop
+            };
+            rep = fgmres(
+                &op,
+                &mut precondition,
+                b,
+                &mut x,
+                self.params.restart,
+                stop,
+            )?;
+            iterations += rep.iterations;
+        }
+        self.stats.krylov_iterations += iterations;
+        if !(rep.relative_residual < 1.0) {
+            return Err(LinearError::Singular {
+                index: iterations,
+                what: format!(
+                    "Krylov solve did not reduce the residual ({iterations} iterations, relative residual {:.3e})",
+                    rep.relative_residual
+                ),
+            });
+        }
+        b.copy_from_slice(&x);
+        Ok(SolveReport {
+            iterations,
+            relative_residual: rep.relative_residual,
+        })
+    }
+
+    fn stats(&self) -> LinearStats {
+        let inner = self.inner.as_ref().map(|s| s.stats()).unwrap_or_default();
+        LinearStats {
+            method: format!(
+                "Krylov ({}) on the contact couplings, preconditioned by {}",
+                match (self.params.method, self.symmetric) {
+                    (KrylovMethod::Gmres, _) | (_, false) => "GMRES",
+                    _ => "CG/GMRES",
+                },
+                inner.method
+            ),
+            factor_nnz: inner.factor_nnz,
+            ..self.stats.clone()
+        }
+    }
+}

@@ -7,6 +7,13 @@
 //! tolerance needs: the linear residual is asked for no more than half the force tolerance.
 //! Early iterations, far from the solution, are solved loosely; near it the terms fall with
 //! the residual, which keeps Newton's fast local convergence.
+//!
+//! η_max is 10⁻³, not the customary 0.1–0.9: with contact the energy line search judges each
+//! correction, and a loose one misplaces the soft modes (yarns floating on penalty springs)
+//! far more than its residual says. On the 8 × 8 one-filament cell's first three separation
+//! increments (24 108 free DOFs, CG): η_max 0.1 took 135 Newton iterations, 10⁻² 81, 10⁻³ 64
+//! in 8.5 s, 10⁻⁵ 58 in 18 s (Krylov iterations grow faster than Newton iterations fall);
+//! the direct solve 57 in 16.7 s.
 
 /// The forcing-term sequence of one increment's Newton iterations.
 #[derive(Debug, Clone)]
@@ -17,7 +24,7 @@ pub struct Forcing {
 /// γ, α, η_max and the floor of the terms.
 const GAMMA: f64 = 0.9;
 const ALPHA: f64 = 2.0;
-const ETA_MAX: f64 = 0.1;
+const ETA_MAX: f64 = 1e-3;
 const ETA_MIN: f64 = 1e-12;
 
 impl Default for Forcing {
@@ -65,12 +72,12 @@ mod tests {
     fn terms_follow_the_residual_ratio_squared() {
         let mut f = Forcing::new();
         assert_eq!(f.next(1.0, 1e-12), ETA_MAX);
-        // Residual ÷ 10: 0.9 · 10⁻² (the safeguard 0.9 · 0.1² = 0.009 < 0.1 is not used).
-        let e = f.next(0.1, 1e-12);
-        assert!((e - 0.009).abs() < 1e-15, "{e}");
+        // Residual ÷ 100: 0.9 · 10⁻⁴ (the safeguard 0.9 η² is far below 0.1).
+        let e = f.next(1e-2, 1e-12);
+        assert!((e - 0.9e-4).abs() < 1e-18, "{e}");
         // Quadratic phase: ratio 10⁻³ → 0.9 · 10⁻⁶.
-        let e = f.next(1e-4, 1e-12);
-        assert!((e - 0.9e-6).abs() < 1e-18, "{e}");
+        let e = f.next(1e-5, 1e-12);
+        assert!((e - 0.9e-6).abs() < 1e-20, "{e}");
     }
 
     #[test]
@@ -80,9 +87,9 @@ mod tests {
         // No progress: the ratio is 1, capped at η_max.
         assert_eq!(f.next(1.0, 1e-12), ETA_MAX);
         // The floor: a solve to 0.9 · (10⁻²)² = 9·10⁻⁵ would take the linear residual to
-        // 9·10⁻⁷, far below the Newton target 10⁻⁴; half the target, 0.005, is enough.
+        // 9·10⁻⁷, far below the Newton target 10⁻⁵; half the target, 5·10⁻⁴, is enough.
         let mut f = Forcing::new();
-        f.next(1.0, 1e-4);
-        assert_eq!(f.next(1e-2, 1e-4), 0.5 * 1e-4 / 1e-2);
+        f.next(1.0, 1e-5);
+        assert_eq!(f.next(1e-2, 1e-5), 0.5 * 1e-5 / 1e-2);
     }
 }

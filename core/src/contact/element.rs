@@ -287,6 +287,25 @@ impl ContactElement {
         share: f64,
         r: &mut [f64],
     ) -> FrictionState {
+        let state = self.update(q, law, gap, share);
+        self.add_force(None, |d, v| {
+            for k in 0..3 {
+                r[d + k] += v[k];
+            }
+        });
+        state
+    }
+
+    /// Evaluates the element at q — gap, forces, [`Self::linearisation`] — without adding
+    /// anything anywhere ([`Self::add_force`], [`Self::add_tangent`] do). Returns the new
+    /// friction state.
+    pub fn update(
+        &mut self,
+        q: &[f64],
+        law: &dyn ContactLaw,
+        gap: &dyn GapReduction,
+        share: f64,
+    ) -> FrictionState {
         let n = self.normal;
         let rel = self.b.position(q) - self.a.position(q);
         let mut support = [[0.0; 3]; 2];
@@ -328,21 +347,30 @@ impl ContactElement {
             // Frictionless elements, the common case, keep no friction derivatives.
             friction: friction.then(|| Box::new((fr.d_slip * pt, fr.d_normal * df_n))),
         };
-        // Normal force −f_N ∇g; friction −Dᵀt: +w on b's terms, −w on a's.
+        fr.state
+    }
+
+    /// The contact force of the last evaluation in the internal-force convention, −f_N ∇g −
+    /// Dᵀt (friction +w on b's terms, −w on a's), on particle `side`'s DOFs (0: b, 1: a) or
+    /// on both: `r(DOF, v)` receives the 3-vector to add at DOF..DOF+3.
+    pub fn add_force(&self, side: Option<usize>, mut r: impl FnMut(usize, Vector3<f64>)) {
         let lin = &self.linearisation;
-        self.for_gradient(lin, |_, d, c| {
-            for k in 0..3 {
-                r[d + k] -= c * f_n * n[k];
+        let n = self.normal;
+        let f_n = lin.f_n;
+        let on = |s: usize| side.is_none_or(|t| t == s);
+        self.for_gradient(lin, |s, d, c| {
+            if on(s) && c != 0.0 {
+                r(d, n * (-c * f_n));
             }
         });
-        if friction {
-            self.for_terms(|_, d, w| {
-                for k in 0..3 {
-                    r[d + k] -= w * fr.traction[k];
+        if lin.friction.is_some() {
+            let t = self.friction_force;
+            self.for_terms(|s, d, w| {
+                if on(s) {
+                    r(d, t * (-w));
                 }
             });
         }
-        fr.state
     }
 
     /// Adds the tangent of the last evaluation to `t`,
@@ -352,6 +380,20 @@ impl ContactElement {
     /// all of it, or (`within`) only the blocks that couple a particle's DOFs with its own —
     /// the part inside one filament's band; the rest is [`Self::apply_cross`].
     pub fn add_tangent(&self, t: &mut dyn TangentSink, within: bool) {
+        if within {
+            self.add_tangent_part(t, &|si, sj| si == sj);
+        } else {
+            self.add_tangent_part(t, &|_, _| true);
+        }
+    }
+
+    /// The within-particle block of particle `side` (0: b, 1: a) alone.
+    pub fn add_side_tangent(&self, t: &mut dyn TangentSink, side: usize) {
+        self.add_tangent_part(t, &|si, sj| si == side && sj == side);
+    }
+
+    /// The blocks (particle i, particle j) that `keep` selects.
+    fn add_tangent_part(&self, t: &mut dyn TangentSink, keep: &dyn Fn(usize, usize) -> bool) {
         let lin = &self.linearisation;
         let n = self.normal;
         let nn = n * n.transpose();
@@ -365,7 +407,6 @@ impl ContactElement {
                 }
             }
         };
-        let keep = |si: usize, sj: usize| !within || si == sj;
         let mut grad = Vec::with_capacity(12);
         self.for_gradient(lin, |s, d, c| grad.push((s, d, c)));
         // −df_N ∇g ∇gᵀ − f_N ∇²g.
@@ -379,7 +420,11 @@ impl ContactElement {
             }
         }
         if lin.f_n != 0.0 {
-            self.for_hessian(lin, |_, di, dj, h| block(di, dj, &(nn * (-lin.f_n * h))));
+            self.for_hessian(lin, |s, di, dj, h| {
+                if keep(s, s) {
+                    block(di, dj, &(nn * (-lin.f_n * h)))
+                }
+            });
         }
         // −Dᵀ (∂t/∂slip P_T D + ∂t/∂f_N df_N ∇g).
         if let Some(fr) = &lin.friction {

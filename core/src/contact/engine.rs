@@ -475,14 +475,37 @@ impl<'s> ContactEngine<'s> {
         }
     }
 
-    /// Adds the contact forces to `r` and, to the tangent, only the blocks of each element that
-    /// couple a particle's DOFs with its own (inside one filament's band): the blocks between
-    /// filaments are [`ContactEngine::cross_coupling`], applied without being assembled.
-    pub fn assemble_within(&mut self, q: &[f64], r: &mut [f64], tangent: &mut dyn TangentSink) {
-        self.assemble(q, r, None);
-        for el in &self.elements {
-            el.add_tangent(tangent, true);
-        }
+    /// Evaluates every element at q (in parallel: each element only updates itself) and hands
+    /// out, filament by filament, its forces and the blocks of its tangent that couple a
+    /// particle's DOFs with its own (inside one filament's band): `add(f, each)` calls
+    /// `each(element, side)` for every element particle on filament f, in element order. The
+    /// blocks between filaments are [`ContactEngine::cross_coupling`], applied without being
+    /// assembled.
+    pub fn evaluate_all(&mut self, q: &[f64]) {
+        use rayon::prelude::*;
+        let gap: &dyn GapReduction = if self.closing.is_some() {
+            &Allowance
+        } else if self.standard_gap {
+            &NoReduction
+        } else {
+            &*self.settings.gap
+        };
+        let law = &*self.settings.law;
+        let share = self.increment_share;
+        self.elements
+            .par_iter_mut()
+            .zip(self.pending.par_iter_mut())
+            .with_min_len(256)
+            .for_each(|(el, pending)| *pending = el.update(q, law, gap, share));
+    }
+
+    /// The element particles on filament `f` (element, side: 0 for b, 1 for a), in order.
+    pub fn on_filament(&self, f: usize) -> impl Iterator<Item = (&ContactElement, usize)> {
+        self.touching
+            .get(f)
+            .into_iter()
+            .flatten()
+            .map(|&(e, s)| (&self.elements[e as usize], s as usize))
     }
 
     /// The contact couplings between filaments of the last evaluation, as an operator over the

@@ -5,7 +5,7 @@
 //! A contact element between particles a and b has the tangent blocks K_aa, K_ab, K_ba, K_bb.
 //! The within-particle blocks K_aa, K_bb lie inside one filament's band (a particle's nodes are
 //! the two nodes of one beam element) and are assembled with the beams
-//! ([`ContactEngine::assemble_within`](super::ContactEngine::assemble_within)); the cross blocks
+//! ([`ContactEngine::evaluate_all`](super::ContactEngine::evaluate_all)); the cross blocks
 //! K_ab, K_ba are what couples filaments and what fills a direct factor. They are applied here:
 //! for the normal part K_ab x = −f_N′ (∇_a g)(∇_b g · x), rank one (the weave-driven normals of
 //! the separation are ±e_z, so the product is a handful of multiply-adds per node), with
@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use std::ops::Range;
 
 /// For each filament, the (element, particle side) pairs whose particle lies on it (side 0: b,
-/// 1: a); tool elements have no cross blocks and are left out.
+/// 1: a); a tool's point lies on no filament.
 pub fn touching(
     elements: &[ContactElement],
     model: &crate::model::Model,
@@ -34,11 +34,10 @@ pub fn touching(
     let n_fil = model.filaments.len();
     let mut lists: Vec<Vec<(u32, u8)>> = vec![Vec::new(); n_fil];
     for (e, el) in elements.iter().enumerate() {
-        let sides = [&el.b, &el.a];
-        if sides.iter().any(|p| p.terms.is_empty()) {
-            continue;
-        }
-        for (side, p) in sides.into_iter().enumerate() {
+        for (side, p) in [&el.b, &el.a].into_iter().enumerate() {
+            if p.terms.is_empty() {
+                continue;
+            }
             let f = node_filament[p.terms[0].0 / per_node] as usize;
             lists[f].push((e as u32, side as u8));
         }

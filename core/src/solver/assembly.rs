@@ -274,6 +274,68 @@ impl System {
         energies.iter().sum()
     }
 
+    /// Adds contributions that lie within single filaments — forces on a filament's DOFs, and
+    /// tangent entries between its own DOFs — in parallel over filaments: `each(f, slice)` is
+    /// called once per filament with a [`FilamentSlice`] that writes only that filament's part
+    /// of `r` (global DOFs) and of the tangent's columns. Each filament adds in its own order,
+    /// so the result is the same on any number of threads.
+    pub fn add_per_filament(
+        &mut self,
+        model: &Model,
+        r: &mut [f64],
+        each: impl Fn(usize, &mut FilamentSlice) + Sync,
+    ) {
+        let mut r_chunks = Vec::with_capacity(model.filaments.len());
+        let mut rest: &mut [f64] = r;
+        let mut offset = 0;
+        for f in 0..model.filaments.len() {
+            let range = model.dof_range(f);
+            let (_, tail) = rest.split_at_mut(range.start - offset);
+            let (mine, tail) = tail.split_at_mut(range.len());
+            r_chunks.push((range.start, mine));
+            rest = tail;
+            offset = range.end;
+        }
+        let crate::linear::CscMatrix {
+            col_ptr,
+            row_idx,
+            values,
+            ..
+        } = &mut self.k;
+        let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
+        let mut v_chunks = Vec::with_capacity(model.filaments.len());
+        let mut rest: &mut [f64] = values;
+        let mut offset = 0;
+        for range in &self.value_ranges {
+            if range.is_empty() {
+                v_chunks.push((range.start, &mut [][..]));
+                continue;
+            }
+            let (_, tail) = rest.split_at_mut(range.start - offset);
+            let (mine, tail) = tail.split_at_mut(range.len());
+            v_chunks.push((range.start, mine));
+            rest = tail;
+            offset = range.end;
+        }
+        let free_of = &self.dofs.free_of[..];
+        r_chunks
+            .into_par_iter()
+            .zip(v_chunks.into_par_iter())
+            .enumerate()
+            .for_each(|(f, ((r0, r), (v0, values)))| {
+                let mut slice = FilamentSlice {
+                    r,
+                    r0,
+                    values,
+                    v0,
+                    col_ptr,
+                    row_idx,
+                    free_of,
+                };
+                each(f, &mut slice);
+            });
+    }
+
     /// Whether every node pair is already coupled in the pattern.
     pub fn contains(&self, pairs: &[[usize; 2]]) -> bool {
         pairs.iter().all(|&[a, b]| {
@@ -288,6 +350,42 @@ impl System {
             k: &mut self.k,
             dofs: &self.dofs,
         }
+    }
+}
+
+/// One filament's part of the residual and of the tangent's columns (`System::add_per_filament`).
+pub struct FilamentSlice<'a> {
+    r: &'a mut [f64],
+    r0: usize,
+    values: &'a mut [f64],
+    v0: usize,
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+    free_of: &'a [usize],
+}
+
+impl FilamentSlice<'_> {
+    /// r[d..d + 3] += v (global DOF d of this filament).
+    pub fn add_force(&mut self, d: usize, v: &nalgebra::Vector3<f64>) {
+        let i = d - self.r0;
+        self.r[i] += v.x;
+        self.r[i + 1] += v.y;
+        self.r[i + 2] += v.z;
+    }
+}
+
+impl TangentSink for FilamentSlice<'_> {
+    /// K_ij += v for global DOFs i, j of this filament, coupled in the pattern.
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (fi, fj) = (self.free_of[i], self.free_of[j]);
+        if fi == usize::MAX || fj == usize::MAX {
+            return;
+        }
+        let (a, b) = (self.col_ptr[fj], self.col_ptr[fj + 1]);
+        let k = self.row_idx[a..b]
+            .binary_search(&fi)
+            .expect("entry within a filament's band");
+        self.values[a + k - self.v0] += v;
     }
 }
 

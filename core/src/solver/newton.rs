@@ -656,17 +656,18 @@ fn newton(
         let t = Instant::now();
         let energy = system.assemble(cx.model, q, r_int, true);
         f_ext.iter_mut().for_each(|v| *v = 0.0);
+        if split.is_some() {
+            if let Some(c) = contact.as_deref_mut() {
+                contact_within(cx.model, c, q, system, r_int, true);
+            }
+        }
         {
             let mut sink = system.sink();
             for c in cx.conditions {
                 c.loads(&bcx, ls, q, f_ext, Some(&mut sink));
             }
-            if let Some(c) = contact.as_deref_mut() {
-                if split.is_some() {
-                    c.assemble_within(q, r_int, &mut sink);
-                } else {
-                    c.assemble(q, r_int, Some(&mut sink));
-                }
+            if let Some(c) = contact.as_deref_mut().filter(|_| split.is_none()) {
+                c.assemble(q, r_int, Some(&mut sink));
             }
             if let Some(dofs) = &stab {
                 stab_force = 0.0;
@@ -888,8 +889,16 @@ fn newton(
                                 trial[d] += step[fi];
                             }
                         }
-                        let g =
-                            out_of_balance(cx, ls, q_start, trial, system, contact, stab.as_ref());
+                        let g = out_of_balance(
+                            cx,
+                            ls,
+                            q_start,
+                            trial,
+                            system,
+                            contact,
+                            stab.as_ref(),
+                            split.is_some(),
+                        );
                         (
                             rhs.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>(),
                             norm(g.iter().copied()),
@@ -975,8 +984,31 @@ fn raised(damping: f64) -> f64 {
     }
 }
 
+/// Contact evaluated in parallel, its forces and (`tangent`) its within-particle blocks added
+/// filament by filament; the blocks between filaments stay with the engine's operator.
+fn contact_within(
+    model: &Model,
+    c: &mut ContactEngine,
+    q: &[f64],
+    system: &mut System,
+    r: &mut [f64],
+    tangent: bool,
+) {
+    c.evaluate_all(q);
+    let c = &*c;
+    system.add_per_filament(model, r, |f, slice| {
+        for (el, side) in c.on_filament(f) {
+            el.add_force(Some(side), |d, v| slice.add_force(d, &v));
+            if tangent {
+                el.add_side_tangent(slice, side);
+            }
+        }
+    });
+}
+
 /// The out-of-balance force f_ext − f_int over the free DOFs at `q` (no tangent), for the
 /// line search.
+#[allow(clippy::too_many_arguments)]
 fn out_of_balance(
     cx: &Ctx,
     ls: &LoadState,
@@ -985,6 +1017,7 @@ fn out_of_balance(
     system: &mut System,
     contact: Option<&mut ContactEngine>,
     stab: Option<&Vec<(usize, f64, f64)>>,
+    split: bool,
 ) -> Vec<f64> {
     let n = cx.model.n_dofs();
     let mut r_int = vec![0.0; n];
@@ -995,7 +1028,11 @@ fn out_of_balance(
         c.loads(&bcx, ls, q, &mut f_ext, None);
     }
     if let Some(c) = contact {
-        c.assemble(q, &mut r_int, None);
+        if split {
+            contact_within(cx.model, c, q, system, &mut r_int, false);
+        } else {
+            c.assemble(q, &mut r_int, None);
+        }
     }
     if let Some(dofs) = stab {
         for &(d, c, _) in dofs {

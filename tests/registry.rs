@@ -40,6 +40,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("linear", "Auto"),
     ("linear", "SparseLdlt(ordering: Natural)"),
     ("linear", "SparseLu()"),
+    ("linear", "Krylov(method: Gmres, restart: 30, max_iterations: 500)"),
     ("outputs", r#"ParaView(every: 5, name: "fibres")"#),
     ("outputs", "FabricReport"),
     ("outputs", "CrossSections(at: [0.25, 0.5], axis: Y, every: 5, width: 600)"),
@@ -121,7 +122,7 @@ fn every_plugin_is_registered_and_has_a_round_tripping_example() {
     let registered: Vec<&str> = kinds.iter().flat_map(|k| k.1.iter().copied()).collect();
     for n in built_in
         .iter()
-        .chain(&["Auto", "SparseLdlt", "SparseLu", "ParaView"])
+        .chain(&["Auto", "SparseLdlt", "SparseLu", "Krylov", "ParaView"])
     {
         assert!(
             registered.contains(n),

@@ -1,5 +1,5 @@
-//! `Auto`: below [`ITERATIVE_FROM`] free DOFs a direct solve — LDLT while the tangent is
-//! symmetric, LU as soon as it is not; from it on the [`super::Krylov`] solver.
+//! `Auto`: [`super::Krylov`] when contact couples the filaments, a direct solve otherwise —
+//! LDLT while the tangent is symmetric, LU as soon as it is not.
 
 use super::ldlt::LdltSolver;
 use super::lu::LuSolver;
@@ -7,23 +7,23 @@ use super::{CscMatrix, LinearError, LinearSolver, LinearStats, SystemSolver};
 use crate::registry::Validate;
 use serde::{Deserialize, Serialize};
 
-/// The default. Below 20 000 free DOFs a direct solver picked by the tangent's symmetry
-/// (supernodal LDLT with AMD for symmetric systems, sparse LU for non-symmetric ones); from
-/// 20 000 on `Krylov` with its defaults (contact between filaments applied element by element).
+/// The default. With contact between filaments, `Krylov` with its defaults (the couplings
+/// between filaments applied element by element, everything else factorised as its
+/// preconditioner): the contact couplings are what fills a direct factor. Without, a direct
+/// solver picked by the tangent's symmetry (supernodal LDLT with AMD for symmetric systems,
+/// sparse LU for non-symmetric ones), which for uncoupled banded filaments has no fill.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, crate::Params)]
 pub struct Auto;
 impl Validate for Auto {}
 crate::register_plugin!(crate::linear::LinearSolver, Auto, unit);
 
-/// Free DOFs from which `Auto` solves iteratively ([`super::Krylov`]).
-pub const ITERATIVE_FROM: usize = 20_000;
 
 impl LinearSolver for Auto {
     fn instantiate(&self) -> Box<dyn SystemSolver> {
         Box::new(AutoSolver { inner: None })
     }
-    fn instantiate_for(&self, n_free: usize) -> Box<dyn SystemSolver> {
-        if n_free >= ITERATIVE_FROM {
+    fn instantiate_for(&self, system: &super::SystemKind) -> Box<dyn SystemSolver> {
+        if system.filament_contact {
             Box::new(super::iterative::KrylovSolver::new(Default::default()))
         } else {
             self.instantiate()

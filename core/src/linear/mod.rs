@@ -14,7 +14,7 @@
 //! particle's DOFs with its own (inside one filament's band) — whose exact factorisation is the
 //! preconditioner, and an [`Operator`] that applies the contact couplings between filaments
 //! element by element ([`SystemSolver::solve_with`]). Its pattern is fixed for the run, so the
-//! symbolic analysis is done once. [`Auto`] picks by size.
+//! symbolic analysis is done once. [`Auto`] takes it when contact couples the filaments.
 //!
 //! The interface is shaped for backends that own their data elsewhere (a PETSc shell matrix over
 //! MPI): an operator is only "y = A x over the free DOFs", a preconditioner is set up from the
@@ -41,6 +41,14 @@ impl Operator for CscMatrix {
     fn apply(&self, x: &[f64], y: &mut [f64]) {
         self.mul_vec(x, y)
     }
+}
+
+/// What a run's Newton system is, for a solver that chooses its method by it.
+#[derive(Debug, Clone, Copy)]
+pub struct SystemKind {
+    pub n_free: usize,
+    /// Contact between filaments couples the filaments' blocks (the direct factor's fill).
+    pub filament_contact: bool,
 }
 
 /// What one linear solve did (Krylov iterations; zero for a direct solve).
@@ -160,8 +168,8 @@ pub trait SystemSolver: Send {
 /// The plugin: parameters of a linear solver, which instantiates [`SystemSolver`]s.
 pub trait LinearSolver: PluginObject {
     fn instantiate(&self) -> Box<dyn SystemSolver>;
-    /// The solver for a system of `n_free` unknowns (`Auto` chooses by size).
-    fn instantiate_for(&self, _n_free: usize) -> Box<dyn SystemSolver> {
+    /// The solver for a given system (`Auto` chooses by what couples it).
+    fn instantiate_for(&self, _system: &SystemKind) -> Box<dyn SystemSolver> {
         self.instantiate()
     }
 }

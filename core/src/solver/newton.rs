@@ -248,7 +248,10 @@ pub fn solve(
     let symmetric =
         conditions.iter().all(|c| c.symmetric()) && contact.as_ref().is_none_or(|c| c.symmetric());
     let mut timings = Timings::default();
-    let mut linear = settings.linear.instantiate_for(dofmap.n_free());
+    let mut linear = settings.linear.instantiate_for(&crate::linear::SystemKind {
+        n_free: dofmap.n_free(),
+        filament_contact: contact.as_ref().is_some_and(|c| c.settings.between_filaments),
+    });
     // A solver that takes the contact couplings between filaments as an operator: the pattern
     // holds beams, conditions and each contact element's within-particle blocks, fixed for the
     // run (never re-analysed), and the free DOFs of each filament are one block.

@@ -55,6 +55,10 @@ pub enum StageContact {
     /// of λ: the contact force is continuous from one increment to the next, and a cut-back
     /// makes the increment's work smaller.
     Closing,
+    /// No contact at all in the stage (the twist of the initial configuration: every yarn
+    /// of a column interpenetrates the others anyway, and a twist, a rotation of the bundle's
+    /// section growing along the yarn, makes helices of its macro-filaments that do not cross).
+    Off,
 }
 
 impl Stage {

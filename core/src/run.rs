@@ -232,7 +232,7 @@ impl Monitor for RunMonitor<'_> {
     fn iteration(&mut self, info: &IterationInfoRef) {
         if self.verbose {
             self.log(format!(
-                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}  applied {:.2e}·{:.2e}  largest {:.2e} at {}",
+                "    step {} λ={:.5} iteration {:>2}  |r|={:.3e}  ref={:.3e}  energy norm₀={:.3e}  applied {:.2e}·{:.2e}{}  largest {:.2e} at {}",
                 info.step,
                 info.lambda,
                 info.iteration,
@@ -241,6 +241,10 @@ impl Monitor for RunMonitor<'_> {
                 info.energy_norm,
                 info.applied.0,
                 info.applied.1,
+                match info.linear {
+                    Some((n, res)) => format!("  Krylov {n} to {res:.1e}"),
+                    None => String::new(),
+                },
                 info.largest.1,
                 self.model.describe_dof(info.largest.0)
             ));

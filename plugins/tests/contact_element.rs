@@ -2,7 +2,7 @@
 //! friction, in stick and in slip (the non-symmetric part included).
 
 use tela_core::bc::TangentSink;
-use tela_core::contact::element::{ContactElement, ContactPoint, Contour, Pair, Particle};
+use tela_core::contact::element::{ContactElement, ContactPoint, Pair, Particle, Section, Support};
 use tela_core::contact::{FrictionState, LawScale, NoReduction};
 use tela_core::prelude::*;
 use tela_plugins::contact::{Penalty, PenaltyCoulomb};
@@ -16,16 +16,16 @@ impl TangentSink for Dense {
 
 fn element(start_traction: Vector3<f64>) -> ContactElement {
     // Particle a on "nodal vectors" at DOFs 0, 3, 6; particle b on DOFs 9, 12 (two bodies).
-    let a = Particle {
-        constant: Vector3::zeros(),
-        terms: vec![(0, 0.7), (3, 0.3 * 0.1), (6, 0.2)],
-        contour: None,
-    };
-    let b = Particle {
-        constant: Vector3::new(0.0, 0.0, -0.05),
-        terms: vec![(9, 0.6), (12, 0.4)],
-        contour: None,
-    };
+    let a = Particle::with_terms(
+        Vector3::zeros(),
+        vec![(0, 0.7), (3, 0.3 * 0.1), (6, 0.2)],
+        None,
+    );
+    let b = Particle::with_terms(
+        Vector3::new(0.0, 0.0, -0.05),
+        vec![(9, 0.6), (12, 0.4)],
+        None,
+    );
     let pair = Pair::Filaments { a: 0, b: 1 };
     let scale = LawScale::new(1000.0, 0.1);
     let normal = Vector3::new(0.1, -0.2, 1.0).normalize();
@@ -117,16 +117,13 @@ fn crossing(point: ContactPoint, q: &[f64]) -> ContactElement {
         let d2 = node(n0, 6) * (1.0 - xi) + node(n0 + 1, 6) * xi;
         let (g1, g2) = (d1.dot(&facing), d2.dot(&facing));
         let (a1, a2) = (g1 / g1.hypot(g2), g2 / g1.hypot(g2));
-        let mut terms = Vec::new();
-        for (n, w) in [(n0, 1.0 - xi), (n0 + 1, xi)] {
-            terms.extend([(9 * n, w), (9 * n + 3, w * r * a1), (9 * n + 6, w * r * a2)]);
-        }
         Particle {
             constant: Vector3::zeros(),
-            terms,
-            contour: Some(Contour {
+            support: Support::Section(Section {
+                nodes: [9 * n0 as u32, 9 * (n0 as u32 + 1)],
+                xi,
+                facing: [a1, a2],
                 radius: r,
-                nodes: vec![(9 * n0, 1.0 - xi), (9 * (n0 + 1), xi)],
                 directors: [3, 6],
             }),
         }

@@ -16,7 +16,7 @@
 //!    deformed disc, so flattened sections are honoured).
 
 use super::broad::{candidate_pairs, Aabb};
-use super::element::{ContactElement, Contour, Pair, Particle};
+use super::element::{ContactElement, Pair, Particle, Section, Support};
 use super::{ContactElementGeometry, LawScale, NormalDirectionPolicy};
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -84,19 +84,14 @@ impl Centreline<'_> {
             m.layout.directors[0],
             m.layout.directors[1],
         );
-        let mut terms = Vec::with_capacity(6);
-        for (node, w) in [(na, 1.0 - xi), (nb, xi)] {
-            terms.push((node * p + o, w));
-            terms.push((node * p + o1, w * r * a1));
-            terms.push((node * p + o2, w * r * a2));
-        }
         Particle {
             constant: Vector3::zeros(),
-            terms,
-            contour: Some(Contour {
+            support: Support::Section(Section {
+                nodes: [(na * p + o) as u32, (nb * p + o) as u32],
+                xi,
+                facing: [a1, a2],
                 radius: r,
-                nodes: vec![(na * p + o, 1.0 - xi), (nb * p + o, xi)],
-                directors: [o1 - o, o2 - o],
+                directors: [(o1 - o) as u8, (o2 - o) as u8],
             }),
         }
     }

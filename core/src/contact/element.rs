@@ -19,17 +19,43 @@ use crate::bc::TangentSink;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// A material particle: constant part and weights on nodal 3-vectors (global DOF index of the
-/// vector's first component), and the section it lies on, if any.
+/// A material particle: x(q) = c + Σ_k w_k u_k, a constant part and weights on nodal
+/// 3-vectors (global DOF index of the vector's first component), and the section it lies on,
+/// if any. Kept compact — no heap for the common kinds — because the separation of the paper's
+/// case starts with five million contact elements.
 #[derive(Debug, Clone, Default)]
 pub struct Particle {
     pub constant: Vector3<f64>,
-    pub terms: Vec<(usize, f64)>,
-    /// The section of a filament the particle lies on (none for a tool point).
-    pub contour: Option<Contour>,
+    pub support: Support,
 }
 
-/// A deformed section x₀ + r G a, |a| = 1, G = [d₁ d₂], interpolated between two nodes: what a
+/// What a particle moves with.
+#[derive(Debug, Clone, Default)]
+pub enum Support {
+    /// Nothing: a point of a rigid tool, x = c.
+    #[default]
+    Fixed,
+    /// A point of the contour of a filament's section, interpolated between two nodes.
+    Section(Section),
+    /// Any combination of nodal 3-vectors, on a contour or not.
+    Terms(Box<(Vec<(usize, f64)>, Option<Contour>)>),
+}
+
+/// The contour point x₀ + r G a (G = [d₁ d₂], |a| = 1) of the section at ξ between two nodes
+/// (linear interpolation, weights 1 − ξ and ξ): the particles of the beams' contact elements.
+#[derive(Debug, Clone, Copy)]
+pub struct Section {
+    /// DOF of each node's centroid.
+    pub nodes: [u32; 2],
+    pub xi: f64,
+    /// The contour point's coordinates a = (a₁, a₂) in the directors.
+    pub facing: [f64; 2],
+    pub radius: f64,
+    /// Offsets of the directors d₁, d₂ from the centroid DOF.
+    pub directors: [u8; 2],
+}
+
+/// A deformed section x₀ + r G a, |a| = 1, G = [d₁ d₂], interpolated between nodes: what a
 /// gap to the section's extreme point along the normal needs.
 #[derive(Debug, Clone)]
 pub struct Contour {
@@ -40,14 +66,109 @@ pub struct Contour {
     pub directors: [usize; 2],
 }
 
-impl Contour {
+/// A particle's contour, whichever way it is stored.
+#[derive(Debug, Clone, Copy)]
+pub struct ContourView<'a> {
+    pub radius: f64,
+    pub directors: [usize; 2],
+    two: [(usize, f64); 2],
+    listed: Option<&'a [(usize, f64)]>,
+}
+
+impl ContourView<'_> {
+    /// (DOF of a node's centroid, interpolation weight).
+    pub fn nodes(&self) -> &[(usize, f64)] {
+        self.listed.unwrap_or(&self.two)
+    }
+
     fn vector(&self, q: &[f64], offset: usize) -> Vector3<f64> {
         let mut v = Vector3::zeros();
-        for &(d, w) in &self.nodes {
+        for &(d, w) in self.nodes() {
             let d = d + offset;
             v += Vector3::new(q[d], q[d + 1], q[d + 2]) * w;
         }
         v
+    }
+}
+
+impl Section {
+    fn weights(&self) -> [(usize, f64); 2] {
+        [
+            (self.nodes[0] as usize, 1.0 - self.xi),
+            (self.nodes[1] as usize, self.xi),
+        ]
+    }
+}
+
+impl Particle {
+    /// A particle with the given terms (and contour).
+    pub fn with_terms(
+        constant: Vector3<f64>,
+        terms: Vec<(usize, f64)>,
+        contour: Option<Contour>,
+    ) -> Self {
+        Self {
+            constant,
+            support: Support::Terms(Box::new((terms, contour))),
+        }
+    }
+
+    /// Calls `f(DOF, w)` for every term w u of x(q).
+    pub fn for_terms(&self, mut f: impl FnMut(usize, f64)) {
+        match &self.support {
+            Support::Fixed => {}
+            Support::Section(sec) => {
+                let [o1, o2] = sec.directors.map(usize::from);
+                let (r, [a1, a2]) = (sec.radius, sec.facing);
+                for (d, w) in sec.weights() {
+                    f(d, w);
+                    f(d + o1, w * r * a1);
+                    f(d + o2, w * r * a2);
+                }
+            }
+            Support::Terms(t) => t.0.iter().for_each(|&(d, w)| f(d, w)),
+        }
+    }
+
+    /// Whether the particle moves with any DOF.
+    pub fn has_dofs(&self) -> bool {
+        let mut any = false;
+        self.for_terms(|_, _| any = true);
+        any
+    }
+
+    /// The DOF of its first term (the node it belongs to), if any.
+    pub fn first_dof(&self) -> Option<usize> {
+        let mut first = None;
+        self.for_terms(|d, _| {
+            first.get_or_insert(d);
+        });
+        first
+    }
+
+    /// The section the particle lies on, if any.
+    pub fn contour(&self) -> Option<ContourView<'_>> {
+        match &self.support {
+            Support::Fixed => None,
+            Support::Section(sec) => Some(ContourView {
+                radius: sec.radius,
+                directors: sec.directors.map(usize::from),
+                two: sec.weights(),
+                listed: None,
+            }),
+            Support::Terms(t) => t.1.as_ref().map(|c| ContourView {
+                radius: c.radius,
+                directors: c.directors,
+                two: [(0, 0.0); 2],
+                listed: Some(&c.nodes),
+            }),
+        }
+    }
+
+    pub fn position(&self, q: &[f64]) -> Vector3<f64> {
+        let mut x = self.constant;
+        self.for_terms(|d, w| x += Vector3::new(q[d], q[d + 1], q[d + 2]) * w);
+        x
     }
 }
 
@@ -65,16 +186,6 @@ pub enum ContactPoint {
     /// arm r sin θ: a spin stiffness −r f per unit length, which the macro-filaments' reduced
     /// torsional stiffness (I* = N_f I_f) may not carry, and Newton then spins sections.
     Material,
-}
-
-impl Particle {
-    pub fn position(&self, q: &[f64]) -> Vector3<f64> {
-        let mut x = self.constant;
-        for &(d, w) in &self.terms {
-            x += Vector3::new(q[d], q[d + 1], q[d + 2]) * w;
-        }
-        x
-    }
 }
 
 /// What a contact element is between (for outputs, history and weave-driven policies).
@@ -192,9 +303,9 @@ impl ContactElement {
         *support = [[0.0; 3]; 2];
         for (side, (p, sign)) in [(&self.b, 1.0), (&self.a, -1.0)].into_iter().enumerate() {
             let Some(c) = self.extreme(p) else {
-                for &(d, w) in &p.terms {
+                p.for_terms(|d, w| {
                     g += sign * w * n.dot(&Vector3::new(q[d], q[d + 1], q[d + 2]));
-                }
+                });
                 continue;
             };
             let x0 = c.vector(q, 0);
@@ -212,10 +323,8 @@ impl ContactElement {
     }
 
     /// The contour whose extreme point carries the gap of particle `p`, if it does.
-    fn extreme<'p>(&self, p: &'p Particle) -> Option<&'p Contour> {
-        p.contour
-            .as_ref()
-            .filter(|_| self.point == ContactPoint::Extreme)
+    fn extreme<'p>(&self, p: &'p Particle) -> Option<ContourView<'p>> {
+        p.contour().filter(|_| self.point == ContactPoint::Extreme)
     }
 
     /// ∂g/∂u_k = c_k N for the nodal 3-vectors u_k: calls `f(side, DOF of u_k, c_k)`, side 0
@@ -223,13 +332,11 @@ impl ContactElement {
     pub fn for_gradient(&self, lin: &Linearisation, mut f: impl FnMut(usize, usize, f64)) {
         for (side, (p, sign)) in [(&self.b, 1.0), (&self.a, -1.0)].into_iter().enumerate() {
             let Some(c) = self.extreme(p) else {
-                for &(d, w) in &p.terms {
-                    f(side, d, sign * w);
-                }
+                p.for_terms(|d, w| f(side, d, sign * w));
                 continue;
             };
             let [u1, u2, _] = lin.support[side];
-            for &(d, w) in &c.nodes {
+            for &(d, w) in c.nodes() {
                 f(side, d, sign * w);
                 f(side, d + c.directors[0], -c.radius * u1 * w);
                 f(side, d + c.directors[1], -c.radius * u2 * w);
@@ -254,8 +361,8 @@ impl ContactElement {
                 [k * (1.0 - u1 * u1), -k * u1 * u2],
                 [-k * u1 * u2, k * (1.0 - u2 * u2)],
             ];
-            for &(di, wi) in &c.nodes {
-                for &(dj, wj) in &c.nodes {
+            for &(di, wi) in c.nodes() {
+                for &(dj, wj) in c.nodes() {
                     for (a, row) in h.iter().enumerate() {
                         for (b, hab) in row.iter().enumerate() {
                             f(side, di + c.directors[a], dj + c.directors[b], hab * wi * wj);
@@ -268,12 +375,8 @@ impl ContactElement {
 
     /// D = ∂(x_b − x_a)/∂q on the nodal 3-vectors: calls `f(side, DOF, ±w)`.
     fn for_terms(&self, mut f: impl FnMut(usize, usize, f64)) {
-        for &(d, w) in &self.b.terms {
-            f(0, d, w);
-        }
-        for &(d, w) in &self.a.terms {
-            f(1, d, -w);
-        }
+        self.b.for_terms(|d, w| f(0, d, w));
+        self.a.for_terms(|d, w| f(1, d, -w));
     }
 
     /// Evaluates the element at q: adds the contact force (−f_N ∇g − Dᵀt) to `r` and keeps
@@ -489,13 +592,9 @@ impl ContactElement {
 
     /// Nodes (DOF bases divided by `per_node`) the element couples.
     pub fn nodes(&self, per_node: usize) -> Vec<usize> {
-        let mut v: Vec<usize> = self
-            .a
-            .terms
-            .iter()
-            .chain(&self.b.terms)
-            .map(|&(d, _)| d / per_node)
-            .collect();
+        let mut v = Vec::with_capacity(12);
+        self.a.for_terms(|d, _| v.push(d / per_node));
+        self.b.for_terms(|d, _| v.push(d / per_node));
         v.sort_unstable();
         v.dedup();
         v

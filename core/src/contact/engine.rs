@@ -185,6 +185,8 @@ pub struct ContactEngine<'s> {
     pending: Vec<FrictionState>,
     /// Per filament, the elements with a particle on it (`operator::touching`).
     touching: Vec<Vec<(u32, u8)>>,
+    /// The stage has no contact (`StageContact::Off`): detection finds nothing.
+    off: bool,
     detection_s: f64,
     /// Size of the current increment relative to its stage's nominal increment.
     pub increment_share: f64,
@@ -226,6 +228,7 @@ impl<'s> ContactEngine<'s> {
             shifts_before: HashMap::new(),
             pending: Vec::new(),
             touching: Vec::new(),
+            off: false,
             detection_s: 0.0,
             increment_share: 1.0,
             penalty_factor: 1.0,
@@ -237,6 +240,7 @@ impl<'s> ContactEngine<'s> {
     /// policy or the standard normal, the scenario's gap reduction or none.
     pub fn set_stage_contact(&mut self, contact: crate::load::StageContact) {
         use crate::load::StageContact::*;
+        self.off = contact == Off;
         self.standard = contact != AsConfigured;
         self.standard_gap = contact == Standard;
         match (contact, &self.closing) {
@@ -320,6 +324,13 @@ impl<'s> ContactEngine<'s> {
         let t0 = std::time::Instant::now();
         let s = self.settings;
         let mut elements = Vec::new();
+        if self.off {
+            self.elements.clear();
+            self.pending.clear();
+            self.touching.clear();
+            self.detection_s = t0.elapsed().as_secs_f64();
+            return;
+        }
         if s.between_filaments {
             elements = BeamDetection {
                 model,
@@ -352,8 +363,7 @@ impl<'s> ContactEngine<'s> {
                         let a = cl.particle(sk, &normal);
                         let b = Particle {
                             constant: p,
-                            terms: Vec::new(),
-                            contour: None,
+                            support: Default::default(),
                         };
                         let gap = normal.dot(&(p - a.position(q)));
                         let pair = Pair::Tool {

@@ -35,10 +35,10 @@ pub fn touching(
     let mut lists: Vec<Vec<(u32, u8)>> = vec![Vec::new(); n_fil];
     for (e, el) in elements.iter().enumerate() {
         for (side, p) in [&el.b, &el.a].into_iter().enumerate() {
-            if p.terms.is_empty() {
+            let Some(d) = p.first_dof() else {
                 continue;
-            }
-            let f = node_filament[p.terms[0].0 / per_node] as usize;
+            };
+            let f = node_filament[d / per_node] as usize;
             lists[f].push((e as u32, side as u8));
         }
     }

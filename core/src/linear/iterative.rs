@@ -12,7 +12,7 @@
 //! preconditioner misses — filaments pushing on one another — is what the Krylov iterations
 //! resolve.
 
-use super::krylov::{fgmres, pcg, KrylovReport, Stop};
+use super::krylov::{gmres, pcg, KrylovReport, Stop};
 use super::ldlt::LdltSolver;
 use super::lu::LuSolver;
 use super::{
@@ -30,14 +30,14 @@ pub enum KrylovMethod {
     /// GMRES for non-symmetric (frictional) tangents.
     #[default]
     Auto,
-    /// Restarted flexible GMRES.
+    /// Restarted GMRES.
     Gmres,
     /// Conjugate gradients (symmetric tangents; falls back to GMRES at negative curvature).
     Cg,
 }
 
 fn d_restart() -> usize {
-    60
+    30
 }
 fn d_max() -> usize {
     2000
@@ -51,7 +51,8 @@ fn d_max() -> usize {
 pub struct Krylov {
     /// `Auto` (CG while symmetric, GMRES otherwise or at negative curvature), `Gmres`, `Cg`.
     pub method: KrylovMethod,
-    /// GMRES restart length (default 60).
+    /// GMRES restart length (default 30: the basis holds 31 vectors of the free DOFs, 0.3 GB
+    /// for the paper's 1600 macro-filaments).
     #[serde(default = "d_restart")]
     pub restart: usize,
     /// Most Krylov iterations of one solve (default 2000); a solve that stops there returns
@@ -278,7 +279,7 @@ impl SystemSolver for KrylovSolver {
                 max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
                 ..stop
             };
-            rep = fgmres(
+            rep = gmres(
                 &op,
                 &mut precondition,
                 b,

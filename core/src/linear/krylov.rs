@@ -1,5 +1,5 @@
-//! Krylov methods on an [`Operator`] with a right preconditioner: restarted flexible GMRES
-//! (Saad, *Iterative Methods for Sparse Linear Systems*, 2nd ed. 2003, Alg. 9.6) for any
+//! Krylov methods on an [`Operator`] with a right preconditioner: restarted GMRES (Saad,
+//! *Iterative Methods for Sparse Linear Systems*, 2nd ed. 2003, Alg. 9.5) for any
 //! tangent, and preconditioned conjugate gradients (Alg. 9.1) for symmetric ones, which
 //! reports negative curvature instead of pushing on through it (the caller then switches to
 //! GMRES: a tangent with compressed beams or contact curvature need not be definite).
@@ -53,9 +53,10 @@ pub struct Stop {
     pub max_iterations: usize,
 }
 
-/// Restarted right-preconditioned flexible GMRES(m) from x = 0: solves A x = b with
-/// `precondition(v)` replacing v by M⁻¹v in place (M may change between iterations).
-pub fn fgmres(
+/// Restarted right-preconditioned GMRES(m) from x = 0: solves A M⁻¹ u = b, x = M⁻¹ u, with
+/// `precondition(v)` replacing v by M⁻¹v in place (a fixed M). Only the Arnoldi basis is
+/// stored — m + 1 vectors; x is formed once per cycle with one more preconditioner solve.
+pub fn gmres(
     a: &dyn Operator,
     precondition: &mut dyn FnMut(&mut [f64]) -> Result<(), LinearError>,
     b: &[f64],
@@ -77,10 +78,9 @@ pub fn fgmres(
     let mut w = vec![0.0; n];
     let mut beta = bnorm;
     while rep.iterations < stop.max_iterations {
-        // Arnoldi basis V, preconditioned directions Z, Hessenberg H (column-major, m+1 rows),
-        // Givens rotations (c, s) and the rotated right-hand side g.
+        // Arnoldi basis V, Hessenberg H (column-major, m+1 rows), Givens rotations (c, s) and
+        // the rotated right-hand side g.
         let mut v: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
-        let mut z: Vec<Vec<f64>> = Vec::with_capacity(m);
         let mut h = vec![vec![0.0; m + 1]; m];
         let (mut cs, mut sn) = (vec![0.0; m], vec![0.0; m]);
         let mut g = vec![0.0; m + 1];
@@ -108,7 +108,7 @@ pub fn fgmres(
                 wn = norm(&w);
             }
             h[k][k + 1] = wn;
-            z.push(zk);
+            drop(zk);
             for i in 0..k {
                 let t = cs[i] * h[k][i] + sn[i] * h[k][i + 1];
                 h[k][i + 1] = -sn[i] * h[k][i] + cs[i] * h[k][i + 1];
@@ -134,16 +134,20 @@ pub fn fgmres(
             }
             v.push(w.iter().map(|x| x / wn).collect());
         }
-        // x += Z y, H y = g (upper triangular after the rotations).
+        // x += M⁻¹ V y, H y = g (upper triangular after the rotations).
         let mut y = vec![0.0; k];
         for i in (0..k).rev() {
             let s: f64 = (i + 1..k).map(|j| h[j][i] * y[j]).sum();
             y[i] = (g[i] - s) / h[i][i];
         }
-        for (yi, zi) in y.iter().zip(&z) {
-            axpy(*yi, zi, x);
+        let mut t = vec![0.0; n];
+        for (yi, vi) in y.iter().zip(&v) {
+            axpy(*yi, vi, &mut t);
         }
-        // The true residual at each restart (the recurrence drifts with a flexible M).
+        drop(v);
+        precondition(&mut t)?;
+        axpy(1.0, &t, x);
+        // The true residual at each restart.
         a.apply(x, &mut w);
         r.iter_mut()
             .zip(b.iter().zip(&w))
@@ -276,7 +280,7 @@ mod tests {
             relative: 1e-10,
             max_iterations: 500,
         };
-        let rep = fgmres(&a, &mut |_| Ok(()), &b, &mut x, 7, stop).unwrap();
+        let rep = gmres(&a, &mut |_| Ok(()), &b, &mut x, 7, stop).unwrap();
         assert!(rep.converged, "{rep:?}");
         assert!(rep.iterations > 7, "the restart was exercised");
         assert!(residual(&a, &x, &b) <= 1e-10, "{}", residual(&a, &x, &b));
@@ -296,12 +300,12 @@ mod tests {
             max_iterations: 2000,
         };
         let mut x = vec![0.0; n];
-        let plain = fgmres(&a, &mut |_| Ok(()), &b, &mut x, 30, stop).unwrap();
+        let plain = gmres(&a, &mut |_| Ok(()), &b, &mut x, 30, stop).unwrap();
         let mut jac = |v: &mut [f64]| {
             v.iter_mut().zip(&diag).for_each(|(v, d)| *v /= d);
             Ok(())
         };
-        let pre = fgmres(&a, &mut jac, &b, &mut x, 30, stop).unwrap();
+        let pre = gmres(&a, &mut jac, &b, &mut x, 30, stop).unwrap();
         assert!(pre.converged && plain.converged);
         assert!(pre.iterations * 2 < plain.iterations, "{pre:?} {plain:?}");
         assert!(residual(&a, &x, &b) <= 1e-10);

@@ -48,6 +48,9 @@ pub struct IterationInfo<'a> {
     /// How much of the previous Newton correction was applied: (the bounded correction's
     /// factor, the line search's α); (1, 1) at the first iteration.
     pub applied: (f64, f64),
+    /// The previous correction's Krylov solve: iterations and relative residual reached
+    /// (none for a direct solve or at the first iteration).
+    pub linear: Option<(usize, f64)>,
 }
 
 /// Everything the load stepping carries from one converged increment to the next: a run
@@ -640,6 +643,7 @@ fn newton(
     let mut frozen = false;
     let mut applied = (1.0, 1.0);
     let mut forcing = super::forcing::Forcing::new();
+    let mut last_solve = None;
     // Marquardt damping μ of the tangent (`adaptive_damping`), 0: plain Newton.
     let mut damping = 0.0f64;
     let rmin = cx
@@ -648,9 +652,10 @@ fn newton(
         .iter()
         .map(|f| f.section.radius)
         .fold(f64::INFINITY, f64::min);
+    let in_contact = contact.as_ref().is_some_and(|c| !c.elements.is_empty());
     let max_move = s
         .max_correction
-        .or(contact.is_some().then_some(0.5))
+        .or(in_contact.then_some(0.5))
         .map(|m| m * rmin);
     for it in 0..=s.max_iterations {
         if monitor.interrupted() {
@@ -756,6 +761,7 @@ fn newton(
             energy_norm: e0,
             largest,
             applied,
+            linear: last_solve,
         });
         if force_ok && (it == 0 || energy_ok) || residual <= floor {
             // A frozen stick/slip status must agree with Coulomb's law at the solution.
@@ -814,6 +820,7 @@ fn newton(
                 .solve_with(Some(op), &mut rhs, tolerance)
                 .map_err(|e| StepError::Failed(format!("linear solver: {e}")))?;
             timings.krylov_iterations += rep.iterations;
+            last_solve = Some((rep.iterations, rep.relative_residual));
         } else {
             linear
                 .solve(&mut rhs)

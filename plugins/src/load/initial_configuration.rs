@@ -20,7 +20,9 @@ fn three() -> usize {
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct InitialConfiguration {
-    /// Increments of the twist stage "twist" (0: no twist stage); conditions that twist the
+    /// Increments of the twist stage "twist" (0: no twist stage), which runs without contact
+    /// (every yarn of a column interpenetrates the others at that point, and the twist makes
+    /// helices of a yarn's macro-filaments that do not cross); conditions that twist the
     /// yarns name it in their `stage` field.
     #[serde(default)]
     pub twist_steps: usize,
@@ -131,7 +133,7 @@ impl LoadCase for InitialConfiguration {
         let mut v = Vec::new();
         if self.twist_steps > 0 {
             v.push(with(
-                Stage::fixed("twist", self.twist_steps, StageContact::AsConfigured),
+                Stage::fixed("twist", self.twist_steps, StageContact::Off),
                 (soft, soft),
             ));
         }

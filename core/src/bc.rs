@@ -47,6 +47,17 @@ impl LoadState<'_> {
 /// Receives tangent contributions K_ij += v in global DOF numbering (prescribed DOFs ignored).
 pub trait TangentSink {
     fn add(&mut self, i: usize, j: usize, v: f64);
+    /// K[i..i+3, j..j+3] += m (a block between two nodal 3-vectors); zeros are skipped.
+    fn add_block(&mut self, i: usize, j: usize, m: &nalgebra::Matrix3<f64>) {
+        for cj in 0..3 {
+            for ci in 0..3 {
+                let v = m[(ci, cj)];
+                if v != 0.0 {
+                    self.add(i + ci, j + cj, v);
+                }
+            }
+        }
+    }
 }
 
 /// What a condition sees: the model and the names of the load case's stages.

@@ -330,17 +330,27 @@ impl ContactElement {
     /// ∂g/∂u_k = c_k N for the nodal 3-vectors u_k: calls `f(side, DOF of u_k, c_k)`, side 0
     /// for particle b, 1 for particle a.
     pub fn for_gradient(&self, lin: &Linearisation, mut f: impl FnMut(usize, usize, f64)) {
-        for (side, (p, sign)) in [(&self.b, 1.0), (&self.a, -1.0)].into_iter().enumerate() {
-            let Some(c) = self.extreme(p) else {
-                p.for_terms(|d, w| f(side, d, sign * w));
-                continue;
-            };
-            let [u1, u2, _] = lin.support[side];
-            for &(d, w) in c.nodes() {
-                f(side, d, sign * w);
-                f(side, d + c.directors[0], -c.radius * u1 * w);
-                f(side, d + c.directors[1], -c.radius * u2 * w);
-            }
+        for side in 0..2 {
+            self.for_side_gradient(lin, side, |d, c| f(side, d, c));
+        }
+    }
+
+    /// The gradient's entries on particle `side` alone (0: b, 1: a).
+    fn for_side_gradient(&self, lin: &Linearisation, side: usize, mut f: impl FnMut(usize, f64)) {
+        let (p, sign) = if side == 0 {
+            (&self.b, 1.0)
+        } else {
+            (&self.a, -1.0)
+        };
+        let Some(c) = self.extreme(p) else {
+            p.for_terms(|d, w| f(d, sign * w));
+            return;
+        };
+        let [u1, u2, _] = lin.support[side];
+        for &(d, w) in c.nodes() {
+            f(d, sign * w);
+            f(d + c.directors[0], -c.radius * u1 * w);
+            f(d + c.directors[1], -c.radius * u2 * w);
         }
     }
 
@@ -500,16 +510,7 @@ impl ContactElement {
         let lin = &self.linearisation;
         let n = self.normal;
         let nn = n * n.transpose();
-        let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| {
-            for ci in 0..3 {
-                for cj in 0..3 {
-                    let v = m[(ci, cj)];
-                    if v != 0.0 {
-                        t.add(di + ci, dj + cj, v);
-                    }
-                }
-            }
-        };
+        let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| t.add_block(di, dj, m);
         let mut grad = Vec::with_capacity(12);
         self.for_gradient(lin, |s, d, c| grad.push((s, d, c)));
         // −df_N ∇g ∇gᵀ − f_N ∇²g.
@@ -554,31 +555,45 @@ impl ContactElement {
     /// particle `out`'s DOFs (0: b, 1: a) to the other particle's, applied to the global vector
     /// `x` without forming them (rank one in the normal part, at most rank three with
     /// friction). `y(DOF, v)` receives the 3-vector to add at DOF..DOF+3.
-    pub fn apply_cross(&self, out: usize, x: &[f64], mut y: impl FnMut(usize, Vector3<f64>)) {
+    pub fn apply_cross(&self, out: usize, x: &[f64], y: impl FnMut(usize, Vector3<f64>)) {
+        let rates = self.gap_rates(x);
+        self.apply_cross_with(out, rates[1 - out], x, y);
+    }
+
+    /// ∇g · x over each particle's DOFs, [b, a]: the gap rates that [`Self::apply_cross_with`]
+    /// needs, computed once per element and product.
+    pub fn gap_rates(&self, x: &[f64]) -> [f64; 2] {
+        let lin = &self.linearisation;
+        let n = self.normal;
+        let mut s = [0.0; 2];
+        for (side, rate) in s.iter_mut().enumerate() {
+            self.for_side_gradient(lin, side, |d, c| {
+                *rate += c * (n.x * x[d] + n.y * x[d + 1] + n.z * x[d + 2]);
+            });
+        }
+        s
+    }
+
+    /// [`Self::apply_cross`] with the other particle's gap rate ∇_other g · x given.
+    pub fn apply_cross_with(
+        &self,
+        out: usize,
+        s: f64,
+        x: &[f64],
+        mut y: impl FnMut(usize, Vector3<f64>),
+    ) {
         let lin = &self.linearisation;
         let n = self.normal;
         let other = 1 - out;
-        let at = |d: usize| Vector3::new(x[d], x[d + 1], x[d + 2]);
-        // ∇g_otherᵀ x and D_other x.
-        let mut s = 0.0;
-        self.for_gradient(lin, |side, d, c| {
-            if side == other {
-                s += c * n.dot(&at(d));
-            }
-        });
         if lin.df_n != 0.0 && s != 0.0 {
             let f = -lin.df_n * s;
-            self.for_gradient(lin, |side, d, c| {
-                if side == out {
-                    y(d, n * (f * c));
-                }
-            });
+            self.for_side_gradient(lin, out, |d, c| y(d, n * (f * c)));
         }
         if let Some(fr) = &lin.friction {
             let mut du = Vector3::zeros();
             self.for_terms(|side, d, w| {
                 if side == other {
-                    du += at(d) * w;
+                    du += Vector3::new(x[d], x[d + 1], x[d + 2]) * w;
                 }
             });
             let v = fr.0 * du + fr.1 * s;

@@ -519,12 +519,13 @@ impl<'s> ContactEngine<'s> {
     }
 
     /// The contact couplings between filaments of the last evaluation, as an operator over the
-    /// free DOFs (`ranges`: each filament's free indices).
+    /// free DOFs (`ranges`: each filament's free indices, `dofs` its global ones).
     pub fn cross_coupling<'a>(
         &'a self,
         free_of: &'a [usize],
         free: &'a [usize],
         ranges: &'a [std::ops::Range<usize>],
+        dofs: &'a [std::ops::Range<usize>],
     ) -> super::operator::CrossCoupling<'a> {
         super::operator::CrossCoupling {
             elements: &self.elements,
@@ -532,6 +533,7 @@ impl<'s> ContactEngine<'s> {
             free_of,
             free,
             ranges,
+            dofs,
         }
     }
 

@@ -11,9 +11,10 @@
 //! the separation are ±e_z, so the product is a handful of multiply-adds per node), with
 //! friction at most rank three more.
 //!
-//! The product is gathered filament by filament — every filament adds the cross blocks of the
-//! elements whose particles lie on it, in element order — so filaments run in parallel on
-//! disjoint slices of y and the result is the same on any number of threads.
+//! The product takes two passes: every element's gap rates ∇_a g · x and ∇_b g · x, in
+//! parallel over elements; then, filament by filament, the cross blocks of the elements whose
+//! particles lie on it, in element order — filaments run in parallel on disjoint slices of y
+//! and the result is the same on any number of threads.
 
 use super::element::ContactElement;
 use crate::linear::Operator;
@@ -55,6 +56,8 @@ pub struct CrossCoupling<'a> {
     pub free: &'a [usize],
     /// Free index range of each filament (contiguous, increasing).
     pub ranges: &'a [Range<usize>],
+    /// Global DOF range of each filament.
+    pub dofs: &'a [Range<usize>],
 }
 
 impl Operator for CrossCoupling<'_> {
@@ -63,6 +66,14 @@ impl Operator for CrossCoupling<'_> {
         for (&d, v) in self.free.iter().zip(x) {
             xg[d] = *v;
         }
+        let xg = &xg;
+        // Each element's gap rates ∇_b g · x, ∇_a g · x, once.
+        let rates: Vec<[f64; 2]> = self
+            .elements
+            .par_iter()
+            .with_min_len(1024)
+            .map(|el| el.gap_rates(xg))
+            .collect();
         y.iter_mut().for_each(|v| *v = 0.0);
         let mut chunks = Vec::with_capacity(self.ranges.len());
         let mut rest: &mut [f64] = y;
@@ -70,24 +81,33 @@ impl Operator for CrossCoupling<'_> {
         for r in self.ranges {
             let (_, tail) = rest.split_at_mut(r.start - offset);
             let (mine, tail) = tail.split_at_mut(r.len());
-            chunks.push((r.start, mine));
+            chunks.push(mine);
             rest = tail;
             offset = r.end;
         }
-        let xg = &xg;
+        let rates = &rates;
         chunks
             .into_par_iter()
             .zip(self.touching.par_iter())
-            .for_each(|((start, ys), list)| {
+            .zip(self.dofs.par_iter())
+            .for_each(|((ys, list), dofs)| {
+                // Accumulated over the filament's global DOFs, then gathered to its free ones.
+                let mut local = vec![0.0; dofs.len()];
                 for &(e, side) in list {
-                    self.elements[e as usize].apply_cross(side as usize, xg, |d, v| {
-                        for k in 0..3 {
-                            let fi = self.free_of[d + k];
-                            if fi != usize::MAX {
-                                ys[fi - start] += v[k];
-                            }
-                        }
+                    let (e, side) = (e as usize, side as usize);
+                    self.elements[e].apply_cross_with(side, rates[e][1 - side], xg, |d, v| {
+                        let i = d - dofs.start;
+                        local[i] += v.x;
+                        local[i + 1] += v.y;
+                        local[i + 2] += v.z;
                     });
+                }
+                let mut k = 0;
+                for (d, v) in dofs.clone().zip(&local) {
+                    if self.free_of[d] != usize::MAX {
+                        ys[k] += v;
+                        k += 1;
+                    }
                 }
             });
     }

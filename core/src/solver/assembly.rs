@@ -387,6 +387,39 @@ impl TangentSink for FilamentSlice<'_> {
             .expect("entry within a filament's band");
         self.values[a + k - self.v0] += v;
     }
+
+    /// One search per column for a block whose three rows are consecutive free DOFs (the
+    /// pattern holds whole node blocks), instead of one per entry.
+    fn add_block(&mut self, i: usize, j: usize, m: &nalgebra::Matrix3<f64>) {
+        let fi = self.free_of[i];
+        let rows_free = fi != usize::MAX
+            && self.free_of[i + 1] == fi + 1
+            && self.free_of[i + 2] == fi + 2;
+        if !rows_free {
+            for cj in 0..3 {
+                for ci in 0..3 {
+                    if m[(ci, cj)] != 0.0 {
+                        self.add(i + ci, j + cj, m[(ci, cj)]);
+                    }
+                }
+            }
+            return;
+        }
+        for cj in 0..3 {
+            let fj = self.free_of[j + cj];
+            if fj == usize::MAX || m.column(cj).iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            let (a, b) = (self.col_ptr[fj], self.col_ptr[fj + 1]);
+            let k = a + self.row_idx[a..b]
+                .binary_search(&fi)
+                .expect("entry within a filament's band");
+            debug_assert!(self.row_idx[k + 2] == fi + 2);
+            for ci in 0..3 {
+                self.values[k + ci - self.v0] += m[(ci, cj)];
+            }
+        }
+    }
 }
 
 struct GlobalSink<'a> {

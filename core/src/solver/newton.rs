@@ -258,8 +258,10 @@ pub fn solve(
     // A solver that takes the contact couplings between filaments as an operator: the pattern
     // holds beams, conditions and each contact element's within-particle blocks, fixed for the
     // run (never re-analysed), and the free DOFs of each filament are one block.
-    let split: Option<Vec<std::ops::Range<usize>>> =
-        (linear.matrix_free() && contact.is_some()).then(|| dofmap.filament_ranges(model));
+    let split: Option<Split> = (linear.matrix_free() && contact.is_some()).then(|| Split {
+        free: dofmap.filament_ranges(model),
+        dofs: (0..model.filaments.len()).map(|f| model.dof_range(f)).collect(),
+    });
     let t = Instant::now();
     let n_free = system.dofs.n_free();
     let nnz = system.k.nnz();
@@ -448,7 +450,7 @@ pub fn solve(
                 monitor,
                 &mut timings,
                 stage.stabilisation.unwrap_or(settings.stabilisation),
-                split.as_deref(),
+                split.as_ref(),
             );
             match res {
                 Ok((iterations, residual, energy, stabilisation_force)) => {
@@ -584,6 +586,13 @@ pub fn solve(
     Ok(outcome)
 }
 
+/// Each filament's free and global DOF ranges, when the contact couplings between filaments
+/// are applied as an operator rather than assembled.
+struct Split {
+    free: Vec<std::ops::Range<usize>>,
+    dofs: Vec<std::ops::Range<usize>>,
+}
+
 enum StepError {
     Failed(String),
     Interrupted,
@@ -610,7 +619,7 @@ fn newton(
     monitor: &mut dyn Monitor,
     timings: &mut Timings,
     stabilisation: f64,
-    split: Option<&[std::ops::Range<usize>]>,
+    split: Option<&Split>,
 ) -> std::result::Result<(usize, f64, f64, f64), StepError> {
     let s = cx.settings;
     // Stabilisation of the free DOFs of the filaments: c on centroids, c r² on directors (the
@@ -807,9 +816,12 @@ fn newton(
         let t = Instant::now();
         let r_copy = rhs.clone();
         let cross = match (split, contact.as_deref()) {
-            (Some(ranges), Some(c)) => {
-                Some(c.cross_coupling(&system.dofs.free_of, &system.dofs.free, ranges))
-            }
+            (Some(sp), Some(c)) => Some(c.cross_coupling(
+                &system.dofs.free_of,
+                &system.dofs.free,
+                &sp.free,
+                &sp.dofs,
+            )),
             _ => None,
         };
         if let Some(op) = &cross {

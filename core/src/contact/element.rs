@@ -560,6 +560,24 @@ impl ContactElement {
         self.apply_cross_with(out, rates[1 - out], x, y);
     }
 
+    /// The gradient on particle `side` as coefficients c[node][k] of ∂g/∂u = c N on the
+    /// centroid (k = 0) and the directors (k = 1, 2) of its two nodes, with the nodes'
+    /// centroid DOFs and the directors' offsets — for a section's particle; `None` for a tool
+    /// point or general terms.
+    pub fn structured_gradient(&self, side: usize) -> Option<([u32; 2], [u8; 2], [[f64; 3]; 2])> {
+        let p = if side == 0 { &self.b } else { &self.a };
+        let Support::Section(sec) = &p.support else {
+            return None;
+        };
+        let mut c = [[0.0; 3]; 2];
+        let mut i = 0;
+        self.for_side_gradient(&self.linearisation, side, |_, v| {
+            c[i / 3][i % 3] = v;
+            i += 1;
+        });
+        (i == 6).then_some((sec.nodes, sec.directors, c))
+    }
+
     /// ∇g · x over each particle's DOFs, [b, a]: the gap rates that [`Self::apply_cross_with`]
     /// needs, computed once per element and product.
     pub fn gap_rates(&self, x: &[f64]) -> [f64; 2] {

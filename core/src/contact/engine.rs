@@ -534,6 +534,7 @@ impl<'s> ContactEngine<'s> {
             free,
             ranges,
             dofs,
+            compact: super::operator::CrossCoupling::compact(&self.elements),
         }
     }
 

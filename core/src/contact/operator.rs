@@ -46,6 +46,62 @@ pub fn touching(
     lists
 }
 
+/// What the product needs of an element whose particles both lie on sections and that has no
+/// friction: its normal, f_N′ and the gradient's coefficients on each particle's two nodes —
+/// about a third of the element, read contiguously (the product is bound by memory traffic).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Compact {
+    normal: [f64; 3],
+    df_n: f64,
+    /// Per particle (b, a): the centroid DOF of each node.
+    nodes: [[u32; 2]; 2],
+    /// Offsets of d₁, d₂ from the centroid DOF.
+    directors: [u8; 2],
+    /// Per particle, per node: the coefficients on (x₀, d₁, d₂).
+    coef: [[[f64; 3]; 2]; 2],
+    /// The element's own product instead (friction, tool points, general particles).
+    general: bool,
+}
+
+impl Compact {
+    fn of(el: &ContactElement) -> Self {
+        let lin = &el.linearisation;
+        let n = el.normal;
+        let mut c = Compact {
+            normal: [n.x, n.y, n.z],
+            df_n: lin.df_n,
+            ..Default::default()
+        };
+        if lin.df_n == 0.0 && lin.friction.is_none() {
+            return c;
+        }
+        match (el.structured_gradient(0), el.structured_gradient(1)) {
+            (Some(b), Some(a)) if lin.friction.is_none() && b.1 == a.1 => {
+                c.nodes = [b.0, a.0];
+                c.directors = b.1;
+                c.coef = [b.2, a.2];
+            }
+            _ => c.general = true,
+        }
+        c
+    }
+
+    /// ∇_side g · x.
+    #[inline]
+    fn rate(&self, side: usize, x: &[f64]) -> f64 {
+        let [nx, ny, nz] = self.normal;
+        let offs = [0, self.directors[0] as usize, self.directors[1] as usize];
+        let mut s = 0.0;
+        for (node, c) in self.nodes[side].iter().zip(&self.coef[side]) {
+            for (o, ck) in offs.iter().zip(c) {
+                let d = *node as usize + o;
+                s += ck * (nx * x[d] + ny * x[d + 1] + nz * x[d + 2]);
+            }
+        }
+        s
+    }
+}
+
 /// y = K_cross x over the free DOFs.
 pub struct CrossCoupling<'a> {
     pub elements: &'a [ContactElement],
@@ -58,6 +114,19 @@ pub struct CrossCoupling<'a> {
     pub ranges: &'a [Range<usize>],
     /// Global DOF range of each filament.
     pub dofs: &'a [Range<usize>],
+    /// Each element's [`Compact`] form, built once per tangent.
+    pub compact: Vec<Compact>,
+}
+
+impl CrossCoupling<'_> {
+    /// The compact forms of the elements' last linearisations.
+    pub fn compact(elements: &[ContactElement]) -> Vec<Compact> {
+        elements
+            .par_iter()
+            .with_min_len(1024)
+            .map(Compact::of)
+            .collect()
+    }
 }
 
 impl Operator for CrossCoupling<'_> {
@@ -69,10 +138,19 @@ impl Operator for CrossCoupling<'_> {
         let xg = &xg;
         // Each element's gap rates ∇_b g · x, ∇_a g · x, once.
         let rates: Vec<[f64; 2]> = self
-            .elements
+            .compact
             .par_iter()
+            .zip(self.elements.par_iter())
             .with_min_len(1024)
-            .map(|el| el.gap_rates(xg))
+            .map(|(c, el)| {
+                if c.general {
+                    el.gap_rates(xg)
+                } else if c.df_n == 0.0 {
+                    [0.0; 2]
+                } else {
+                    [c.rate(0, xg), c.rate(1, xg)]
+                }
+            })
             .collect();
         y.iter_mut().for_each(|v| *v = 0.0);
         let mut chunks = Vec::with_capacity(self.ranges.len());
@@ -95,12 +173,32 @@ impl Operator for CrossCoupling<'_> {
                 let mut local = vec![0.0; dofs.len()];
                 for &(e, side) in list {
                     let (e, side) = (e as usize, side as usize);
-                    self.elements[e].apply_cross_with(side, rates[e][1 - side], xg, |d, v| {
-                        let i = d - dofs.start;
-                        local[i] += v.x;
-                        local[i + 1] += v.y;
-                        local[i + 2] += v.z;
-                    });
+                    let c = &self.compact[e];
+                    let s = rates[e][1 - side];
+                    if c.general {
+                        self.elements[e].apply_cross_with(side, s, xg, |d, v| {
+                            let i = d - dofs.start;
+                            local[i] += v.x;
+                            local[i + 1] += v.y;
+                            local[i + 2] += v.z;
+                        });
+                        continue;
+                    }
+                    if c.df_n == 0.0 || s == 0.0 {
+                        continue;
+                    }
+                    // y_side += −f_N′ (∇_other g · x) c_k N.
+                    let f = -c.df_n * s;
+                    let offs = [0, c.directors[0] as usize, c.directors[1] as usize];
+                    for (node, ck) in c.nodes[side].iter().zip(&c.coef[side]) {
+                        for (o, w) in offs.iter().zip(ck) {
+                            let i = *node as usize + o - dofs.start;
+                            let a = f * w;
+                            local[i] += a * c.normal[0];
+                            local[i + 1] += a * c.normal[1];
+                            local[i + 2] += a * c.normal[2];
+                        }
+                    }
                 }
                 let mut k = 0;
                 for (d, v) in dofs.clone().zip(&local) {

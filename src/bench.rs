@@ -21,6 +21,23 @@ pub enum Which {
         #[arg(long)]
         yarns_per_layer: Option<usize>,
     },
+    /// The solver tiers of docs/PERFORMANCE.md, whole runs each in its own process (so that
+    /// its peak memory is its own): S the plain weave with 7 macro-filaments per yarn, M the
+    /// 8 × 8 interlock cell with 1, L the same with 7, XL the paper's case (25 per yarn).
+    Tiers {
+        /// Tiers to run.
+        #[arg(long, value_delimiter = ',', default_value = "S,M,L")]
+        tiers: Vec<String>,
+        /// Thread counts to run each tier with.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Directory for the runs' outputs (one subdirectory per tier and thread count).
+        #[arg(long, default_value = "out/tiers")]
+        out: std::path::PathBuf,
+        /// Stop each run after this many converged increments (a partial measurement).
+        #[arg(long)]
+        max_steps: Option<usize>,
+    },
     /// One Newton iteration (assembly + symbolic analysis + factorisation + solve) on straight
     /// clamped filaments laid on a square grid, loaded by a transverse end force.
     Newton {
@@ -200,6 +217,12 @@ pub fn run(which: Which) -> Result<(), String> {
             }
             Ok(())
         }
+        Which::Tiers {
+            tiers,
+            threads,
+            out,
+            max_steps,
+        } => run_tiers(&tiers, &threads, &out, max_steps),
         Which::Newton {
             filaments,
             elements,
@@ -272,4 +295,137 @@ fn newton_iteration(n: usize, elements: usize) -> tela::core::Result<NewtonBench
         iteration_s: assembly_s + factorization_s + solve_s,
         peak_rss_mb: peak_rss_mb(),
     })
+}
+
+/// The scenario of each tier, relative to the repository.
+const TIERS: [(&str, &str); 4] = [
+    ("S", "scenarios/tiers/plain_weave_7.ron"),
+    ("M", "scenarios/paper/angle_interlock_1.ron"),
+    ("L", "scenarios/tiers/angle_interlock_8x8x7.ron"),
+    ("XL", "scenarios/paper/angle_interlock_initial.ron"),
+];
+
+#[derive(Serialize)]
+struct TierRow {
+    tier: String,
+    threads: usize,
+    status: String,
+    filaments: u64,
+    free_dofs: u64,
+    steps: u64,
+    newton_iterations: u64,
+    krylov_iterations: u64,
+    wall_s: f64,
+    peak_memory_mb: f64,
+    detection_s: f64,
+    assembly_s: f64,
+    preconditioner_s: f64,
+    krylov_s: f64,
+    analysis_s: f64,
+    /// Wall time not in the above: outputs, checkpoints, set-up.
+    other_s: f64,
+    max_contact_elements: u64,
+}
+
+fn run_tiers(
+    tiers: &[String],
+    threads: &[usize],
+    out: &std::path::Path,
+    max_steps: Option<usize>,
+) -> Result<(), String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    println!("| tier | threads | status | filaments | free DOFs | steps | Newton it. | Krylov it. | wall [s] | peak [MB] | detection | assembly | preconditioner | Krylov | analysis | other | contact elements (max) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for tier in tiers {
+        let Some((_, scenario)) = TIERS.iter().find(|t| t.0.eq_ignore_ascii_case(tier)) else {
+            return Err(format!(
+                "unknown tier '{tier}', known: {:?}",
+                TIERS.map(|t| t.0)
+            ));
+        };
+        for &t in threads {
+            let dir = out.join(format!("{}_{t}", tier.to_uppercase()));
+            if dir.exists() {
+                std::fs::remove_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.arg("--threads")
+                .arg(t.to_string())
+                .arg("run")
+                .arg(root.join(scenario))
+                .arg("--out")
+                .arg(&dir);
+            if let Some(m) = max_steps {
+                cmd.arg("--max-steps").arg(m.to_string());
+            }
+            let log = std::fs::File::create(out.join(format!("{}_{t}.log", tier.to_uppercase())))
+                .map_err(|e| e.to_string())?;
+            let status = cmd
+                .stdout(log.try_clone().map_err(|e| e.to_string())?)
+                .stderr(log)
+                .status()
+                .map_err(|e| e.to_string())?;
+            let text = std::fs::read_to_string(dir.join("summary.json"))
+                .map_err(|e| format!("tier {tier}: no summary.json ({e}); exit {status}"))?;
+            let s: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+            let f = |k: &str| s[k].as_f64().unwrap_or(0.0);
+            let u = |k: &str| s[k].as_u64().unwrap_or(0);
+            let tm = |k: &str| s["timings_s"][k].as_f64().unwrap_or(0.0);
+            let contact = s["contact"].as_array().cloned().unwrap_or_default();
+            let detection: f64 = contact.iter().filter_map(|c| c["detection_s"].as_f64()).sum();
+            let max_elements = contact
+                .iter()
+                .filter_map(|c| c["elements"].as_u64())
+                .max()
+                .unwrap_or(0);
+            let accounted = detection
+                + tm("assembly")
+                + tm("factorization")
+                + tm("solve")
+                + tm("analysis");
+            let row = TierRow {
+                tier: tier.to_uppercase(),
+                threads: t,
+                status: s["status"].as_str().unwrap_or("?").to_string(),
+                filaments: u("filaments"),
+                free_dofs: u("free_dofs"),
+                steps: u("steps"),
+                newton_iterations: u("newton_iterations"),
+                krylov_iterations: s["timings_s"]["krylov_iterations"].as_u64().unwrap_or(0),
+                wall_s: f("wall_time_s"),
+                peak_memory_mb: f("peak_memory_mb"),
+                detection_s: detection,
+                assembly_s: tm("assembly"),
+                preconditioner_s: tm("factorization"),
+                krylov_s: tm("solve"),
+                analysis_s: tm("analysis"),
+                other_s: (f("wall_time_s") - accounted).max(0.0),
+                max_contact_elements: max_elements,
+            };
+            println!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {} |",
+                row.tier,
+                row.threads,
+                row.status,
+                row.filaments,
+                row.free_dofs,
+                row.steps,
+                row.newton_iterations,
+                row.krylov_iterations,
+                row.wall_s,
+                row.peak_memory_mb,
+                row.detection_s,
+                row.assembly_s,
+                row.preconditioner_s,
+                row.krylov_s,
+                row.analysis_s,
+                row.other_s,
+                row.max_contact_elements
+            );
+            let json = serde_json::to_string(&row).map_err(|e| e.to_string())?;
+            std::fs::write(dir.join("tier.json"), json).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
 }

@@ -110,6 +110,9 @@ pub struct Summary {
     /// 0 without): how far the final state is from an unstabilised equilibrium.
     pub final_stabilisation_force: Option<f64>,
     pub wall_time_s: f64,
+    /// The process's peak resident memory so far [MB] (Linux's VmHWM; absent elsewhere).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_memory_mb: Option<f64>,
     pub threads: usize,
     pub linear_solver: crate::linear::LinearStats,
     pub timings_s: solver::Timings,
@@ -125,6 +128,14 @@ pub struct Summary {
     /// Last value of every probe column.
     pub probes: serde_json::Map<String, serde_json::Value>,
     pub files: Vec<PathBuf>,
+}
+
+/// The process's peak resident set size [MB], from /proc/self/status (Linux).
+pub fn peak_memory_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 /// How well a condition's constraints hold at the end of the run.
@@ -613,6 +624,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         strain_energy: last.map(|r| r.energy),
         final_stabilisation_force: last.map(|r| r.stabilisation_force),
         wall_time_s: start.elapsed().as_secs_f64(),
+        peak_memory_mb: peak_memory_mb(),
         threads: rayon::current_num_threads(),
         linear_solver: outcome.linear.clone(),
         timings_s: outcome.timings.clone(),

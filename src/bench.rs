@@ -38,6 +38,22 @@ pub enum Which {
         #[arg(long)]
         max_steps: Option<usize>,
     },
+    /// One Newton iteration of the initial configuration's first separation increment — the
+    /// superimposed start, the most contact there is — on the 7-macro-filament cell's
+    /// scenario with the topology resized: detection, assembly (beams, conditions, contact
+    /// within filaments), the preconditioner's analysis and factorisation, one Krylov solve
+    /// to 10⁻³, and the contact operator's product alone.
+    Scaling {
+        /// Weft and warp columns (8: the paper's cell; 16: its 2 × 2 tiling).
+        #[arg(long, default_value_t = 8)]
+        columns: usize,
+        /// Macro-filaments per yarn.
+        #[arg(long, default_value_t = 25)]
+        per_yarn: usize,
+        /// Target element length [mm] (0.25: the paper's case).
+        #[arg(long, default_value_t = 0.25)]
+        element_length: f64,
+    },
     /// One Newton iteration (assembly + symbolic analysis + factorisation + solve) on straight
     /// clamped filaments laid on a square grid, loaded by a transverse end force.
     Newton {
@@ -217,6 +233,15 @@ pub fn run(which: Which) -> Result<(), String> {
             }
             Ok(())
         }
+        Which::Scaling {
+            columns,
+            per_yarn,
+            element_length,
+        } => {
+            let r = scaling(columns, per_yarn, element_length).map_err(|e| e.to_string())?;
+            println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            Ok(())
+        }
         Which::Tiers {
             tiers,
             threads,
@@ -334,6 +359,7 @@ fn run_tiers(
     max_steps: Option<usize>,
 ) -> Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     println!("| tier | threads | status | filaments | free DOFs | steps | Newton it. | Krylov it. | wall [s] | peak [MB] | detection | assembly | preconditioner | Krylov | analysis | other | contact elements (max) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -428,4 +454,138 @@ fn run_tiers(
         }
     }
     Ok(())
+}
+
+#[derive(Serialize)]
+struct ScalingRow {
+    columns: usize,
+    per_yarn: usize,
+    filaments: usize,
+    threads: usize,
+    free_dofs: usize,
+    contact_elements: usize,
+    detection_s: f64,
+    assembly_s: f64,
+    analysis_s: f64,
+    factorization_s: f64,
+    krylov_iterations: usize,
+    solve_s: f64,
+    product_s: f64,
+    iteration_s: f64,
+    peak_rss_mb: f64,
+}
+
+fn scaling(
+    columns: usize,
+    per_yarn: usize,
+    element_length: f64,
+) -> tela::core::Result<ScalingRow> {
+    use tela::core::bc::{BcContext, LoadState};
+    use tela::core::linear::Operator;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = root.join("scenarios/paper/angle_interlock_cell_7.ron");
+    let text = std::fs::read_to_string(&path).map_err(|e| tela::core::Error::Other(e.to_string()))?;
+    let text = text.replace(
+        "AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 7, element_length: 0.5)",
+        &format!("AngleInterlock(weft_columns: {columns}, warp_columns: {columns}, filaments_per_yarn: {per_yarn}, element_length: {element_length})"),
+    );
+    let sc = tela::core::scenario::parse(&text, &path)?;
+    let model = sc.build()?;
+    let stages = sc.load.stages();
+    let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+    let stage = &stages[0];
+    let cx = BcContext {
+        model: &model,
+        stages: &names,
+    };
+    let ls0 = LoadState {
+        stage: 0,
+        stage_name: &names[0],
+        lambda: 0.0,
+    };
+    let dl = 1.0 / stage.increments.max(1) as f64;
+    let ls = LoadState { lambda: dl, ..ls0 };
+    let mut pres = Vec::new();
+    for c in &sc.conditions {
+        c.prescribed(&cx, &ls0, &mut pres);
+    }
+    let fixed: Vec<usize> = pres.iter().map(|p| p.0).collect();
+    let extra: Vec<[usize; 2]> = sc.conditions.iter().flat_map(|c| c.couplings(&cx)).collect();
+    let mut system = System::new(&model, DofMap::new(model.n_dofs(), &fixed), &extra);
+    let mut q = model.reference.clone();
+    for (d, v) in &pres {
+        q[*d] = *v;
+    }
+    for c in &sc.conditions {
+        c.commit(&cx, &ls0, &q);
+    }
+    let settings = sc.contact.as_ref().expect("contact settings");
+    let mut engine =
+        tela::core::contact::ContactEngine::new(settings, sc.material.axial_modulus(), &model, &names)?;
+    engine.set_stage_contact(stage.contact);
+    engine.penalty_factor = stage.penalty_at(dl);
+    engine.regularisation_factor = stage.regularisation_at(dl);
+    let t = Instant::now();
+    engine.detect(&model, &q, &ls0, &ls, &names);
+    let detection_s = t.elapsed().as_secs_f64();
+    let mut r = vec![0.0; model.n_dofs()];
+    let mut f = vec![0.0; model.n_dofs()];
+    let t = Instant::now();
+    system.assemble(&model, &q, &mut r, true);
+    {
+        let mut sink = system.sink();
+        for c in &sc.conditions {
+            c.loads(&cx, &ls, &q, &mut f, Some(&mut sink));
+        }
+    }
+    engine.evaluate_all(&q);
+    {
+        let engine = &engine;
+        system.add_per_filament(&model, &mut r, |fil, slice| {
+            for (el, side) in engine.on_filament(fil) {
+                el.add_force(Some(side), |d, v| slice.add_force(d, &v));
+                el.add_side_tangent(slice, side);
+            }
+        });
+    }
+    let assembly_s = t.elapsed().as_secs_f64();
+    let mut rhs: Vec<f64> = system.dofs.free.iter().map(|&d| f[d] - r[d]).collect();
+    let err = |e: tela::core::linear::LinearError| tela::core::Error::Other(e.to_string());
+    use tela::core::linear::LinearSolver;
+    let mut solver = tela::core::linear::Krylov::default().instantiate();
+    let t = Instant::now();
+    solver.analyse(&system.k, engine.symmetric()).map_err(err)?;
+    let analysis_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    solver.factorize(&system.k).map_err(err)?;
+    let factorization_s = t.elapsed().as_secs_f64();
+    let free = system.dofs.filament_ranges(&model);
+    let global: Vec<_> = (0..model.filaments.len()).map(|f| model.dof_range(f)).collect();
+    let op = engine.cross_coupling(&system.dofs.free_of, &system.dofs.free, &free, &global);
+    let t = Instant::now();
+    let rep = solver.solve_with(Some(&op), &mut rhs, 1e-3).map_err(err)?;
+    let solve_s = t.elapsed().as_secs_f64();
+    let mut y = vec![0.0; rhs.len()];
+    let t = Instant::now();
+    for _ in 0..5 {
+        op.apply(&rhs, &mut y);
+    }
+    let product_s = t.elapsed().as_secs_f64() / 5.0;
+    Ok(ScalingRow {
+        columns,
+        per_yarn,
+        filaments: model.filaments.len(),
+        threads: rayon::current_num_threads(),
+        free_dofs: system.dofs.n_free(),
+        contact_elements: engine.elements.len(),
+        detection_s,
+        assembly_s,
+        analysis_s,
+        factorization_s,
+        krylov_iterations: rep.iterations,
+        solve_s,
+        product_s,
+        iteration_s: assembly_s + factorization_s + solve_s,
+        peak_rss_mb: peak_rss_mb(),
+    })
 }

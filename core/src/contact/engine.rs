@@ -118,6 +118,18 @@ pub struct ContactState {
     pub shifts: Vec<((Pair, i64), f64)>,
 }
 
+/// The gap reduction a stage's elements see: the closing allowance, none (standard contact) or
+/// the scenario's.
+fn stage_gap(closing: bool, standard: bool, settings: &ContactSettings) -> &dyn GapReduction {
+    if closing {
+        &Allowance
+    } else if standard {
+        &NoReduction
+    } else {
+        &*settings.gap
+    }
+}
+
 /// Contact figures of a converged step (into `summary.json`).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ContactReport {
@@ -469,13 +481,7 @@ impl<'s> ContactEngine<'s> {
         r: &mut [f64],
         mut tangent: Option<&mut (dyn TangentSink + 't)>,
     ) {
-        let gap: &dyn GapReduction = if self.closing.is_some() {
-            &Allowance
-        } else if self.standard_gap {
-            &NoReduction
-        } else {
-            &*self.settings.gap
-        };
+        let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let law = &*self.settings.law;
         for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
             *pending = el.evaluate(q, law, gap, self.increment_share, r);
@@ -485,21 +491,13 @@ impl<'s> ContactEngine<'s> {
         }
     }
 
-    /// Evaluates every element at q (in parallel: each element only updates itself) and hands
-    /// out, filament by filament, its forces and the blocks of its tangent that couple a
-    /// particle's DOFs with its own (inside one filament's band): `add(f, each)` calls
-    /// `each(element, side)` for every element particle on filament f, in element order. The
-    /// blocks between filaments are [`ContactEngine::cross_coupling`], applied without being
-    /// assembled.
+    /// Evaluates every element at q, in parallel (each element only updates itself and its
+    /// [`Linearisation`](super::element::Linearisation)); the forces and within-particle blocks
+    /// are then added filament by filament ([`ContactEngine::on_filament`]) and the blocks
+    /// between filaments applied by [`ContactEngine::cross_coupling`], never assembled.
     pub fn evaluate_all(&mut self, q: &[f64]) {
         use rayon::prelude::*;
-        let gap: &dyn GapReduction = if self.closing.is_some() {
-            &Allowance
-        } else if self.standard_gap {
-            &NoReduction
-        } else {
-            &*self.settings.gap
-        };
+        let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let law = &*self.settings.law;
         let share = self.increment_share;
         self.elements

@@ -153,16 +153,11 @@ impl Operator for CrossCoupling<'_> {
             })
             .collect();
         y.iter_mut().for_each(|v| *v = 0.0);
-        let mut chunks = Vec::with_capacity(self.ranges.len());
-        let mut rest: &mut [f64] = y;
-        let mut offset = 0;
-        for r in self.ranges {
-            let (_, tail) = rest.split_at_mut(r.start - offset);
-            let (mine, tail) = tail.split_at_mut(r.len());
-            chunks.push(mine);
-            rest = tail;
-            offset = r.end;
-        }
+        let chunks: Vec<&mut [f64]> =
+            crate::solver::assembly::split_ranges(y, self.ranges.iter().cloned())
+                .into_iter()
+                .map(|c| c.1)
+                .collect();
         let rates = &rates;
         chunks
             .into_par_iter()

@@ -11,6 +11,30 @@ use crate::linear::CscMatrix;
 use crate::model::Model;
 use rayon::prelude::*;
 
+/// Splits `data` into the disjoint slices of increasing `ranges` (an empty range gives an empty
+/// slice wherever it points), each with its start: what lets filaments be assembled in
+/// parallel.
+pub fn split_ranges<'a>(
+    data: &'a mut [f64],
+    ranges: impl IntoIterator<Item = std::ops::Range<usize>>,
+) -> Vec<(usize, &'a mut [f64])> {
+    let mut out = Vec::new();
+    let mut rest: &mut [f64] = data;
+    let mut offset = 0;
+    for range in ranges {
+        if range.is_empty() {
+            out.push((range.start, &mut [][..]));
+            continue;
+        }
+        let (_, tail) = std::mem::take(&mut rest).split_at_mut(range.start - offset);
+        let (mine, tail) = tail.split_at_mut(range.len());
+        out.push((range.start, mine));
+        rest = tail;
+        offset = range.end;
+    }
+    out
+}
+
 /// Which DOFs are prescribed, and the numbering of the free ones.
 #[derive(Debug, Clone)]
 pub struct DofMap {
@@ -175,18 +199,11 @@ impl System {
             self.k.values.iter_mut().for_each(|v| *v = 0.0);
         }
         // Split the residual and the tangent values into per-filament disjoint slices.
-        let mut r_chunks = Vec::with_capacity(model.filaments.len());
-        let mut rest: &mut [f64] = r_int;
-        let mut offset = 0;
-        for f in 0..model.filaments.len() {
-            let range = model.dof_range(f);
-            let (_, tail) = rest.split_at_mut(range.start - offset);
-            let (mine, tail) = tail.split_at_mut(range.len());
-            r_chunks.push(mine);
-            rest = tail;
-            offset = range.end;
-        }
-        let mut v_chunks = Vec::with_capacity(model.filaments.len());
+        let r_chunks: Vec<&mut [f64]> =
+            split_ranges(r_int, (0..model.filaments.len()).map(|f| model.dof_range(f)))
+                .into_iter()
+                .map(|c| c.1)
+                .collect();
         let crate::linear::CscMatrix {
             col_ptr,
             row_idx,
@@ -194,19 +211,7 @@ impl System {
             ..
         } = &mut self.k;
         let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
-        let mut rest: &mut [f64] = values;
-        let mut offset = 0;
-        for range in &self.value_ranges {
-            if range.is_empty() {
-                v_chunks.push((range.start, &mut [][..]));
-                continue;
-            }
-            let (_, tail) = rest.split_at_mut(range.start - offset);
-            let (mine, tail) = tail.split_at_mut(range.len());
-            v_chunks.push((range.start, mine));
-            rest = tail;
-            offset = range.end;
-        }
+        let v_chunks = split_ranges(values, self.value_ranges.iter().cloned());
         let slot = |i: usize, j: usize| {
             let (a, b) = (col_ptr[j], col_ptr[j + 1]);
             row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
@@ -285,17 +290,7 @@ impl System {
         r: &mut [f64],
         each: impl Fn(usize, &mut FilamentSlice) + Sync,
     ) {
-        let mut r_chunks = Vec::with_capacity(model.filaments.len());
-        let mut rest: &mut [f64] = r;
-        let mut offset = 0;
-        for f in 0..model.filaments.len() {
-            let range = model.dof_range(f);
-            let (_, tail) = rest.split_at_mut(range.start - offset);
-            let (mine, tail) = tail.split_at_mut(range.len());
-            r_chunks.push((range.start, mine));
-            rest = tail;
-            offset = range.end;
-        }
+        let r_chunks = split_ranges(r, (0..model.filaments.len()).map(|f| model.dof_range(f)));
         let crate::linear::CscMatrix {
             col_ptr,
             row_idx,
@@ -303,20 +298,7 @@ impl System {
             ..
         } = &mut self.k;
         let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
-        let mut v_chunks = Vec::with_capacity(model.filaments.len());
-        let mut rest: &mut [f64] = values;
-        let mut offset = 0;
-        for range in &self.value_ranges {
-            if range.is_empty() {
-                v_chunks.push((range.start, &mut [][..]));
-                continue;
-            }
-            let (_, tail) = rest.split_at_mut(range.start - offset);
-            let (mine, tail) = tail.split_at_mut(range.len());
-            v_chunks.push((range.start, mine));
-            rest = tail;
-            offset = range.end;
-        }
+        let v_chunks = split_ranges(values, self.value_ranges.iter().cloned());
         let free_of = &self.dofs.free_of[..];
         r_chunks
             .into_par_iter()

@@ -57,6 +57,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("probes", "Energy"),
     ("probes", r#"ToolReaction(tool: "floor", area: 4.0)"#),
     ("probes", "ContactForces"),
+    ("conditions", "HierarchicalHolding(tension: 0.02, column: [Periodic(level: Yarn, directions: [Normal])])"),
     ("conditions", r#"YarnTwist(name: "twist", turns_per_length: 0.2, stage: "twist")"#),
     ("conditions", r#"RigidBodies(levels: [Yarn, Column], twist: (turns_per_length: 0.2, stage: "twist"))"#),
     ("conditions", r#"Averaged(name: "sections", level: Yarn, ends: Start, directions: [Transverse, Normal], rotation: true, each: false, penalty: 2.0)"#),

@@ -141,12 +141,19 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
 #[test]
 fn an_unheld_rigid_body_is_named() {
     let text = std::fs::read_to_string(path("scenarios/quickstart.ron")).unwrap();
-    let line = "        BodyConditions(level: Column, fixed: [Longitudinal]),\n";
+    let line = "conditions: [HierarchicalHolding()]";
     assert!(text.contains(line));
+    // The layer group without the columns' BodyConditions along their yarns.
+    let without = "conditions: [HierarchicalHolding(layer: [
+        Averaged(level: Layer, directions: [Normal]),
+        Averaged(level: Layer, directions: [Transverse], each: true),
+        Periodic(level: Column, directions: [Transverse, Normal]),
+        BodyConditions(level: Layer, fixed: [Transverse, Normal, Longitudinal]),
+    ])]";
     let dir = out_dir("unheld_body");
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("unheld.ron");
-    std::fs::write(&f, text.replacen(line, "", 1)).unwrap();
+    std::fs::write(&f, text.replacen(line, without, 1)).unwrap();
     let err = match tela::run_file(&f, &dir, &Default::default()) {
         Ok(_) => panic!("the run must not start"),
         Err(e) => e.to_string(),

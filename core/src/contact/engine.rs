@@ -336,10 +336,13 @@ impl<'s> ContactEngine<'s> {
         let t0 = std::time::Instant::now();
         let s = self.settings;
         let mut elements = Vec::new();
+        // The last increment's elements are not needed to build the new ones (their history is
+        // in `history`, `closing`, `ratchet`, `shifts`): freed first, so that the superimposed
+        // start's millions of elements are not held twice while the detection runs.
+        self.elements = Vec::new();
+        self.pending = Vec::new();
+        self.touching = Vec::new();
         if self.off {
-            self.elements.clear();
-            self.pending.clear();
-            self.touching.clear();
             self.detection_s = t0.elapsed().as_secs_f64();
             return;
         }

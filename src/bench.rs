@@ -323,11 +323,13 @@ fn newton_iteration(n: usize, elements: usize) -> tela::core::Result<NewtonBench
 }
 
 /// The scenario of each tier, relative to the repository.
-const TIERS: [(&str, &str); 4] = [
+const TIERS: [(&str, &str); 5] = [
     ("S", "scenarios/tiers/plain_weave_7.ron"),
     ("M", "scenarios/paper/angle_interlock_1.ron"),
     ("L", "scenarios/tiers/angle_interlock_8x8x7.ron"),
     ("XL", "scenarios/paper/angle_interlock_initial.ron"),
+    // The paper's case without its twist stage, stabilised: what runs furthest today.
+    ("XL-no-twist", "scenarios/tiers/angle_interlock_xl_no_twist.ron"),
 ];
 
 #[derive(Serialize)]

@@ -329,7 +329,10 @@ const TIERS: [(&str, &str); 5] = [
     ("L", "scenarios/tiers/angle_interlock_8x8x7.ron"),
     ("XL", "scenarios/paper/angle_interlock_initial.ron"),
     // The paper's case without its twist stage, stabilised: what runs furthest today.
-    ("XL-no-twist", "scenarios/tiers/angle_interlock_xl_no_twist.ron"),
+    (
+        "XL-no-twist",
+        "scenarios/tiers/angle_interlock_xl_no_twist.ron",
+    ),
 ];
 
 #[derive(Serialize)]
@@ -401,17 +404,17 @@ fn run_tiers(
             let u = |k: &str| s[k].as_u64().unwrap_or(0);
             let tm = |k: &str| s["timings_s"][k].as_f64().unwrap_or(0.0);
             let contact = s["contact"].as_array().cloned().unwrap_or_default();
-            let detection: f64 = contact.iter().filter_map(|c| c["detection_s"].as_f64()).sum();
+            let detection: f64 = contact
+                .iter()
+                .filter_map(|c| c["detection_s"].as_f64())
+                .sum();
             let max_elements = contact
                 .iter()
                 .filter_map(|c| c["elements"].as_u64())
                 .max()
                 .unwrap_or(0);
-            let accounted = detection
-                + tm("assembly")
-                + tm("factorization")
-                + tm("solve")
-                + tm("analysis");
+            let accounted =
+                detection + tm("assembly") + tm("factorization") + tm("solve") + tm("analysis");
             let row = TierRow {
                 tier: tier.to_uppercase(),
                 threads: t,
@@ -477,16 +480,13 @@ struct ScalingRow {
     peak_rss_mb: f64,
 }
 
-fn scaling(
-    columns: usize,
-    per_yarn: usize,
-    element_length: f64,
-) -> tela::core::Result<ScalingRow> {
+fn scaling(columns: usize, per_yarn: usize, element_length: f64) -> tela::core::Result<ScalingRow> {
     use tela::core::bc::{BcContext, LoadState};
     use tela::core::linear::Operator;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let path = root.join("scenarios/paper/angle_interlock_cell_7.ron");
-    let text = std::fs::read_to_string(&path).map_err(|e| tela::core::Error::Other(e.to_string()))?;
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| tela::core::Error::Other(e.to_string()))?;
     let text = text.replace(
         "AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 7, element_length: 0.5)",
         &format!("AngleInterlock(weft_columns: {columns}, warp_columns: {columns}, filaments_per_yarn: {per_yarn}, element_length: {element_length})"),
@@ -512,7 +512,11 @@ fn scaling(
         c.prescribed(&cx, &ls0, &mut pres);
     }
     let fixed: Vec<usize> = pres.iter().map(|p| p.0).collect();
-    let extra: Vec<[usize; 2]> = sc.conditions.iter().flat_map(|c| c.couplings(&cx)).collect();
+    let extra: Vec<[usize; 2]> = sc
+        .conditions
+        .iter()
+        .flat_map(|c| c.couplings(&cx))
+        .collect();
     let mut system = System::new(&model, DofMap::new(model.n_dofs(), &fixed), &extra);
     let mut q = model.reference.clone();
     for (d, v) in &pres {
@@ -522,8 +526,12 @@ fn scaling(
         c.commit(&cx, &ls0, &q);
     }
     let settings = sc.contact.as_ref().expect("contact settings");
-    let mut engine =
-        tela::core::contact::ContactEngine::new(settings, sc.material.axial_modulus(), &model, &names)?;
+    let mut engine = tela::core::contact::ContactEngine::new(
+        settings,
+        sc.material.axial_modulus(),
+        &model,
+        &names,
+    )?;
     engine.set_stage_contact(stage.contact);
     engine.penalty_factor = stage.penalty_at(dl);
     engine.regularisation_factor = stage.regularisation_at(dl);
@@ -562,7 +570,9 @@ fn scaling(
     solver.factorize(&system.k).map_err(err)?;
     let factorization_s = t.elapsed().as_secs_f64();
     let free = system.dofs.filament_ranges(&model);
-    let global: Vec<_> = (0..model.filaments.len()).map(|f| model.dof_range(f)).collect();
+    let global: Vec<_> = (0..model.filaments.len())
+        .map(|f| model.dof_range(f))
+        .collect();
     let op = engine.cross_coupling(&system.dofs.free_of, &system.dofs.free, &free, &global);
     let t = Instant::now();
     let rep = solver.solve_with(Some(&op), &mut rhs, 1e-3).map_err(err)?;

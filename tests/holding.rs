@@ -20,7 +20,8 @@ fn first_steps(text: &str, tag: &str) -> tela::core::run::RunResult {
 
 #[test]
 fn one_line_holding_is_the_explicit_conditions() {
-    let one_line = std::fs::read_to_string(path("scenarios/paper/angle_interlock_cell_7.ron")).unwrap();
+    let one_line =
+        std::fs::read_to_string(path("scenarios/paper/angle_interlock_cell_7.ron")).unwrap();
     let line = "conditions: [HierarchicalHolding()]";
     assert!(one_line.contains(line));
     // The sixteen lines the weave scenarios used to carry.

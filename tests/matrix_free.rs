@@ -67,7 +67,9 @@ fn check(friction: f64) {
     let crossing = engine
         .elements
         .iter()
-        .filter(|e| matches!(e.pair, tela::core::contact::element::Pair::Filaments { a, b } if a != b))
+        .filter(
+            |e| matches!(e.pair, tela::core::contact::element::Pair::Filaments { a, b } if a != b),
+        )
         .count();
     assert!(crossing > 20, "only {crossing} elements between filaments");
     // The first filament's first node fixed.
@@ -87,11 +89,18 @@ fn check(friction: f64) {
     let expected: Vec<f64> = (0..n)
         .map(|i| (0..n).map(|j| full.k[j * n + i] * x[j]).sum())
         .collect();
-    let active = engine.elements.iter().filter(|e| e.normal_force > 0.0).count();
+    let active = engine
+        .elements
+        .iter()
+        .filter(|e| e.normal_force > 0.0)
+        .count();
     assert!(active > 10, "{active} active elements");
     if friction > 0.0 {
         assert!(
-            engine.elements.iter().any(|e| e.linearisation.friction.is_some()),
+            engine
+                .elements
+                .iter()
+                .any(|e| e.linearisation.friction.is_some()),
             "friction in play"
         );
     }
@@ -110,7 +119,9 @@ fn check(friction: f64) {
         });
     }
     let free = dofs.filament_ranges(&model);
-    let global: Vec<_> = (0..model.filaments.len()).map(|f| model.dof_range(f)).collect();
+    let global: Vec<_> = (0..model.filaments.len())
+        .map(|f| model.dof_range(f))
+        .collect();
     let op = engine.cross_coupling(&dofs.free_of, &dofs.free, &free, &global);
     let mut y = vec![0.0; n];
     system.k.mul_vec(&x, &mut y);
@@ -121,16 +132,25 @@ fn check(friction: f64) {
     for i in 0..n {
         worst = worst.max((y[i] + cross[i] - expected[i]).abs());
     }
-    assert!(worst <= 1e-12 * scale, "product differs by {worst:e} (of {scale:e})");
+    assert!(
+        worst <= 1e-12 * scale,
+        "product differs by {worst:e} (of {scale:e})"
+    );
     let cross_size = cross.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(cross_size > 1e-3 * scale, "the operator carries the couplings: {cross_size:e}");
+    assert!(
+        cross_size > 1e-3 * scale,
+        "the operator carries the couplings: {cross_size:e}"
+    );
     // The residuals agree too (filament by filament against element by element).
     let rscale = r_full.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let rworst = r_full
         .iter()
         .zip(&r_split)
         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(rworst <= 1e-13 * rscale, "residual differs by {rworst:e} (of {rscale:e})");
+    assert!(
+        rworst <= 1e-13 * rscale,
+        "residual differs by {rworst:e} (of {rscale:e})"
+    );
 }
 
 #[test]

@@ -288,8 +288,22 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
     };
     for (law, what) in [
         (base.clone(), "frictionless"),
-        (PenaltyCoulomb { friction: 0.5, slip_length: 10.0, ..base.clone() }, "stick"),
-        (PenaltyCoulomb { friction: 0.5, slip_length: 1e-4, ..base.clone() }, "slip"),
+        (
+            PenaltyCoulomb {
+                friction: 0.5,
+                slip_length: 10.0,
+                ..base.clone()
+            },
+            "stick",
+        ),
+        (
+            PenaltyCoulomb {
+                friction: 0.5,
+                slip_length: 1e-4,
+                ..base.clone()
+            },
+            "slip",
+        ),
     ] {
         for point in [ContactPoint::Extreme, ContactPoint::Material] {
             let mut el = crossing(point, &q);
@@ -313,10 +327,16 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
                 .iter()
                 .zip(&expected)
                 .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-            assert!(err <= 1e-13 * scale, "{what} {point:?}: {err:e} of {scale:e}");
+            assert!(
+                err <= 1e-13 * scale,
+                "{what} {point:?}: {err:e} of {scale:e}"
+            );
             // The cross blocks are not empty: the split has something to apply.
             let w = mul(&within);
-            let differ = w.iter().zip(&expected).any(|(a, b)| (a - b).abs() > 1e-6 * scale);
+            let differ = w
+                .iter()
+                .zip(&expected)
+                .any(|(a, b)| (a - b).abs() > 1e-6 * scale);
             assert!(differ, "{what} {point:?}: no cross coupling");
         }
     }

@@ -375,7 +375,12 @@ impl ContactElement {
                 for &(dj, wj) in c.nodes() {
                     for (a, row) in h.iter().enumerate() {
                         for (b, hab) in row.iter().enumerate() {
-                            f(side, di + c.directors[a], dj + c.directors[b], hab * wi * wj);
+                            f(
+                                side,
+                                di + c.directors[a],
+                                dj + c.directors[b],
+                                hab * wi * wj,
+                            );
                         }
                     }
                 }

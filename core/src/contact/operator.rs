@@ -23,10 +23,7 @@ use std::ops::Range;
 
 /// For each filament, the (element, particle side) pairs whose particle lies on it (side 0: b,
 /// 1: a); a tool's point lies on no filament.
-pub fn touching(
-    elements: &[ContactElement],
-    model: &crate::model::Model,
-) -> Vec<Vec<(u32, u8)>> {
+pub fn touching(elements: &[ContactElement], model: &crate::model::Model) -> Vec<Vec<(u32, u8)>> {
     let per_node = model.layout.per_node;
     let mut node_filament = vec![u32::MAX; model.n_nodes()];
     for (f, fil) in model.filaments.iter().enumerate() {

@@ -17,7 +17,6 @@ pub struct Auto;
 impl Validate for Auto {}
 crate::register_plugin!(crate::linear::LinearSolver, Auto, unit);
 
-
 impl LinearSolver for Auto {
     fn instantiate(&self) -> Box<dyn SystemSolver> {
         Box::new(AutoSolver { inner: None })

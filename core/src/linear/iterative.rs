@@ -143,7 +143,11 @@ impl Rows {
         self.values
             .par_chunks_mut(1 << 16)
             .zip(self.from_csc.par_chunks(1 << 16))
-            .for_each(|(dst, src)| dst.iter_mut().zip(src).for_each(|(d, &s)| *d = v[s as usize]));
+            .for_each(|(dst, src)| {
+                dst.iter_mut()
+                    .zip(src)
+                    .for_each(|(d, &s)| *d = v[s as usize])
+            });
     }
 }
 
@@ -279,14 +283,7 @@ impl SystemSolver for KrylovSolver {
                 max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
                 ..stop
             };
-            rep = gmres(
-                &op,
-                &mut precondition,
-                b,
-                &mut x,
-                self.params.restart,
-                stop,
-            )?;
+            rep = gmres(&op, &mut precondition, b, &mut x, self.params.restart, stop)?;
             iterations += rep.iterations;
         }
         self.stats.krylov_iterations += iterations;

@@ -74,7 +74,10 @@ impl DofMap {
             .iter()
             .map(|fil| {
                 let dofs = fil.first_node * p..(fil.first_node + fil.n_nodes) * p;
-                let mut free = self.free_of[dofs].iter().copied().filter(|&i| i != usize::MAX);
+                let mut free = self.free_of[dofs]
+                    .iter()
+                    .copied()
+                    .filter(|&i| i != usize::MAX);
                 let r = match (free.next(), free.last()) {
                     (Some(a), Some(b)) => a..b + 1,
                     (Some(a), None) => a..a + 1,
@@ -199,11 +202,13 @@ impl System {
             self.k.values.iter_mut().for_each(|v| *v = 0.0);
         }
         // Split the residual and the tangent values into per-filament disjoint slices.
-        let r_chunks: Vec<&mut [f64]> =
-            split_ranges(r_int, (0..model.filaments.len()).map(|f| model.dof_range(f)))
-                .into_iter()
-                .map(|c| c.1)
-                .collect();
+        let r_chunks: Vec<&mut [f64]> = split_ranges(
+            r_int,
+            (0..model.filaments.len()).map(|f| model.dof_range(f)),
+        )
+        .into_iter()
+        .map(|c| c.1)
+        .collect();
         let crate::linear::CscMatrix {
             col_ptr,
             row_idx,
@@ -374,9 +379,8 @@ impl TangentSink for FilamentSlice<'_> {
     /// pattern holds whole node blocks), instead of one per entry.
     fn add_block(&mut self, i: usize, j: usize, m: &nalgebra::Matrix3<f64>) {
         let fi = self.free_of[i];
-        let rows_free = fi != usize::MAX
-            && self.free_of[i + 1] == fi + 1
-            && self.free_of[i + 2] == fi + 2;
+        let rows_free =
+            fi != usize::MAX && self.free_of[i + 1] == fi + 1 && self.free_of[i + 2] == fi + 2;
         if !rows_free {
             for cj in 0..3 {
                 for ci in 0..3 {

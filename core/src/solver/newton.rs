@@ -253,14 +253,18 @@ pub fn solve(
     let mut timings = Timings::default();
     let mut linear = settings.linear.instantiate_for(&crate::linear::SystemKind {
         n_free: dofmap.n_free(),
-        filament_contact: contact.as_ref().is_some_and(|c| c.settings.between_filaments),
+        filament_contact: contact
+            .as_ref()
+            .is_some_and(|c| c.settings.between_filaments),
     });
     // A solver that takes the contact couplings between filaments as an operator: the pattern
     // holds beams, conditions and each contact element's within-particle blocks, fixed for the
     // run (never re-analysed), and the free DOFs of each filament are one block.
     let split: Option<Split> = (linear.matrix_free() && contact.is_some()).then(|| Split {
         free: dofmap.filament_ranges(model),
-        dofs: (0..model.filaments.len()).map(|f| model.dof_range(f)).collect(),
+        dofs: (0..model.filaments.len())
+            .map(|f| model.dof_range(f))
+            .collect(),
     });
     let t = Instant::now();
     let n_free = system.dofs.n_free();
@@ -816,12 +820,9 @@ fn newton(
         let t = Instant::now();
         let r_copy = rhs.clone();
         let cross = match (split, contact.as_deref()) {
-            (Some(sp), Some(c)) => Some(c.cross_coupling(
-                &system.dofs.free_of,
-                &system.dofs.free,
-                &sp.free,
-                &sp.dofs,
-            )),
+            (Some(sp), Some(c)) => {
+                Some(c.cross_coupling(&system.dofs.free_of, &system.dofs.free, &sp.free, &sp.dofs))
+            }
             _ => None,
         };
         if let Some(op) = &cross {
@@ -843,7 +844,11 @@ fn newton(
         // magnitude below the axial one) is ill-conditioned, and one refinement step restores
         // the accuracy that the stiff directions need.
         let bnorm = norm(r_copy.iter().copied());
-        let refinement = if split.is_some() { 0 } else { s.refinement_steps };
+        let refinement = if split.is_some() {
+            0
+        } else {
+            s.refinement_steps
+        };
         for _ in 0..refinement {
             system.k.mul_vec(&rhs, &mut work);
             for (w, b) in work.iter_mut().zip(&r_copy) {

@@ -112,7 +112,12 @@ impl HierarchicalHolding {
             let read = |text: &str| -> Group {
                 tela_core::scenario::parse_fragment(text).expect("the default groups parse")
             };
-            [read(YARN), read(COLUMN), read(LAYER), read(&along(self.tension))]
+            [
+                read(YARN),
+                read(COLUMN),
+                read(LAYER),
+                read(&along(self.tension)),
+            ]
         });
         let mut out: Vec<&dyn BoundaryCondition> = vec![&*self.bodies];
         for (given, default) in [&self.yarn, &self.column, &self.layer, &self.along]
@@ -222,8 +227,8 @@ mod tests {
     #[test]
     fn default_groups_are_the_sixteen_lines() {
         crate::link();
-        let h: HierarchicalHolding = tela_core::scenario::parse_fragment("HierarchicalHolding()")
-            .expect("reads");
+        let h: HierarchicalHolding =
+            tela_core::scenario::parse_fragment("HierarchicalHolding()").expect("reads");
         let names: Vec<&str> = h.parts().iter().map(|c| c.plugin_name()).collect();
         assert_eq!(names.len(), 16, "{names:?}");
         assert_eq!(names[0], "RigidBodies");

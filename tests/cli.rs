@@ -344,7 +344,7 @@ fn verbose_log_names_the_largest_residual() {
     );
 }
 
-/// The line-search safeguards (`adaptive_damping`, `max_residual_growth`) change the path, not
+/// The globalisation's safeguards (Marquardt damping, the residual-growth cap) change the path, not
 /// the equilibrium: the elastica cantilever loaded in one increment (cut back as needed) ends
 /// at the same tip deflection with and without them (the plain run is the one
 /// `verification.rs` checks against the elastica), and the halving of exploding steps did
@@ -365,7 +365,7 @@ fn line_search_safeguards_keep_the_equilibrium() {
             (
                 "Newton(force_tolerance: 1e-9)",
                 &format!(
-                    "Newton(force_tolerance: 1e-9, line_search: true, max_iterations: 200{extra})"
+                    "Newton(force_tolerance: 1e-9, max_iterations: 200, globalisation: ({extra}))"
                 ),
             ),
         ] {
@@ -393,10 +393,13 @@ fn line_search_safeguards_keep_the_equilibrium() {
             format!("{out}{err}"),
         )
     };
-    let (plain, _) = run("plain", "");
+    let (plain, _) = run(
+        "plain",
+        "line_search: EnergySlope(residual_growth: None), damping: Off",
+    );
     let (guarded, log) = run(
         "guarded",
-        ", adaptive_damping: true, max_residual_growth: Some(2.0)",
+        "line_search: EnergySlope(residual_growth: Some(2.0)), damping: Marquardt",
     );
     assert!(
         (guarded / plain - 1.0).abs() < 1e-8,

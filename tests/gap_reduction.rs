@@ -9,7 +9,7 @@
 //! next increment starts from −0.4 r, and the law sees the whole excess. A pair that separated
 //! faster than asked starts from where it is (the ratchet never deepens a target).
 //!
-//! **The closing stage** (`StageContact::Closing`, the relaxation's `closing_relaxation`): a
+//! **The closing stage** (`StageContact::Closing`, the relaxation's `relaxation: Closing`, the default): a
 //! pair first seen at λ₀ with deepest gap g₀ is allowed g₀ (1 − λ)/(1 − λ₀) — a function of λ,
 //! kept from the pair's first sight whatever the gap does, zero at the stage's end.
 //!

@@ -124,6 +124,14 @@ pub trait BoundaryCondition: PluginObject {
     fn violation(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64]) -> Option<f64> {
         None
     }
+    /// Whether this condition ties the directors of different sections linearly through a
+    /// stiff penalty (periodic directors). The beam model's finite-rotation update of two tied
+    /// directors differs at second order from the linear correction that satisfies the tie,
+    /// and the penalty turns that difference into large forces: with such a condition the
+    /// solver applies its corrections additively ([`crate::solver::Update::Auto`]).
+    fn ties_directors(&self) -> bool {
+        false
+    }
 }
 
 crate::plugin_kind!(BoundaryCondition, "boundary condition", "conditions");

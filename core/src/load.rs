@@ -28,9 +28,12 @@ pub struct Stage {
     /// smooth zone keeps Newton's tangent continuous; the final state wants a narrow one: in a
     /// quadratic zone of width g₀ the penetration is √(2 g₀ f/ε), not f/ε.
     pub regularisation: (f64, f64),
-    /// Numerical stabilisation of this stage (× E r_min, as the solver's `stabilisation`),
-    /// instead of the solver's; None: the solver's.
-    pub stabilisation: Option<f64>,
+    /// Numerical stabilisation of this stage (× E r_min, as the solver's `stabilisation`) at
+    /// its start and at its end, interpolated geometrically in λ (linearly when one of them is
+    /// 0), instead of the solver's; None: the solver's. A stabilisation that fades over the
+    /// stage holds what floats in its first increments and leaves its last ones nearly at
+    /// rest (the force −c (x − xₙ) is a drag on what moves in an increment).
+    pub stabilisation: Option<(f64, f64)>,
 }
 
 /// The contact formulation of a stage.
@@ -79,6 +82,16 @@ impl Stage {
     /// Penalty factor at load factor `lambda` of the stage.
     pub fn penalty_at(&self, lambda: f64) -> f64 {
         geometric(self.penalty, lambda)
+    }
+    /// Stabilisation factor of the stage at load factor `lambda` (None: the solver's).
+    pub fn stabilisation_at(&self, lambda: f64) -> Option<f64> {
+        self.stabilisation.map(|(a, b)| {
+            if a > 0.0 && b > 0.0 {
+                geometric((a, b), lambda)
+            } else {
+                a + (b - a) * lambda.clamp(0.0, 1.0)
+            }
+        })
     }
     /// Regularisation factor at load factor `lambda` of the stage.
     pub fn regularisation_at(&self, lambda: f64) -> f64 {

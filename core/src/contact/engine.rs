@@ -323,6 +323,12 @@ impl<'s> ContactEngine<'s> {
         self.settings.law.symmetric()
     }
 
+    /// Whether the law has statuses (open/closed at a kink, stick/slip) to freeze within an
+    /// increment ([`crate::contact::ContactLaw::smooth`]).
+    pub fn has_statuses(&self) -> bool {
+        !self.settings.law.smooth()
+    }
+
     /// Builds the contact elements of the increment from `q` (the last converged state), for the
     /// increment that ends at load state `target` and starts at `start`.
     pub fn detect(

@@ -152,6 +152,13 @@ pub trait ContactLaw: PluginObject {
     fn symmetric(&self) -> bool {
         true
     }
+    /// Whether force and tangent are continuous in the gap and the slip: a law without a status
+    /// (open/closed at a kink, stick/slip) that the solver would have to freeze within an
+    /// increment. Default false (the solver freezes statuses after
+    /// `Newton(freeze_friction_after)` iterations).
+    fn smooth(&self) -> bool {
+        false
+    }
 }
 
 /// A rigid tool: an analytical surface with a prescribed rigid motion.

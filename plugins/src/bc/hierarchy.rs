@@ -392,6 +392,10 @@ pub trait ConstraintRows {
     fn remember(&self, _q: &[f64]) {}
     /// Loads other than the constraints' (e.g. a force on a body).
     fn other_loads(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64], _f: &mut [f64]) {}
+    /// [`tela_core::bc::BoundaryCondition::ties_directors`].
+    fn ties_directors(&self) -> bool {
+        false
+    }
 }
 
 /// Implements `BoundaryCondition` for a [`ConstraintRows`] type with fields `name`,
@@ -428,6 +432,10 @@ macro_rules! constraint_condition {
             }
             fn state(&self) -> Vec<f64> {
                 self.constraints.multipliers()
+            }
+            fn ties_directors(&self) -> bool {
+                use $crate::bc::hierarchy::ConstraintRows;
+                ConstraintRows::ties_directors(self)
             }
             fn restore(&self, state: &[f64], q: &[f64]) -> Result<()> {
                 use $crate::bc::hierarchy::ConstraintRows;

@@ -163,6 +163,9 @@ impl BoundaryCondition for HierarchicalHolding {
     fn symmetric(&self) -> bool {
         self.parts().iter().all(|c| c.symmetric())
     }
+    fn ties_directors(&self) -> bool {
+        self.parts().iter().any(|c| c.ties_directors())
+    }
     fn couplings(&self, cx: &BcContext) -> Vec<[usize; 2]> {
         self.parts().iter().flat_map(|c| c.couplings(cx)).collect()
     }

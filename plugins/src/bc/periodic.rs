@@ -107,6 +107,9 @@ impl Periodic {
 }
 
 impl ConstraintRows for Periodic {
+    fn ties_directors(&self) -> bool {
+        self.directors
+    }
     fn rows(&self, cx: &BcContext, _ls: &LoadState, q: &[f64]) -> Vec<Row> {
         let m = cx.model;
         let tree = self.tree(m);

@@ -22,8 +22,14 @@ pub struct Gradual {
     /// of a binder pulled round a yarn's edge creep through it, increment after increment, under
     /// any persistent force above ε·Δg_red per unit length. With the ratchet a pair's target
     /// only moves towards separation, and a deepening is resisted by the whole of its excess.
-    #[serde(default)]
+    /// Default true (the 2 × 2 cell with 7 macro-filaments per yarn ends its separation with
+    /// binders crept through the weft columns without it); false: the paper's g_ini.
+    #[serde(default = "yes")]
     pub ratchet: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Validate for Gradual {

@@ -203,6 +203,10 @@ impl ContactLaw for PenaltyCoulomb {
     fn symmetric(&self) -> bool {
         self.friction == 0.0
     }
+    /// The regularised normal law is C¹ (g₀ > 0); Coulomb friction has a stick/slip status.
+    fn smooth(&self) -> bool {
+        self.friction == 0.0
+    }
 }
 
 #[cfg(test)]

@@ -11,12 +11,38 @@ use tela_core::prelude::*;
 fn twenty() -> usize {
     20
 }
-fn three() -> usize {
-    3
+fn thirty() -> usize {
+    30
+}
+fn d_soft() -> f64 {
+    5e-4
+}
+fn d_separated() -> f64 {
+    5e-3
+}
+fn env_pair(k: &str, d: (f64, f64)) -> (f64, f64) {
+    std::env::var(k)
+        .ok()
+        .and_then(|v| {
+            let (a, b) = v.split_once(',')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        })
+        .unwrap_or(d)
+}
+fn d_stab() -> (f64, f64) {
+    env_pair("TELA_REL_STAB", (1e-4, 1e-7))
+}
+fn d_sep_stab() -> (f64, f64) {
+    env_pair("TELA_SEP_STAB", (1e-4, 1e-6))
+}
+fn d_narrow() -> f64 {
+    0.02
 }
 
 /// Initial configuration from the weave pattern: [twist], separation in equal steps with the
-/// scenario's contact policies, relaxation with standard contact.
+/// scenario's contact policies, relaxation with standard contact. Every default is the
+/// recommended procedure (the one every weave scenario of the repository converges with); a
+/// scenario gives the numbers of steps, and changes the rest only to study the procedure.
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct InitialConfiguration {
@@ -31,59 +57,68 @@ pub struct InitialConfiguration {
     #[serde(default = "twenty")]
     pub separation_steps: usize,
     /// Increments of the relaxation stage "relaxation", with standard contact.
-    #[serde(default = "three")]
+    #[serde(default = "thirty")]
     pub relaxation_steps: usize,
-    /// Factor (≤ 1) on the contact law's penalty during the twist and the separation; the
-    /// relaxation stiffens it back geometrically to the law's own. A soft penalty keeps the
-    /// separation's contact forces of the size of the yarns' bending forces (with ε = E the
-    /// first iteration of a step would push the macro-filaments with line loads of E·Δg_red);
-    /// the law's penalty sets the final penetrations.
-    #[serde(default = "one")]
+    /// Factor (≤ 1) on the contact law's penalty at the start of the separation (and in the
+    /// twist). A soft penalty keeps the separation's contact forces of the size of the yarns'
+    /// bending forces (with ε = E the first iteration of a step would push the
+    /// macro-filaments with line loads of E·Δg_red); the law's penalty sets the final
+    /// penetrations. Default 5·10⁻⁴ (with the recommended law `Relative(2e-2)`: 10⁻⁵ E).
+    #[serde(default = "d_soft")]
     pub separation_penalty: f64,
-    /// Factor on the law's penalty at the end of the separation (default: `separation_penalty`,
-    /// constant), reached geometrically from `separation_penalty`. A deep penetration is removed
-    /// by at most Δg_red per increment, and by less when the contact force that reduction takes,
-    /// at most ε·Δg_red per unit length, does not overcome the yarns' bending and tension: the
-    /// late separation, where binders wrap tightly round the columns, needs a stiffer penalty
-    /// than the start from superimposed yarns can converge with.
+    /// Factor on the law's penalty at the end of the separation, reached geometrically from
+    /// `separation_penalty`; the relaxation stiffens it on to the law's own. A deep
+    /// penetration is removed by at most Δg_red per increment, and by less when the contact
+    /// force that reduction takes, at most ε·Δg_red per unit length, does not overcome the
+    /// yarns' bending and tension: the late separation, where binders wrap tightly round the
+    /// columns, needs a stiffer penalty than the start from superimposed yarns can converge
+    /// with. Default 5·10⁻³.
+    #[serde(default = "d_separated")]
+    pub separation_penalty_end: f64,
+    /// How the relaxation treats the penetrations it finds at the switch to standard normals
+    /// ([`Relaxation`]; default `Closing`).
     #[serde(default)]
-    pub separation_penalty_end: Option<f64>,
-    /// Keep the scenario's gap reduction in the relaxation (with standard normals). At the
-    /// switch, pairs beside a crossing's edge that the weave-driven normal measured along e_z
-    /// (and could not separate: the binder wraps round the column there) are measured along
-    /// their own normal, some still penetrating; with the reduction each relaxation increment
-    /// removes at most Δg_red of it instead of asking the first one to remove all at once.
-    /// Penetrations shallower than Δg_red see the full law, so the end state is standard
-    /// contact's equilibrium once the relaxation has removed them (the report checks it).
-    #[serde(default)]
-    pub gradual_relaxation: bool,
-    /// Close the penetrations the relaxation finds gradually over the whole relaxation instead
-    /// (`StageContact::Closing`): the elements of a pair of filaments whose deepest
-    /// penetration was g₀ when the stage first saw it at λ₀ are allowed g₀ (1 − λ)/(1 − λ₀),
-    /// zero at its end. With the reduction per increment
-    /// (`gradual_relaxation`) the force on a deep penetration restarts at ε·Δg_red at every
-    /// increment whatever it was at the last one's equilibrium, so that smaller increments do
-    /// not make the steps smaller; the allowance is a function of λ and the force continuous.
-    #[serde(default)]
-    pub closing_relaxation: bool,
-    /// Numerical stabilisation of the relaxation (× E r_min; the solver's `stabilisation` for
-    /// the other stages): after the switch to standard normals, yarns resting on one another
-    /// at zero gap have no contact stiffness and float; −c (x − xₙ) holds them within an
-    /// increment and vanishes as the relaxation comes to rest (`final_stabilisation_force` in
-    /// summary.json says how far).
-    #[serde(default)]
-    pub relaxation_stabilisation: Option<f64>,
+    pub relaxation: Relaxation,
+    /// Numerical stabilisation of the twist and the separation (× E r_min, as
+    /// `Newton(stabilisation)`): yarns held only by contacts that open and close float;
+    /// −c (x − xₙ) holds them within an increment. At convergence it is a drag on what moved
+    /// in the increment, so it slows the separation down: it must stay small against the
+    /// separation's contact forces, ε·Δg_red per unit length. 0: off.
+    #[serde(default = "d_sep_stab")]
+    pub separation_stabilisation: (f64, f64),
+    /// Numerical stabilisation of the relaxation (× E r_min): after the switch to standard
+    /// normals yarns resting on one another at zero gap have no contact stiffness and float;
+    /// −c (x − xₙ) holds them within an increment and vanishes as the relaxation comes to rest
+    /// (`final_stabilisation_force` in summary.json says how far). 0: off.
+    #[serde(default = "d_stab")]
+    pub relaxation_stabilisation: (f64, f64),
     /// Factor (≤ 1) on the width of the contact law's regularisation at the end of the
-    /// relaxation, reached geometrically from 1 at its start (default: 1, the law's width all
-    /// along). The separation's reduced gaps need a wide smooth zone; in the final state a
-    /// penetration in the quadratic zone of width g₀ is √(2 g₀ f/ε) — ×10 on ε divides it by
-    /// 3.2 only, ÷10 on g₀ by nearly 10 once f/ε < g₀.
-    #[serde(default)]
-    pub relaxation_regularisation: Option<f64>,
+    /// relaxation, reached geometrically from 1 at its start. The separation's reduced gaps
+    /// need a wide smooth zone; in the final state a penetration in the quadratic zone of
+    /// width g₀ is √(2 g₀ f/ε) — ×10 on ε divides it by 3.2 only, ÷10 on g₀ by nearly 10 once
+    /// f/ε < g₀. Default 0.02 (with the recommended law's g₀ = 0.5 r: 0.01 r at the end).
+    #[serde(default = "d_narrow")]
+    pub relaxation_regularisation: f64,
 }
 
-fn one() -> f64 {
-    1.0
+/// The contact formulation of the relaxation, after the separation's weave-driven normals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Relaxation {
+    /// Close the penetrations the relaxation finds gradually over the whole relaxation
+    /// (`StageContact::Closing`, default): the elements of a pair of filaments whose deepest
+    /// penetration was g₀ when the stage first saw it at λ₀ are allowed g₀ (1 − λ)/(1 − λ₀),
+    /// zero at its end. The allowance is a function of λ and the force continuous from one
+    /// increment to the next.
+    #[default]
+    Closing,
+    /// Keep the scenario's gap reduction, with standard normals (`StageContact::StandardNormals`):
+    /// each increment removes at most Δg_red of a penetration left at the switch. The force on
+    /// a deep penetration restarts at ε·Δg_red at every increment, so smaller increments do not
+    /// make the steps smaller.
+    Gradual,
+    /// Standard contact at once (`StageContact::Standard`): the first increment removes every
+    /// penetration left at the switch.
+    Standard,
 }
 
 impl Validate for InitialConfiguration {
@@ -94,27 +129,23 @@ impl Validate for InitialConfiguration {
         if self.relaxation_steps == 0 {
             return Err(ParamError::new("relaxation_steps", "must be at least 1"));
         }
-        if self.gradual_relaxation && self.closing_relaxation {
-            return Err(ParamError::new(
-                "closing_relaxation",
-                "choose one of gradual_relaxation and closing_relaxation",
-            ));
-        }
-        if let Some(c) = self.relaxation_stabilisation {
-            non_negative("relaxation_stabilisation", c)?;
+        for (field, (a, b)) in [
+            ("separation_stabilisation", self.separation_stabilisation),
+            ("relaxation_stabilisation", self.relaxation_stabilisation),
+        ] {
+            non_negative(field, a)?;
+            non_negative(field, b)?;
         }
         for (field, v) in [
-            ("separation_penalty", Some(self.separation_penalty)),
+            ("separation_penalty", self.separation_penalty),
             ("separation_penalty_end", self.separation_penalty_end),
             ("relaxation_regularisation", self.relaxation_regularisation),
         ] {
-            if let Some(v) = v {
-                if !(v > 0.0 && v <= 1.0) {
-                    return Err(ParamError::new(
-                        field,
-                        format!("must be in (0, 1], got {v}"),
-                    ));
-                }
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(ParamError::new(
+                    field,
+                    format!("must be in (0, 1], got {v}"),
+                ));
             }
         }
         Ok(())
@@ -125,9 +156,10 @@ register_plugin!(tela_core::load::LoadCase, InitialConfiguration);
 impl LoadCase for InitialConfiguration {
     fn stages(&self) -> Vec<Stage> {
         let soft = self.separation_penalty;
-        let separated = self.separation_penalty_end.unwrap_or(soft);
+        let separated = self.separation_penalty_end;
         let with = |mut s: Stage, penalty: (f64, f64)| {
             s.penalty = penalty;
+            s.stabilisation = Some(self.separation_stabilisation);
             s
         };
         let mut v = Vec::new();
@@ -145,24 +177,21 @@ impl LoadCase for InitialConfiguration {
             ),
             (soft, separated),
         ));
-        v.push(with(
+        let mut relaxation = with(
             Stage::fixed(
                 "relaxation",
                 self.relaxation_steps,
-                if self.closing_relaxation {
-                    StageContact::Closing
-                } else if self.gradual_relaxation {
-                    StageContact::StandardNormals
-                } else {
-                    StageContact::Standard
+                match self.relaxation {
+                    Relaxation::Closing => StageContact::Closing,
+                    Relaxation::Gradual => StageContact::StandardNormals,
+                    Relaxation::Standard => StageContact::Standard,
                 },
             ),
             (separated, 1.0),
-        ));
-        if let Some(last) = v.last_mut() {
-            last.stabilisation = self.relaxation_stabilisation;
-            last.regularisation = (1.0, self.relaxation_regularisation.unwrap_or(1.0));
-        }
+        );
+        relaxation.regularisation = (1.0, self.relaxation_regularisation);
+        relaxation.stabilisation = Some(self.relaxation_stabilisation);
+        v.push(relaxation);
         v
     }
 }
@@ -182,7 +211,7 @@ mod tests {
     fn stages_carry_the_penalty_and_regularisation_continuations() {
         let c = case(
             "(separation_steps: 40, relaxation_steps: 30, separation_penalty: 0.0005, \
-             separation_penalty_end: Some(0.005), relaxation_regularisation: Some(0.04))",
+             separation_penalty_end: 0.005, relaxation_regularisation: 0.04)",
         );
         c.validate().unwrap();
         let s = c.stages();
@@ -195,14 +224,30 @@ mod tests {
         assert_eq!(s[1].regularisation, (1.0, 0.04));
         assert!((s[1].regularisation_at(0.5) - 0.2).abs() < 1e-15);
         assert_eq!(s[1].regularisation_at(1.0), 0.04);
+        // The defaults: the recommended procedure, stabilised in every stage.
         let plain = case("()").stages();
-        assert!(plain.iter().all(|s| s.regularisation == (1.0, 1.0)));
-        for bad in [
-            "(relaxation_regularisation: Some(0.0))",
-            "(relaxation_regularisation: Some(2.0))",
+        assert_eq!(plain[0].penalty, (5e-4, 5e-3));
+        assert_eq!(plain[1].regularisation, (1.0, 0.02));
+        assert_eq!(plain[1].contact, StageContact::Closing);
+        assert_eq!(plain[0].stabilisation, Some((1e-4, 1e-6)));
+        assert_eq!(plain[1].stabilisation, Some((1e-4, 1e-7)));
+        for (bad, field) in [
+            (
+                "(relaxation_regularisation: 0.0)",
+                "relaxation_regularisation",
+            ),
+            (
+                "(relaxation_regularisation: 2.0)",
+                "relaxation_regularisation",
+            ),
+            ("(separation_penalty_end: 0.0)", "separation_penalty_end"),
+            (
+                "(relaxation_stabilisation: (1e-4, -1.0))",
+                "relaxation_stabilisation",
+            ),
         ] {
             let e = case(bad).validate().unwrap_err();
-            assert!(e.to_string().contains("relaxation_regularisation"), "{e}");
+            assert!(e.to_string().contains(field), "{e}");
         }
     }
 }

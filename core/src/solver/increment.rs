@@ -1,0 +1,939 @@
+//! Increment control: the load stages in order, each in increments that grow after easy
+//! convergence and are cut back on failure, the secant predictor, the augmented passes at a
+//! stage's end, and the state a checkpoint keeps. Each increment's equilibrium is found by
+//! the Newton iteration ([`super::iteration`]) over the contributions
+//! ([`super::contribution`]) of the problem.
+
+use super::assembly::{DofMap, System};
+use super::contribution::{self as part, Contribution};
+use super::iteration::{newton, Converged, StepError, Work};
+use super::{Newton, Update};
+use crate::bc::{BcContext, BoundaryCondition, LoadState};
+use crate::contact::element::ContactElement;
+use crate::contact::{ContactEngine, ContactReport};
+use crate::error::{Error, Result};
+use crate::linear::{LinearStats, SystemSolver};
+use crate::load::Stage;
+use crate::model::Model;
+use std::time::Instant;
+
+/// A converged increment.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct StepRecord {
+    /// Converged increments so far, counting this one (1-based, across stages).
+    pub step: usize,
+    pub stage: usize,
+    pub stage_name: String,
+    pub lambda: f64,
+    pub iterations: usize,
+    /// Final residual norm ‖r‖ over the free DOFs.
+    pub residual: f64,
+    /// Strain energy.
+    pub energy: f64,
+    /// Cut-backs spent before this increment converged.
+    pub cutbacks: usize,
+    /// Largest stabilisation force on a DOF at convergence (0 without stabilisation).
+    pub stabilisation_force: f64,
+    /// Augmented-Lagrangian pass this equilibrium is (0: an ordinary increment).
+    #[serde(default)]
+    pub augmentation: usize,
+}
+
+/// One Newton iteration, for progress displays.
+#[derive(Debug, Clone)]
+pub struct IterationInfo<'a> {
+    pub stage_name: &'a str,
+    pub step: usize,
+    pub lambda: f64,
+    pub iteration: usize,
+    pub residual: f64,
+    pub reference: f64,
+    pub energy_norm: f64,
+    /// The free DOF with the largest out-of-balance force (global index) and that force.
+    pub largest: (usize, f64),
+    /// How much of the previous Newton correction was applied: (the bounded correction's
+    /// factor, the line search's α); (1, 1) at the first iteration.
+    pub applied: (f64, f64),
+    /// The previous correction's Krylov solve: iterations and relative residual reached
+    /// (none for a direct solve or at the first iteration).
+    pub linear: Option<(usize, f64)>,
+}
+
+/// Everything the load stepping carries from one converged increment to the next: a run
+/// restarted from it continues as if it had not stopped (the same increments, iterations and
+/// digits). Given to [`Monitor::checkpoint`] after every converged increment.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct SolverState {
+    /// Converged increments so far.
+    pub step: usize,
+    /// Stage of the last converged increment and its λ.
+    pub stage: usize,
+    pub lambda: f64,
+    /// The next increment's size, Δλ (after its growth).
+    pub increment: f64,
+    /// Augmented-Lagrangian passes done at the end of the stage, and whether another one has
+    /// been prepared (the shifts updated) and is to be solved.
+    #[serde(default)]
+    pub augmentation: (usize, bool),
+    /// The converged DOF vector.
+    pub q: Vec<f64>,
+    /// The secant predictor's last increment and its Δλ (stages without contact).
+    pub predictor: Option<(Vec<f64>, f64)>,
+    /// Every condition's [`BoundaryCondition::state`], in scenario order.
+    pub conditions: Vec<Vec<f64>>,
+    /// The contact engine's history.
+    pub contact: Option<crate::contact::ContactState>,
+    /// The contact couplings in the tangent's pattern (the factorisation's ordering, hence
+    /// its round-off, depends on them).
+    pub contact_pairs: Vec<[usize; 2]>,
+    pub iterations: usize,
+    pub cutbacks: usize,
+    pub analyses: usize,
+    pub timings: Timings,
+    pub contact_reports: Vec<ContactReport>,
+    pub records: Vec<StepRecord>,
+}
+
+/// Observers of a solve: progress, outputs, interruption. Every method has a default.
+pub trait Monitor {
+    /// Called once before the first increment with the prescribed DOFs of every condition.
+    fn prepared(&mut self, _condition_dofs: &[(Option<String>, Vec<usize>)]) {}
+    fn stage_started(&mut self, _index: usize, _stage: &Stage) {}
+    fn iteration(&mut self, _info: &IterationInfo) {}
+    fn cutback(&mut self, _stage: &str, _from: f64, _to: f64, _reason: &str) {}
+    /// An augmented-Lagrangian pass: its number, the deepest penetration (× r) it starts from,
+    /// the elements with a shift; `failed`: the pass did not converge (its shifts are undone and
+    /// the stage ends with the last converged state).
+    fn augmentation(
+        &mut self,
+        _stage: &str,
+        _pass: usize,
+        _penetration: f64,
+        _shifted: usize,
+        _failed: Option<&str>,
+    ) {
+    }
+    /// Called at each converged increment with the state, reactions and DOF map.
+    fn converged(
+        &mut self,
+        _rec: &StepRecord,
+        _q: &[f64],
+        _reactions: &[f64],
+        _contact: &[ContactElement],
+    ) -> Result<()> {
+        Ok(())
+    }
+    /// Polled between iterations; `true` stops the solve keeping the last converged state.
+    fn interrupted(&self) -> bool {
+        false
+    }
+    /// Whether [`Monitor::checkpoint`] should be called (building the state copies q).
+    fn wants_checkpoints(&self) -> bool {
+        false
+    }
+    /// Called after [`Monitor::converged`] with the state a restart needs.
+    fn checkpoint(&mut self, _state: &SolverState) -> Result<()> {
+        Ok(())
+    }
+}
+
+pub struct SilentMonitor;
+impl Monitor for SilentMonitor {}
+
+/// What a solve produced. `status` is `Ok` when every stage completed.
+pub struct SolveOutcome {
+    pub status: Result<()>,
+    /// The last converged state.
+    pub q: Vec<f64>,
+    pub records: Vec<StepRecord>,
+    pub iterations: usize,
+    pub cutbacks: usize,
+    pub linear: LinearStats,
+    pub n_free: usize,
+    pub nnz: usize,
+    pub timings: Timings,
+    /// Prescribed DOFs of each condition, with its label.
+    pub condition_dofs: Vec<(Option<String>, Vec<usize>)>,
+    /// Contact figures of every converged step (empty without contact).
+    pub contact: Vec<ContactReport>,
+    /// Symbolic analyses (new sparsity patterns) during the run.
+    pub analyses: usize,
+}
+
+/// Wall time spent per stage of the Newton loop [s].
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct Timings {
+    pub assembly: f64,
+    pub factorization: f64,
+    pub solve: f64,
+    pub analysis: f64,
+    /// Krylov iterations (iterative linear solvers; the solve time above is theirs).
+    #[serde(default)]
+    pub krylov_iterations: usize,
+}
+
+/// What every part of a solve reads: the model, the conditions, the stages' names, the
+/// settings, and how corrections are applied.
+pub(crate) struct Ctx<'a> {
+    pub model: &'a Model,
+    pub conditions: &'a [Box<dyn BoundaryCondition>],
+    pub stage_names: Vec<String>,
+    pub settings: &'a Newton,
+    /// Corrections through the beam model's node update (else added).
+    pub rotational: bool,
+}
+
+impl<'a> Ctx<'a> {
+    fn new(
+        model: &'a Model,
+        conditions: &'a [Box<dyn BoundaryCondition>],
+        stages: &[Stage],
+        settings: &'a Newton,
+    ) -> Self {
+        Ctx {
+            model,
+            conditions,
+            stage_names: stages.iter().map(|s| s.name.clone()).collect(),
+            settings,
+            rotational: match settings.update {
+                Update::Auto => !conditions.iter().any(|c| c.ties_directors()),
+                Update::Rotational => true,
+                Update::Additive => false,
+            },
+        }
+    }
+    pub fn bcx(&self) -> BcContext<'_> {
+        BcContext {
+            model: self.model,
+            stages: &self.stage_names,
+        }
+    }
+    fn prescribe(&self, ls: &LoadState, q: &mut [f64]) {
+        let mut out = Vec::new();
+        for c in self.conditions {
+            c.prescribed(&self.bcx(), ls, &mut out);
+        }
+        for (d, v) in out {
+            q[d] = v;
+        }
+    }
+    fn load_state<'s>(&'s self, stage: usize, lambda: f64) -> LoadState<'s> {
+        LoadState {
+            stage,
+            stage_name: &self.stage_names[stage],
+            lambda,
+        }
+    }
+}
+
+/// Each filament's free and global DOF ranges, when the contact couplings between filaments
+/// are applied as an operator rather than assembled.
+pub(crate) struct Split {
+    pub free: Vec<std::ops::Range<usize>>,
+    pub dofs: Vec<std::ops::Range<usize>>,
+}
+
+/// Solves the stages in order from the reference configuration (or from a checkpoint).
+pub fn solve(
+    model: &Model,
+    conditions: &[Box<dyn BoundaryCondition>],
+    stages: &[Stage],
+    settings: &Newton,
+    mut contact: Option<&mut ContactEngine>,
+    monitor: &mut dyn Monitor,
+    resume: Option<&SolverState>,
+) -> Result<SolveOutcome> {
+    let cx = Ctx::new(model, conditions, stages, settings);
+    let mut run = Run::prepare(&cx, contact.as_deref(), resume)?;
+    if let Some(r) = resume {
+        run.restore(&cx, stages, contact.as_deref_mut(), r)?;
+    }
+    monitor.prepared(&run.outcome.condition_dofs);
+    'stages: for (si, stage) in stages.iter().enumerate() {
+        if resume.is_some_and(|r| si < r.stage) {
+            continue;
+        }
+        let mut inc = IncrementControl::start(stage, resume.filter(|r| r.stage == si));
+        monitor.stage_started(si, stage);
+        while inc.running() {
+            let next = run.increment(&cx, si, stage, &mut inc, contact.as_deref_mut(), monitor);
+            match next? {
+                Ok(()) => {}
+                Err(stop) => {
+                    run.outcome.status = Err(stop);
+                    break 'stages;
+                }
+            }
+        }
+    }
+    run.outcome.linear = run.linear.stats();
+    run.outcome.timings = run.timings;
+    Ok(run.outcome)
+}
+
+/// The increments of one stage: λ, the next Δλ, the secant predictor's last increment, the
+/// cut-backs of the current increment and the augmented passes at the stage's end.
+struct IncrementControl {
+    lambda: f64,
+    dl: f64,
+    /// Last converged increment of this stage and its Δλ, for the secant predictor.
+    last_step: Option<(Vec<f64>, f64)>,
+    /// Augmented-Lagrangian passes done at the end of the stage, and whether one is due.
+    passes: usize,
+    augmenting: bool,
+    /// Cut-backs spent on the current increment.
+    cut_here: usize,
+}
+
+impl IncrementControl {
+    fn start(stage: &Stage, resume: Option<&SolverState>) -> Self {
+        let mut c = IncrementControl {
+            lambda: 0.0,
+            dl: (1.0 / stage.increments.max(1) as f64).min(stage.max_increment),
+            last_step: None,
+            passes: 0,
+            augmenting: false,
+            cut_here: 0,
+        };
+        if let Some(r) = resume {
+            c.lambda = r.lambda;
+            c.dl = r.increment;
+            c.last_step = r.predictor.clone();
+            (c.passes, c.augmenting) = r.augmentation;
+        }
+        c
+    }
+    fn running(&self) -> bool {
+        self.lambda < 1.0 - 1e-12 || self.augmenting
+    }
+    /// The λ the next increment aims at.
+    fn target(&self) -> f64 {
+        let target = (self.lambda + self.dl).min(1.0);
+        if 1.0 - target < 1e-9 {
+            1.0
+        } else {
+            target
+        }
+    }
+    /// After a converged increment of `iterations`: the increment grows when it was easy.
+    fn converged(&mut self, iterations: usize, s: &Newton, stage: &Stage) {
+        self.cut_here = 0;
+        if iterations <= s.easy_iterations {
+            self.dl = (self.dl * s.growth).min(stage.max_increment);
+        }
+    }
+    /// After a failed increment: halves it, or says why the stage cannot go on.
+    fn cut_back(
+        &mut self,
+        reason: &str,
+        s: &Newton,
+        stage: &Stage,
+    ) -> std::result::Result<f64, String> {
+        self.cut_here += 1;
+        let next = self.dl / 2.0;
+        if self.cut_here > s.max_cutbacks || next < stage.min_increment {
+            return Err(format!(
+                "{reason}; gave up after {} cut-backs (increment {:.3e}, minimum {:.3e})",
+                self.cut_here - 1,
+                self.dl,
+                stage.min_increment
+            ));
+        }
+        self.dl = next;
+        Ok(next)
+    }
+}
+
+/// A solve in progress: the system and its solver, the contact pattern of a direct solve, the
+/// outcome so far.
+struct Run {
+    system: System,
+    dofmap: DofMap,
+    /// Node pairs the conditions couple (beyond the elements').
+    base_extra: Vec<[usize; 2]>,
+    /// The contact couplings in the tangent's pattern (direct solves).
+    contact_pairs: Vec<[usize; 2]>,
+    symmetric: bool,
+    linear: Box<dyn SystemSolver>,
+    split: Option<Split>,
+    timings: Timings,
+    outcome: SolveOutcome,
+    step: usize,
+    r_int: Vec<f64>,
+    f_ext: Vec<f64>,
+}
+
+/// The outcome of an increment for the stage loop: go on (`Ok(())`) or stop the run with this
+/// status (`Err`), keeping what has converged; an `Err` of the outer result is a failure to
+/// write (a monitor's).
+type Flow = Result<std::result::Result<(), Error>>;
+
+impl Run {
+    /// The prescribed DOF set (fixed for the whole run), the system's pattern and its analysis,
+    /// and the start state told to the conditions.
+    fn prepare(
+        cx: &Ctx,
+        contact: Option<&ContactEngine>,
+        resume: Option<&SolverState>,
+    ) -> Result<Self> {
+        let (model, conditions, bcx) = (cx.model, cx.conditions, cx.bcx());
+        for c in conditions {
+            c.check(&bcx)?;
+        }
+        let ls0 = cx.load_state(0, 0.0);
+        let (condition_dofs, all) = prescribed_set(cx, &ls0)?;
+        let dofmap = DofMap::new(model.n_dofs(), &all);
+        let base_extra: Vec<[usize; 2]> =
+            conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
+        let contact_pairs: Vec<[usize; 2]> =
+            resume.map(|r| r.contact_pairs.clone()).unwrap_or_default();
+        let all: Vec<[usize; 2]> = base_extra.iter().chain(&contact_pairs).copied().collect();
+        let mut system = System::new(model, dofmap.clone(), &all);
+        let symmetric =
+            conditions.iter().all(|c| c.symmetric()) && contact.is_none_or(|c| c.symmetric());
+        let mut linear = cx
+            .settings
+            .linear
+            .instantiate_for(&crate::linear::SystemKind {
+                n_free: dofmap.n_free(),
+                filament_contact: contact.is_some_and(|c| c.settings.between_filaments),
+            });
+        // A solver that takes the contact couplings between filaments as an operator: the
+        // pattern holds beams, conditions and each contact element's within-particle blocks,
+        // fixed for the run (never re-analysed), and the free DOFs of each filament are one
+        // block.
+        let split = (linear.matrix_free() && contact.is_some()).then(|| Split {
+            free: dofmap.filament_ranges(model),
+            dofs: (0..model.filaments.len())
+                .map(|f| model.dof_range(f))
+                .collect(),
+        });
+        let t = Instant::now();
+        let (n_free, nnz) = (system.dofs.n_free(), system.k.nnz());
+        if n_free > 0 {
+            linear
+                .analyse(&system.k, symmetric)
+                .map_err(|e| Error::Solver {
+                    stage: cx.stage_names[0].clone(),
+                    step: 0,
+                    lambda: 0.0,
+                    message: format!("linear solver analysis: {e}"),
+                })?;
+        }
+        let mut timings = Timings::default();
+        timings.analysis += t.elapsed().as_secs_f64();
+        // The start state, told to the conditions (incremental conditions keep it).
+        let mut q0 = model.reference.clone();
+        cx.prescribe(&ls0, &mut q0);
+        for c in conditions {
+            c.commit(&bcx, &ls0, &q0);
+        }
+        check_bodies(model, conditions, &bcx, &ls0, &q0, &mut system)?;
+        let n = model.n_dofs();
+        Ok(Run {
+            system,
+            dofmap,
+            base_extra,
+            contact_pairs,
+            symmetric,
+            linear,
+            split,
+            timings,
+            outcome: SolveOutcome {
+                status: Ok(()),
+                q: model.reference.clone(),
+                records: Vec::new(),
+                iterations: 0,
+                cutbacks: 0,
+                linear: Default::default(),
+                n_free,
+                nnz,
+                timings: Default::default(),
+                condition_dofs,
+                contact: Vec::new(),
+                analyses: 1,
+            },
+            step: 0,
+            r_int: vec![0.0; n],
+            f_ext: vec![0.0; n],
+        })
+    }
+
+    /// Continues from a checkpoint: its state, the conditions' and the contact's histories.
+    fn restore(
+        &mut self,
+        cx: &Ctx,
+        stages: &[Stage],
+        contact: Option<&mut ContactEngine>,
+        r: &SolverState,
+    ) -> Result<()> {
+        let (model, conditions) = (cx.model, cx.conditions);
+        if r.q.len() != model.n_dofs() || r.conditions.len() != conditions.len() {
+            return Err(Error::model(format!(
+                "the checkpoint does not fit this scenario's model: {} DOFs and {} conditions, the model has {} and {}",
+                r.q.len(),
+                r.conditions.len(),
+                model.n_dofs(),
+                conditions.len()
+            )));
+        }
+        if r.stage >= stages.len() {
+            return Err(Error::model(format!(
+                "the checkpoint is in stage {} of a load case with {} stages",
+                r.stage + 1,
+                stages.len()
+            )));
+        }
+        for (c, st) in conditions.iter().zip(&r.conditions) {
+            c.restore(st, &r.q)?;
+        }
+        if let (Some(c), Some(st)) = (contact, &r.contact) {
+            c.restore(st);
+        }
+        let o = &mut self.outcome;
+        self.step = r.step;
+        o.q = r.q.clone();
+        o.records = r.records.clone();
+        o.iterations = r.iterations;
+        o.cutbacks = r.cutbacks;
+        // The restarted process has analysed the pattern once more.
+        o.analyses = r.analyses + 1;
+        o.contact = r.contact_reports.clone();
+        let t = &mut self.timings;
+        t.assembly += r.timings.assembly;
+        t.factorization += r.timings.factorization;
+        t.solve += r.timings.solve;
+        t.analysis += r.timings.analysis;
+        t.krylov_iterations += r.timings.krylov_iterations;
+        Ok(())
+    }
+
+    /// One increment of stage `si` towards `inc.target()`: contact detection, Newton, and the
+    /// increment control's answer to its outcome.
+    fn increment(
+        &mut self,
+        cx: &Ctx,
+        si: usize,
+        stage: &Stage,
+        inc: &mut IncrementControl,
+        mut contact: Option<&mut ContactEngine>,
+        monitor: &mut dyn Monitor,
+    ) -> Flow {
+        let target = inc.target();
+        let ls = cx.load_state(si, target);
+        if let Some(c) = contact.as_deref_mut() {
+            if let Err(stop) = self.detect(cx, si, stage, inc, &ls, c) {
+                return Ok(Err(stop));
+            }
+        }
+        let mut q = self.outcome.q.clone();
+        // The secant predictor would move contacts away from the state they were detected in
+        // (possibly out of contact, leaving the first iteration unsupported): not with contact.
+        let predictor = cx.settings.predictor && contact.is_none();
+        if predictor {
+            if let Some((dq, dl_prev)) = &inc.last_step {
+                let f = (target - inc.lambda) / dl_prev;
+                for &d in &self.system.dofs.free {
+                    q[d] += f * dq[d];
+                }
+            }
+        }
+        cx.prescribe(&ls, &mut q);
+        // A stage's fading stabilisation is raised tenfold at each cut-back of the increment,
+        // up to the stage's largest: a late increment that fails with the faded value retries
+        // smaller and better held.
+        let stabilisation = match stage.stabilisation {
+            Some((a, b)) => {
+                let c = stage.stabilisation_at(target).unwrap_or(0.0);
+                (c * 10f64.powi(inc.cut_here as i32)).min(a.max(b))
+            }
+            None => cx.settings.stabilisation,
+        };
+        let res = {
+            let mut parts = contributions(
+                cx,
+                &ls,
+                &self.system.dofs,
+                contact.as_deref_mut(),
+                self.split.as_ref(),
+                stabilisation,
+                &self.outcome.q,
+            );
+            newton(
+                cx,
+                &ls,
+                self.step + 1,
+                &mut q,
+                &mut parts,
+                &mut self.system,
+                &mut *self.linear,
+                Work {
+                    r_int: &mut self.r_int,
+                    f_ext: &mut self.f_ext,
+                },
+                monitor,
+                &mut self.timings,
+            )
+        };
+        match res {
+            Ok(conv) => {
+                self.accept(
+                    cx, si, stage, inc, &ls, q, conv, predictor, contact, monitor,
+                )?;
+                Ok(Ok(()))
+            }
+            Err(StepError::Interrupted) => Ok(Err(Error::Interrupted {
+                stage: stage.name.clone(),
+                step: self.step,
+            })),
+            Err(StepError::Failed(reason)) if inc.augmenting => {
+                // No smaller step to cut back to: the pass's shifts are undone and the stage
+                // ends at its last equilibrium (the report says how deep it is).
+                inc.augmenting = false;
+                if let Some(c) = contact {
+                    c.revert_augmentation();
+                    let deepest = self
+                        .outcome
+                        .contact
+                        .last()
+                        .map_or(0.0, |r| r.max_penetration_ratio);
+                    monitor.augmentation(&stage.name, inc.passes, deepest, 0, Some(&reason));
+                }
+                Ok(Ok(()))
+            }
+            Err(StepError::Failed(reason)) => {
+                self.outcome.cutbacks += 1;
+                let from = inc.lambda + inc.dl;
+                match inc.cut_back(&reason, cx.settings, stage) {
+                    Ok(next) => {
+                        monitor.cutback(&stage.name, from, inc.lambda + next, &reason);
+                        Ok(Ok(()))
+                    }
+                    Err(message) => Ok(Err(Error::Solver {
+                        stage: stage.name.clone(),
+                        step: self.step + 1,
+                        lambda: target,
+                        message,
+                    })),
+                }
+            }
+        }
+    }
+
+    /// The increment's contact elements, detected at the last converged state; with a direct
+    /// solver, the tangent's pattern rebuilt when it no longer holds their couplings.
+    fn detect(
+        &mut self,
+        cx: &Ctx,
+        si: usize,
+        stage: &Stage,
+        inc: &IncrementControl,
+        ls: &LoadState,
+        c: &mut ContactEngine,
+    ) -> std::result::Result<(), Error> {
+        c.set_stage_contact(stage.contact);
+        c.increment_share = (ls.lambda - inc.lambda) * stage.increments.max(1) as f64;
+        c.penalty_factor = stage.penalty_at(ls.lambda);
+        c.regularisation_factor = stage.regularisation_at(ls.lambda);
+        let start = cx.load_state(si, inc.lambda);
+        c.detect(cx.model, &self.outcome.q, &start, ls, &cx.stage_names);
+        if self.split.is_some() {
+            return Ok(());
+        }
+        let new = c.couplings(cx.model.layout.per_node);
+        // The pattern holds the contact couplings of the increment it was built for, and is
+        // kept while it contains the current ones. It is rebuilt from the current couplings
+        // alone — not their union with the stale ones — when contacts appear where none were,
+        // or when more than a fifth of it has gone stale: the fill-in of couplings no longer
+        // there costs every factorisation (the separation starts with every yarn of a column
+        // touching every other), and a symbolic analysis costs less than one numeric
+        // factorisation.
+        let stale = self.contact_pairs.len() > new.len() + new.len() / 5 + 64;
+        if self.system.contains(&new) && !stale {
+            return Ok(());
+        }
+        self.contact_pairs = new;
+        let all: Vec<[usize; 2]> = self
+            .base_extra
+            .iter()
+            .chain(&self.contact_pairs)
+            .copied()
+            .collect();
+        let t = Instant::now();
+        self.system = System::new(cx.model, self.dofmap.clone(), &all);
+        self.outcome.nnz = self.system.k.nnz();
+        if let Err(e) = self.linear.analyse(&self.system.k, self.symmetric) {
+            // The run ends here with what has converged (summary, state, outputs).
+            return Err(Error::Solver {
+                stage: stage.name.clone(),
+                step: self.step + 1,
+                lambda: ls.lambda,
+                message: format!(
+                    "linear solver analysis of the tangent with the new contact couplings ({} free DOFs, {} stored entries, {} contact elements): {e}",
+                    self.system.dofs.n_free(),
+                    self.system.k.nnz(),
+                    c.elements.len()
+                ),
+            });
+        }
+        self.timings.analysis += t.elapsed().as_secs_f64();
+        self.outcome.analyses += 1;
+        Ok(())
+    }
+
+    /// A converged increment: its record and reactions, the conditions' and the contact's
+    /// histories committed, the monitor told, the next increment's size, an augmented pass
+    /// prepared when the stage's end asks for one, and the checkpoint.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        cx: &Ctx,
+        si: usize,
+        stage: &Stage,
+        inc: &mut IncrementControl,
+        ls: &LoadState,
+        q: Vec<f64>,
+        conv: Converged,
+        predictor: bool,
+        mut contact: Option<&mut ContactEngine>,
+        monitor: &mut dyn Monitor,
+    ) -> Result<()> {
+        self.step += 1;
+        self.outcome.iterations += conv.iterations;
+        let lambda_before = inc.lambda;
+        inc.lambda = ls.lambda;
+        let rec = StepRecord {
+            step: self.step,
+            stage: si,
+            stage_name: stage.name.clone(),
+            lambda: inc.lambda,
+            iterations: conv.iterations,
+            residual: conv.residual,
+            energy: conv.energy,
+            cutbacks: inc.cut_here,
+            stabilisation_force: conv.stabilisation_force,
+            augmentation: if inc.augmenting { inc.passes } else { 0 },
+        };
+        inc.augmenting = false;
+        // Reactions at the converged state: r = f_int − f_ext on prescribed DOFs.
+        let free_of = &self.system.dofs.free_of;
+        let reactions: Vec<f64> = (0..q.len())
+            .map(|d| {
+                if free_of[d] == usize::MAX {
+                    self.r_int[d] - self.f_ext[d]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        if predictor {
+            let dq: Vec<f64> = q.iter().zip(&self.outcome.q).map(|(a, b)| a - b).collect();
+            inc.last_step = Some((dq, ls.lambda - lambda_before));
+        }
+        let bcx = cx.bcx();
+        for c in cx.conditions {
+            c.commit(&bcx, ls, &q);
+        }
+        self.outcome.q = q;
+        let elements: &[ContactElement] = match contact.as_deref_mut() {
+            Some(c) => {
+                c.commit();
+                self.outcome.contact.push(c.report(self.step));
+                &c.elements
+            }
+            None => &[],
+        };
+        monitor.converged(&rec, &self.outcome.q, &reactions, elements)?;
+        self.outcome.records.push(rec);
+        inc.converged(conv.iterations, cx.settings, stage);
+        if let Some(c) = contact.as_deref_mut() {
+            augmentation_due(c, inc, &stage.name, monitor);
+        }
+        if monitor.wants_checkpoints() {
+            let state = self.checkpoint(cx, si, inc, contact.as_deref());
+            monitor.checkpoint(&state)?;
+        }
+        Ok(())
+    }
+
+    /// Everything a restart needs after the increment just converged.
+    fn checkpoint(
+        &self,
+        cx: &Ctx,
+        si: usize,
+        inc: &IncrementControl,
+        contact: Option<&ContactEngine>,
+    ) -> SolverState {
+        let o = &self.outcome;
+        SolverState {
+            step: self.step,
+            stage: si,
+            lambda: inc.lambda,
+            increment: inc.dl,
+            augmentation: (inc.passes, inc.augmenting),
+            q: o.q.clone(),
+            predictor: inc.last_step.clone(),
+            conditions: cx.conditions.iter().map(|c| c.state()).collect(),
+            contact: contact.map(|c| c.state()),
+            contact_pairs: self.contact_pairs.clone(),
+            iterations: o.iterations,
+            cutbacks: o.cutbacks,
+            analyses: o.analyses,
+            timings: self.timings.clone(),
+            contact_reports: o.contact.clone(),
+            records: o.records.clone(),
+        }
+    }
+}
+
+/// The contributions of an increment, in the order their terms are summed (the order fixes the
+/// round-off, hence the digits of a run): the beam elements, the contact's within-filament part
+/// when its couplings are applied as an operator, the conditions, the assembled contact
+/// otherwise, the stabilisation.
+fn contributions<'a, 'e: 'a>(
+    cx: &'a Ctx,
+    ls: &'a LoadState,
+    dofs: &DofMap,
+    contact: Option<&'a mut ContactEngine<'e>>,
+    split: Option<&'a Split>,
+    stabilisation: f64,
+    q_start: &'a [f64],
+) -> Vec<Box<dyn Contribution + 'a>> {
+    let s = cx.settings;
+    let mut parts: Vec<Box<dyn Contribution + 'a>> =
+        vec![Box::new(part::Elements { model: cx.model })];
+    let contact = contact.map(|engine| {
+        // Statuses are frozen only for a law that has them (friction, a kink at contact).
+        let freezing = s.freeze_friction_after <= s.max_iterations && engine.has_statuses();
+        Box::new(part::Contact::new(
+            engine,
+            cx.model,
+            split,
+            freezing.then_some(s.freeze_friction_after),
+            s.friction_status_tolerance,
+        )) as Box<dyn Contribution + 'a>
+    });
+    let mut later = None;
+    if let Some(c) = contact {
+        if split.is_some() {
+            parts.push(c);
+        } else {
+            later = Some(c);
+        }
+    }
+    parts.push(Box::new(part::Conditions {
+        conditions: cx.conditions,
+        cx: cx.bcx(),
+        ls,
+    }));
+    parts.extend(later);
+    if let Some(st) = part::Stabilisation::new(cx.model, dofs, stabilisation, q_start) {
+        parts.push(Box::new(st));
+    }
+    parts
+}
+
+/// At the stage's end with the full contact law: an augmented (Uzawa) pass prepared while the
+/// deepest penetration exceeds the tolerance, up to the allowed number of passes.
+fn augmentation_due(
+    c: &mut ContactEngine,
+    inc: &mut IncrementControl,
+    stage: &str,
+    monitor: &mut dyn Monitor,
+) {
+    let due = c
+        .settings
+        .augmentation
+        .filter(|aug| inc.lambda >= 1.0 - 1e-12 && c.full_law() && inc.passes < aug.passes);
+    if let Some(aug) = due {
+        let deepest = c.max_penetration();
+        if deepest > aug.tolerance {
+            inc.passes += 1;
+            inc.augmenting = true;
+            let shifted = c.augment();
+            monitor.augmentation(stage, inc.passes, deepest, shifted, None);
+        }
+    }
+}
+
+/// Every condition's prescribed DOFs at the start (labelled), and all of them; a DOF two
+/// conditions prescribe is refused.
+fn prescribed_set(
+    cx: &Ctx,
+    ls0: &LoadState,
+) -> Result<(Vec<(Option<String>, Vec<usize>)>, Vec<usize>)> {
+    let (model, bcx) = (cx.model, cx.bcx());
+    let mut condition_dofs = Vec::new();
+    let mut owner = vec![usize::MAX; model.n_dofs()];
+    let mut all = Vec::new();
+    for (ci, c) in cx.conditions.iter().enumerate() {
+        let mut out = Vec::new();
+        c.prescribed(&bcx, ls0, &mut out);
+        let dofs: Vec<usize> = out.iter().map(|x| x.0).collect();
+        for &d in &dofs {
+            if owner[d] != usize::MAX && owner[d] != ci {
+                return Err(Error::model(format!(
+                    "conditions {} and {} both prescribe DOF {} (node {}, component {})",
+                    owner[d] + 1,
+                    ci + 1,
+                    d,
+                    d / model.layout.per_node,
+                    d % model.layout.per_node
+                )));
+            }
+            owner[d] = ci;
+        }
+        all.extend_from_slice(&dofs);
+        condition_dofs.push((c.label().map(str::to_string), dofs));
+    }
+    Ok((condition_dofs, all))
+}
+
+/// Every free DOF of a rigid body must be held by some condition: a body nobody constrains
+/// would make the tangent singular, so the run stops before its first increment and names it.
+fn check_bodies(
+    model: &Model,
+    conditions: &[Box<dyn BoundaryCondition>],
+    bcx: &BcContext,
+    ls: &LoadState,
+    q: &[f64],
+    system: &mut System,
+) -> Result<()> {
+    if model.bodies.is_empty() {
+        return Ok(());
+    }
+    system.k.values.iter_mut().for_each(|v| *v = 0.0);
+    let mut f = vec![0.0; model.n_dofs()];
+    {
+        let mut sink = system.sink();
+        for c in conditions {
+            c.loads(bcx, ls, q, &mut f, Some(&mut sink));
+        }
+    }
+    let p = model.layout.per_node;
+    for b in &model.bodies {
+        for k in 0..p {
+            let fi = system.dofs.free_of[b.node * p + k];
+            if fi == usize::MAX {
+                continue;
+            }
+            let held = system
+                .k
+                .slot(fi, fi)
+                .is_some_and(|s| system.k.values[s] != 0.0);
+            if !held {
+                let pos = model.layout.position;
+                let what = if (pos..pos + 3).contains(&k) {
+                    format!("position component {}", ["x", "y", "z"][k - pos])
+                } else {
+                    format!("DOF {k}")
+                };
+                return Err(Error::model(format!(
+                    "rigid body '{}': its {what} is free but no condition acts on it (fix it, e.g. with BodyConditions, or link it to its sub-components)",
+                    b.name
+                )));
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,397 @@
+//! The Newton iteration of one increment: evaluate every contribution, test convergence, solve
+//! for the correction (direct, or Krylov to a forcing term when a contribution applies part of
+//! the tangent as an operator), make it safe ([`super::globalisation`]) and apply it.
+
+use super::assembly::DofMap;
+use super::assembly::System;
+use super::contribution::{
+    contour_dofs, smallest_radius, AtConvergence, Contribution, Forces, Verdict,
+};
+use super::globalisation::{Globaliser, Step};
+use super::increment::{Ctx, IterationInfo, Monitor, Timings};
+use crate::bc::LoadState;
+use crate::linear::{Operator, SystemSolver};
+use crate::model::Model;
+use std::time::Instant;
+
+/// Why an increment did not converge.
+pub(crate) enum StepError {
+    Failed(String),
+    Interrupted,
+}
+
+/// A converged increment's figures.
+pub(crate) struct Converged {
+    pub iterations: usize,
+    pub residual: f64,
+    pub energy: f64,
+    /// Largest stabilisation force at convergence (0 without).
+    pub stabilisation_force: f64,
+}
+
+/// The residual of an evaluation over the free DOFs.
+struct Balance {
+    /// ‖r‖ over the free DOFs.
+    residual: f64,
+    /// max(‖f_ext‖, ‖reactions‖): what the force tolerance is relative to.
+    reference: f64,
+    energy: f64,
+}
+
+/// The working vectors of an increment.
+pub(crate) struct Work<'a> {
+    pub r_int: &'a mut [f64],
+    pub f_ext: &'a mut [f64],
+}
+
+/// Newton–Raphson on one increment, `q` prescribed for its load and holding the start state.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn newton(
+    cx: &Ctx,
+    ls: &LoadState,
+    step: usize,
+    q: &mut [f64],
+    parts: &mut [Box<dyn Contribution + '_>],
+    system: &mut System,
+    linear: &mut dyn SystemSolver,
+    work: Work,
+    monitor: &mut dyn Monitor,
+    timings: &mut Timings,
+) -> Result<Converged, StepError> {
+    let s = cx.settings;
+    let nf = system.dofs.n_free();
+    let (mut rhs, mut e0, mut energy_ok) = (vec![0.0; nf], 0.0, false);
+    let (mut first_residual, mut round_off) = (f64::NAN, 0.0);
+    let (mut applied, mut last_solve) = ((1.0, 1.0), None);
+    let mut forcing = super::forcing::Forcing::new();
+    let mut glob = Globaliser::new(s.globalisation);
+    let rmin = smallest_radius(cx.model);
+    let bounded = parts.iter().any(|p| p.bounds_corrections());
+    let max_move = glob.move_limit(rmin, bounded);
+    let mut node_scratch = Vec::new();
+    let mut forces = Forces {
+        r_int: work.r_int,
+        f_ext: work.f_ext,
+    };
+    for it in 0..=s.max_iterations {
+        if monitor.interrupted() {
+            return Err(StepError::Interrupted);
+        }
+        let t = Instant::now();
+        let energy = evaluate(parts, q, &mut forces, system, true);
+        let bal = balance(system, &forces, energy, &mut rhs);
+        for p in parts.iter_mut() {
+            if let Verdict::CutBack(reason) = p.verdict(it, bal.residual) {
+                return Err(StepError::Failed(reason));
+            }
+        }
+        timings.assembly += t.elapsed().as_secs_f64();
+        if !bal.residual.is_finite() || !bal.energy.is_finite() {
+            return Err(StepError::Failed(format!(
+                "non-finite residual at iteration {it}"
+            )));
+        }
+        if it == 0 {
+            first_residual = bal.residual;
+            round_off = round_off_floor(system, q);
+        }
+        // The round-off floor only applies once Newton has iterated (never to accept an
+        // unloaded start); below it neither criterion can improve.
+        let floor = if it > 0 { round_off } else { 0.0 };
+        let target = s.force_tolerance * bal.reference + s.absolute_force_tolerance;
+        monitor.iteration(&IterationInfo {
+            stage_name: ls.stage_name,
+            step,
+            lambda: ls.lambda,
+            iteration: it,
+            residual: bal.residual,
+            reference: bal.reference,
+            energy_norm: e0,
+            largest: largest(system, &rhs),
+            applied,
+            linear: last_solve,
+        });
+        let force_ok = bal.residual <= target + floor;
+        if force_ok && (it == 0 || energy_ok) || bal.residual <= floor {
+            let mut verdicts = parts.iter_mut().map(|p| p.at_convergence());
+            // Every contribution is asked (each updates its own state when it refuses).
+            let all = verdicts
+                .by_ref()
+                .fold(true, |a, v| a & (v == AtConvergence::Accept));
+            if all {
+                let stabilisation_force = parts
+                    .iter()
+                    .filter_map(|p| p.largest_force())
+                    .fold(0.0, f64::max);
+                return Ok(Converged {
+                    iterations: it,
+                    residual: bal.residual,
+                    energy: bal.energy,
+                    stabilisation_force,
+                });
+            }
+        }
+        parts.iter_mut().for_each(|p| p.iterated(it));
+        if it == s.max_iterations {
+            break;
+        }
+        if it > 2 && bal.residual > 1e6 * first_residual.max(bal.reference) {
+            return Err(StepError::Failed(format!(
+                "Newton diverged (residual {:.3e} at iteration {it}, started at {first_residual:.3e})",
+                bal.residual
+            )));
+        }
+        let r_copy = rhs.clone();
+        let tolerance = forcing.next(bal.residual, target);
+        last_solve = correction(
+            cx, parts, system, linear, &glob, &mut rhs, tolerance, timings,
+        )?;
+        let e = rhs
+            .iter()
+            .zip(&r_copy)
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            .abs();
+        if it == 0 {
+            e0 = e;
+        }
+        energy_ok = e <= s.energy_tolerance * e0 || e == 0.0;
+        applied.0 = Globaliser::bound(
+            max_move,
+            largest_section_move(cx.model, &system.dofs, &rhs),
+            &mut rhs,
+        );
+        let s0: f64 = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum();
+        let mut trial = Vec::with_capacity(q.len());
+        let (mut tr, mut tf) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+        let step = glob.search(s0, bal.residual, first_residual, floor, |alpha| {
+            trial.clear();
+            trial.extend_from_slice(q);
+            let dq: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
+            apply(cx, system, &mut trial, &dq, &mut Vec::new());
+            let mut f = Forces {
+                r_int: &mut tr,
+                f_ext: &mut tf,
+            };
+            evaluate(parts, &trial, &mut f, system, false);
+            let g = system.dofs.free.iter().map(|&d| tf[d] - tr[d]);
+            let (slope, sq) = rhs
+                .iter()
+                .zip(g)
+                .fold((0.0, 0.0), |(s, n), (a, b)| (s + a * b, n + b * b));
+            (slope, sq.sqrt())
+        });
+        match step {
+            Step::Skip => {
+                applied.1 = 0.0;
+                continue;
+            }
+            Step::Scaled(alpha) => {
+                if alpha != 1.0 {
+                    rhs.iter_mut().for_each(|v| *v *= alpha);
+                }
+                applied.1 = alpha;
+            }
+        }
+        apply(cx, system, q, &rhs, &mut node_scratch);
+    }
+    Err(StepError::Failed(format!(
+        "no convergence in {} Newton iterations",
+        s.max_iterations
+    )))
+}
+
+/// Every contribution's forces (and, with `tangent`, stiffness) at `q`; the energy.
+fn evaluate(
+    parts: &mut [Box<dyn Contribution + '_>],
+    q: &[f64],
+    forces: &mut Forces,
+    system: &mut System,
+    tangent: bool,
+) -> f64 {
+    parts
+        .iter_mut()
+        .map(|p| p.add(q, forces, system, tangent))
+        .sum()
+}
+
+/// The right-hand side −(r_int − f_ext) over the free DOFs, its norm and the reference.
+fn balance(system: &System, f: &Forces, energy: f64, rhs: &mut [f64]) -> Balance {
+    let mut reaction_sq = 0.0;
+    for (d, &fi) in system.dofs.free_of.iter().enumerate() {
+        if fi == usize::MAX {
+            reaction_sq += (f.r_int[d] - f.f_ext[d]).powi(2);
+        } else {
+            rhs[fi] = -(f.r_int[d] - f.f_ext[d]);
+        }
+    }
+    Balance {
+        residual: norm(rhs.iter().copied()),
+        reference: norm(f.f_ext.iter().copied()).max(reaction_sq.sqrt()),
+        energy,
+    }
+}
+
+/// Round-off floor of the residual: differences of positions of size |q| carry errors ε|q|,
+/// which the stiffness turns into forces of ε·|K_ii|·|q| per DOF. Measured once, at the start
+/// of the increment, so that a diverging iterate cannot raise it.
+fn round_off_floor(system: &System, q: &[f64]) -> f64 {
+    let nf = system.dofs.n_free();
+    let kmax = (0..nf)
+        .filter_map(|j| system.k.slot(j, j))
+        .fold(0.0f64, |m, s| m.max(system.k.values[s].abs()));
+    let qmax = system
+        .dofs
+        .free
+        .iter()
+        .fold(0.0f64, |m, &d| m.max(q[d].abs()));
+    f64::EPSILON * (nf as f64).sqrt() * kmax * qmax
+}
+
+/// The free DOF with the largest out-of-balance force (global index) and that force.
+fn largest(system: &System, rhs: &[f64]) -> (usize, f64) {
+    let (i, v) =
+        rhs.iter().enumerate().fold(
+            (0, 0.0f64),
+            |m, (i, v)| if v.abs() > m.1.abs() { (i, *v) } else { m },
+        );
+    (system.dofs.free.get(i).copied().unwrap_or(0), v)
+}
+
+/// Solves for the Newton correction in place of `rhs`: the assembled tangent (damped by the
+/// globalisation) factorised, plus what the contributions apply as an operator — then a Krylov
+/// solve to the forcing term's `tolerance` — or, all assembled, a direct solve with iterative
+/// refinement. Returns the Krylov iterations and the relative residual reached.
+#[allow(clippy::too_many_arguments)]
+fn correction(
+    cx: &Ctx,
+    parts: &[Box<dyn Contribution + '_>],
+    system: &mut System,
+    linear: &mut dyn SystemSolver,
+    glob: &Globaliser,
+    rhs: &mut [f64],
+    tolerance: f64,
+    timings: &mut Timings,
+) -> Result<Option<(usize, f64)>, StepError> {
+    let failed = |e: crate::linear::LinearError| StepError::Failed(format!("linear solver: {e}"));
+    glob.damp(&mut system.k);
+    let t = Instant::now();
+    linear.factorize(&system.k).map_err(failed)?;
+    timings.factorization += t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let system = &*system;
+    let ops: Vec<Box<dyn Operator + '_>> =
+        parts.iter().filter_map(|p| p.operator(system)).collect();
+    let out = if !ops.is_empty() {
+        // Inexact Newton: the Krylov solve to the forcing term.
+        let sum = Operators(ops);
+        let op: &dyn Operator = if sum.0.len() == 1 { &*sum.0[0] } else { &sum };
+        let rep = linear
+            .solve_with(Some(op), rhs, tolerance)
+            .map_err(failed)?;
+        timings.krylov_iterations += rep.iterations;
+        Some((rep.iterations, rep.relative_residual))
+    } else {
+        let b = rhs.to_vec();
+        linear.solve(rhs).map_err(failed)?;
+        refine(system, linear, &b, rhs, cx.settings.refinement_steps).map_err(failed)?;
+        None
+    };
+    timings.solve += t.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// Iterative refinement of a direct solve: the tangent of flexible filaments (bending
+/// stiffness orders of magnitude below the axial one) is ill-conditioned, and one refinement
+/// step restores the accuracy that the stiff directions need.
+fn refine(
+    system: &System,
+    linear: &mut dyn SystemSolver,
+    b: &[f64],
+    x: &mut [f64],
+    steps: usize,
+) -> std::result::Result<(), crate::linear::LinearError> {
+    let bnorm = norm(b.iter().copied());
+    let mut work = vec![0.0; b.len()];
+    for _ in 0..steps {
+        system.k.mul_vec(x, &mut work);
+        for (w, b) in work.iter_mut().zip(b) {
+            *w = b - *w;
+        }
+        if norm(work.iter().copied()) <= 1e-14 * bnorm {
+            break;
+        }
+        linear.solve(&mut work)?;
+        for (x, w) in x.iter_mut().zip(&work) {
+            *x += w;
+        }
+    }
+    Ok(())
+}
+
+/// The sum of several contributions' operators.
+struct Operators<'a>(Vec<Box<dyn Operator + 'a>>);
+
+impl Operator for Operators<'_> {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let mut w = vec![0.0; y.len()];
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for op in &self.0 {
+            op.apply(x, &mut w);
+            y.iter_mut().zip(&w).for_each(|(y, w)| *y += w);
+        }
+    }
+}
+
+/// Applies a correction: through the beam model's node update, or added.
+fn apply(cx: &Ctx, system: &System, q: &mut [f64], dq: &[f64], scratch: &mut Vec<f64>) {
+    if cx.rotational {
+        apply_correction(cx.model, &system.dofs, q, dq, scratch);
+    } else {
+        for (fi, &d) in system.dofs.free.iter().enumerate() {
+            q[d] += dq[fi];
+        }
+    }
+}
+
+pub(crate) fn norm(v: impl Iterator<Item = f64>) -> f64 {
+    v.map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Largest |Δx| of a filament centroid or r |Δdᵢ| of a director in a correction.
+fn largest_section_move(model: &Model, dofs: &DofMap, dq_free: &[f64]) -> f64 {
+    contour_dofs(model, dofs).fold(0.0, |m, (_, fi, w)| m.max(w * dq_free[fi].abs()))
+}
+
+/// Applies a Newton correction through the beam model's node update (e.g. the rotational update
+/// of directors), node by node; prescribed DOFs receive no correction. `scratch` is reused.
+fn apply_correction(
+    model: &Model,
+    dofs: &DofMap,
+    q: &mut [f64],
+    dq_free: &[f64],
+    scratch: &mut Vec<f64>,
+) {
+    let p = model.layout.per_node;
+    scratch.clear();
+    scratch.resize(p, 0.0);
+    for (f, fil) in model.filaments.iter().enumerate() {
+        let set = &model.elements[f];
+        for n in fil.first_node..fil.first_node + fil.n_nodes {
+            let mut free = [true; 32];
+            for k in 0..p {
+                let fi = dofs.free_of[n * p + k];
+                free[k] = fi != usize::MAX;
+                scratch[k] = if free[k] { dq_free[fi] } else { 0.0 };
+            }
+            set.update_node(&mut q[n * p..(n + 1) * p], &scratch[..p], &free[..p]);
+        }
+    }
+    // Rigid bodies: additive update (their directions are prescribed or constrained).
+    for d in model.n_filament_nodes() * p..model.n_dofs() {
+        let fi = dofs.free_of[d];
+        if fi != usize::MAX {
+            q[d] += dq_free[fi];
+        }
+    }
+}

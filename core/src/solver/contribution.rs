@@ -112,14 +112,6 @@ pub(crate) struct Stabilisation<'a> {
     dofs: Vec<(usize, f64, f64)>,
     q_start: &'a [f64],
     largest: f64,
-    /// Pseudo-transient: anchored at the current iterate, scaled by the residual's fall.
-    pseudo: Option<Pseudo>,
-}
-
-struct Pseudo {
-    anchor: Vec<f64>,
-    scale: f64,
-    first: f64,
 }
 
 impl<'a> Stabilisation<'a> {
@@ -133,56 +125,33 @@ impl<'a> Stabilisation<'a> {
                     .collect(),
                 q_start,
                 largest: 0.0,
-                pseudo: std::env::var("TELA_PTC").is_ok().then(|| Pseudo {
-                    anchor: q_start.to_vec(),
-                    scale: 1.0,
-                    first: f64::NAN,
-                }),
             }
         })
     }
 }
 
+/// Anchored at the increment's start, not at the last iterate: a pseudo-transient
+/// continuation (−c (x − x_k), c falling with the residual) leaves the residual untouched and
+/// only damps each correction; the 8 × 8 cell with 7 macro-filaments per yarn then stalls in
+/// its first separation increment as without stabilisation (26 iterations at ‖r‖ ≈ 3 N), where
+/// the anchored form converges it in 5.
 impl Contribution for Stabilisation<'_> {
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
-        let (anchor, scale) = match &mut self.pseudo {
-            Some(p) => {
-                if tangent {
-                    for &(d, _, _) in &self.dofs {
-                        p.anchor[d] = q[d];
-                    }
-                }
-                (&p.anchor[..], p.scale)
-            }
-            None => (self.q_start, 1.0),
-        };
         if tangent {
             self.largest = 0.0;
             let mut sink = system.sink();
             for &(d, c, to_force) in &self.dofs {
-                let v = scale * c * (q[d] - anchor[d]);
+                let v = c * (q[d] - self.q_start[d]);
                 f.r_int[d] += v;
                 self.largest = self.largest.max(v.abs() * to_force);
-                sink.add(d, d, scale * c);
+                sink.add(d, d, c);
             }
         } else {
             for &(d, c, _) in &self.dofs {
-                f.r_int[d] += scale * c * (q[d] - anchor[d]);
+                f.r_int[d] += c * (q[d] - self.q_start[d]);
             }
         }
         0.0
-    }
-    fn verdict(&mut self, it: usize, residual: f64) -> Verdict {
-        if let Some(p) = &mut self.pseudo {
-            if it == 0 {
-                p.first = residual;
-            }
-            p.scale = (residual / p.first).min(1.0);
-            if !p.scale.is_finite() {
-                p.scale = 1.0;
-            }
-        }
-        Verdict::Continue
     }
     fn largest_force(&self) -> Option<f64> {
         Some(self.largest)

@@ -937,3 +937,50 @@ fn check_bodies(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::load::StageContact;
+
+    /// The increment control on its own: a stage of 4 increments that may grow to half the
+    /// stage; growth after easy increments, halving on failure, the give-up after
+    /// `max_cutbacks` or below the smallest increment, and the last target snapped to 1.
+    #[test]
+    fn increments_grow_when_easy_and_halve_on_failure() {
+        let mut stage = Stage::fixed("s", 4, StageContact::AsConfigured);
+        stage.max_increment = 0.5;
+        stage.min_increment = 0.01;
+        let s = Newton {
+            max_cutbacks: 3,
+            ..Newton::default()
+        };
+        let mut c = IncrementControl::start(&stage, None);
+        assert_eq!(c.target(), 0.25);
+        c.lambda = c.target();
+        c.converged(s.easy_iterations, &s, &stage);
+        assert_eq!(c.dl, 0.5, "grown ×2, capped at the stage's largest");
+        c.lambda = c.target();
+        c.converged(s.easy_iterations + 1, &s, &stage);
+        assert_eq!(c.dl, 0.5, "a hard increment does not grow");
+        assert_eq!(c.target(), 1.0);
+        for expect in [0.25, 0.125, 0.0625] {
+            assert_eq!(c.cut_back("r", &s, &stage), Ok(expect));
+        }
+        let e = c.cut_back("no convergence", &s, &stage).unwrap_err();
+        assert!(
+            e.starts_with("no convergence; gave up after 3 cut-backs"),
+            "{e}"
+        );
+        // The smallest increment stops it first.
+        let mut c = IncrementControl::start(&stage, None);
+        c.dl = 0.015;
+        assert!(c.cut_back("r", &s, &stage).is_err());
+        // A target within 1e-9 of the stage's end is its end.
+        c.lambda = 1.0 - 0.5 - 1e-10;
+        c.dl = 0.5;
+        assert_eq!(c.target(), 1.0);
+        c.lambda = 1.0;
+        assert!(!c.running());
+    }
+}

@@ -20,20 +20,8 @@ fn d_soft() -> f64 {
 fn d_separated() -> f64 {
     5e-3
 }
-fn env_pair(k: &str, d: (f64, f64)) -> (f64, f64) {
-    std::env::var(k)
-        .ok()
-        .and_then(|v| {
-            let (a, b) = v.split_once(',')?;
-            Some((a.parse().ok()?, b.parse().ok()?))
-        })
-        .unwrap_or(d)
-}
 fn d_stab() -> (f64, f64) {
-    env_pair("TELA_REL_STAB", (1e-4, 1e-7))
-}
-fn d_sep_stab() -> (f64, f64) {
-    env_pair("TELA_SEP_STAB", (1e-4, 1e-6))
+    (1e-4, 1e-6)
 }
 fn d_narrow() -> f64 {
     0.02
@@ -79,17 +67,25 @@ pub struct InitialConfiguration {
     /// ([`Relaxation`]; default `Closing`).
     #[serde(default)]
     pub relaxation: Relaxation,
-    /// Numerical stabilisation of the twist and the separation (× E r_min, as
-    /// `Newton(stabilisation)`): yarns held only by contacts that open and close float;
-    /// −c (x − xₙ) holds them within an increment. At convergence it is a drag on what moved
-    /// in the increment, so it slows the separation down: it must stay small against the
-    /// separation's contact forces, ε·Δg_red per unit length. 0: off.
-    #[serde(default = "d_sep_stab")]
+    /// Numerical stabilisation of the twist and the separation, at their start and their end
+    /// (× E r_min, as `Newton(stabilisation)`; geometric in between): yarns held only by
+    /// contacts that open and close float; −c (x − xₙ) holds them within an increment. At
+    /// convergence it is a drag on what moved in the increment: held at 10⁻⁴ all along it
+    /// slows the separation down and the 2 × 2 cell with 7 macro-filaments per yarn ends with
+    /// 2.7 % r of penetration (1.0 % without it), while the 8 × 8 cell with 7 per yarn stalls
+    /// in its first increment without it. Fading from 10⁻⁴ to 10⁻⁶ (default) holds the
+    /// superimposed start and leaves the late separation nearly undragged. An increment that
+    /// fails is retried smaller with ten times the faded value per cut-back, up to the
+    /// stage's largest.
+    #[serde(default = "d_stab")]
     pub separation_stabilisation: (f64, f64),
-    /// Numerical stabilisation of the relaxation (× E r_min): after the switch to standard
-    /// normals yarns resting on one another at zero gap have no contact stiffness and float;
-    /// −c (x − xₙ) holds them within an increment and vanishes as the relaxation comes to rest
-    /// (`final_stabilisation_force` in summary.json says how far). 0: off.
+    /// Numerical stabilisation of the relaxation, at its start and its end (× E r_min): after
+    /// the switch to standard normals yarns resting on one another at zero gap have no contact
+    /// stiffness and float; −c (x − xₙ) holds them within an increment, and its fading leaves
+    /// the last increments at rest (`final_stabilisation_force` in summary.json says how far:
+    /// 10⁻⁴ N for the 2 × 2 × 7 cell, against 0.04–0.1 N held at 10⁻⁴). Default
+    /// (10⁻⁴, 10⁻⁶); fading to 10⁻⁷ the 8 × 8 cell's last relaxation increments do not
+    /// converge.
     #[serde(default = "d_stab")]
     pub relaxation_stabilisation: (f64, f64),
     /// Factor (≤ 1) on the width of the contact law's regularisation at the end of the
@@ -230,7 +226,7 @@ mod tests {
         assert_eq!(plain[1].regularisation, (1.0, 0.02));
         assert_eq!(plain[1].contact, StageContact::Closing);
         assert_eq!(plain[0].stabilisation, Some((1e-4, 1e-6)));
-        assert_eq!(plain[1].stabilisation, Some((1e-4, 1e-7)));
+        assert_eq!(plain[1].stabilisation, Some((1e-4, 1e-6)));
         for (bad, field) in [
             (
                 "(relaxation_regularisation: 0.0)",

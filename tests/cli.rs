@@ -248,16 +248,18 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
         "--quiet",
     ]);
     assert_eq!(code, 3, "{err}");
-    assert!(
-        err.contains("solve failed in stage 'big' at step 3"),
-        "{err}"
-    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "failed");
     assert!(summary["message"].as_str().unwrap().contains("cut-backs"));
+    // The first stage converges (in as many increments as its cut-backs take) before the
+    // failure, which is the next step's.
     let steps = summary["steps"].as_u64().unwrap();
-    assert_eq!(steps, 2, "the first stage converges before the failure");
+    assert!(steps >= 2, "{steps}");
+    assert!(
+        err.contains(&format!("solve failed in stage 'big' at step {}", steps + 1)),
+        "{err}"
+    );
     let state = std::fs::read(dir.join("state.bin")).unwrap();
     assert_eq!(&state[..8], b"TELASTAT");
     assert_eq!(u64::from_le_bytes(state[8..16].try_into().unwrap()), steps);

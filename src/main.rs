@@ -1,4 +1,11 @@
 //! The `tela` command line: run, check, list plugins, benchmark.
+//!
+//! Exit codes (the README lists them): 0 success; 1 invalid input (a scenario or checkpoint
+//! that cannot be read or does not fit, a model too large for the machine) or a file that
+//! cannot be written; 2 command-line usage; 3 the solve failed; 4 stopped by a signal (Ctrl-C,
+//! SIGTERM, SIGHUP), the last converged step kept; 5 stopped by `--max-steps`; 6 the output
+//! directory is in use by another run or holds another run's results; 130 a second Ctrl-C
+//! (aborted at once).
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -44,6 +51,11 @@ enum Command {
         /// Stop after this many converged increments (counting those resumed from).
         #[arg(long, value_name = "N")]
         max_steps: Option<usize>,
+        /// Replace the run DIR holds: remove its files (summary, history, checkpoint, state,
+        /// ParaView series, reports, pictures) before starting. Without it, a directory holding
+        /// another run is refused.
+        #[arg(long, conflicts_with = "resume")]
+        overwrite: bool,
     },
     /// Validate a scenario (parse, plugins, parameters, model) without solving.
     Check { file: PathBuf },
@@ -63,16 +75,46 @@ enum Command {
     },
 }
 
+/// The exit codes of `tela` (see the module docs and the README).
+mod code {
+    pub const INPUT: u8 = 1;
+    pub const USAGE: u8 = 2;
+    pub const SOLVER: u8 = 3;
+    pub const SIGNAL: u8 = 4;
+    pub const MAX_STEPS: u8 = 5;
+    pub const OUTPUT_DIR: u8 = 6;
+}
+
+fn error_code(e: &tela::core::Error) -> u8 {
+    use tela::core::Error;
+    match e {
+        Error::Solver { .. } => code::SOLVER,
+        Error::OutputDir { .. } => code::OUTPUT_DIR,
+        _ => code::INPUT,
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     tela::init();
-    if let Some(n) = cli.threads {
+    if let Some(mut n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(code::USAGE);
+        }
+        let cores = std::thread::available_parallelism().map_or(n, |c| c.get());
+        if n > cores {
+            eprintln!(
+                "warning: --threads {n} is more than this machine's {cores} cores; using {cores}"
+            );
+            n = cores;
+        }
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
         {
             eprintln!("error: cannot set {n} threads: {e}");
-            return ExitCode::from(2);
+            return ExitCode::from(code::USAGE);
         }
     }
     match cli.command {
@@ -83,9 +125,12 @@ fn main() -> ExitCode {
             verbose,
             resume,
             max_steps,
+            overwrite,
         } => {
             let flag = Arc::new(AtomicBool::new(false));
             let f2 = flag.clone();
+            // SIGINT, SIGTERM and SIGHUP (the `termination` feature of ctrlc) all stop the run
+            // after the current iteration.
             let _ = ctrlc::set_handler(move || {
                 if f2.swap(true, Ordering::SeqCst) {
                     std::process::exit(130);
@@ -98,6 +143,7 @@ fn main() -> ExitCode {
                 verbose,
                 resume,
                 max_steps,
+                overwrite,
             };
             match tela::run_file(&file, &out, &opts) {
                 Ok(r) => {
@@ -110,45 +156,36 @@ fn main() -> ExitCode {
                         s.wall_time_s,
                         out.join("summary.json").display()
                     );
-                    match s.status.as_str() {
-                        "converged" => ExitCode::SUCCESS,
+                    let message = s.message.clone().unwrap_or_default();
+                    match (s.status.as_str(), s.stopped_by.as_deref()) {
+                        ("converged", _) => ExitCode::SUCCESS,
+                        ("interrupted", Some("max_steps")) => {
+                            eprintln!("stopped: {message}");
+                            ExitCode::from(code::MAX_STEPS)
+                        }
+                        ("interrupted", _) => {
+                            eprintln!("stopped: {message}");
+                            ExitCode::from(code::SIGNAL)
+                        }
                         _ => {
-                            eprintln!("error: {}", s.message.clone().unwrap_or_default());
-                            ExitCode::from(3)
+                            eprintln!("error: {message}");
+                            ExitCode::from(code::SOLVER)
                         }
                     }
                 }
                 Err(e) => {
                     eprintln!("error: {e}");
-                    ExitCode::from(1)
+                    ExitCode::from(error_code(&e))
                 }
             }
         }
-        Command::Check { file } => {
-            let res = tela::core::scenario::load(&file).and_then(|l| {
-                let p = l.scenario.prepare().map_err(|e| e.in_file(&file))?;
-                Ok((l, p.model))
-            });
-            match res {
-                Ok((l, m)) => {
-                    println!(
-                        "{}: ok — '{}': {} filaments, {} nodes, {} DOFs, {} conditions, {} probes",
-                        file.display(),
-                        l.scenario.title,
-                        m.filaments.len(),
-                        m.n_nodes(),
-                        m.n_dofs(),
-                        l.scenario.conditions.len(),
-                        l.scenario.probes.len()
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(1)
-                }
+        Command::Check { file } => match check(&file) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(error_code(&e))
             }
-        }
+        },
         Command::Plugins { kind, markdown } => {
             if markdown {
                 print!("{}", tela::plugins_markdown());
@@ -188,10 +225,47 @@ fn main() -> ExitCode {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");
-                ExitCode::from(1)
+                ExitCode::from(code::INPUT)
             }
         },
     }
+}
+
+/// `tela check`: what `tela run` checks before its first increment, without solving.
+fn check(file: &std::path::Path) -> tela::core::Result<()> {
+    let l = tela::core::scenario::load(file)?;
+    let sc = &l.scenario;
+    let p = sc.prepare().map_err(|e| e.in_file(file))?;
+    let names: Vec<String> = p.stages.iter().map(|s| s.name.clone()).collect();
+    let stabilised = sc.solver.stabilisation > 0.0
+        || p.stages
+            .iter()
+            .any(|s| s.stabilisation.unwrap_or(0.0) > 0.0);
+    let note = tela::core::solver::preflight::preflight(
+        &p.model,
+        &sc.conditions,
+        &names,
+        &sc.solver,
+        sc.contact.is_some(),
+        stabilised,
+    )
+    .map_err(|e| e.in_file(file))?;
+    let m = &p.model;
+    println!(
+        "{}: ok — '{}': {} filaments, {} nodes, {} DOFs, {} conditions, {} probes",
+        file.display(),
+        sc.title,
+        m.filaments.len(),
+        m.n_nodes(),
+        m.n_dofs(),
+        sc.conditions.len(),
+        sc.probes.len()
+    );
+    println!("  size: {}", p.estimate.describe());
+    if let Some(n) = note {
+        println!("  {n}");
+    }
+    Ok(())
 }
 
 fn first_sentence(s: &str) -> &str {

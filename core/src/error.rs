@@ -25,9 +25,14 @@ pub enum Error {
         lambda: f64,
         message: String,
     },
-    /// Interrupted by the user (Ctrl-C); the last converged step is on disk.
+    /// Stopped by the user (Ctrl-C, SIGTERM, SIGHUP) or by `--max-steps`; the last converged
+    /// step is on disk.
     #[error("interrupted in stage '{stage}' after step {step}; the last converged state is kept")]
     Interrupted { stage: String, step: usize },
+    /// The output directory cannot be taken for this run (another run writes into it, or it
+    /// holds another run's results); nothing in it was changed.
+    #[error("output directory {dir}: {message}")]
+    OutputDir { dir: PathBuf, message: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

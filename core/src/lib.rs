@@ -15,6 +15,8 @@ pub mod constraint;
 pub mod contact;
 pub mod error;
 pub mod fdcheck;
+pub mod finite;
+pub mod limits;
 pub mod linear;
 pub mod load;
 pub mod material;
@@ -45,6 +47,7 @@ pub mod prelude {
     pub use crate::bc::{BoundaryCondition, LoadState, TangentSink};
     pub use crate::beam::{BeamModel, ElementOutput, ElementSet};
     pub use crate::error::{Error, Result};
+    pub use crate::limits::TopologySize;
     pub use crate::load::{LoadCase, Stage};
     pub use crate::material::Material;
     pub use crate::model::{DofLayout, FilamentSpec, Model, NodeAt, NodeRef, Section};

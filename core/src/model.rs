@@ -82,7 +82,13 @@ impl FilamentSpec {
     ) -> Result<Self> {
         let name = name.into();
         let axis = b - a;
-        if axis.norm() <= 0.0 || elements == 0 {
+        if !(a.iter().chain(b.iter()).all(|v| v.is_finite())) {
+            return Err(Error::model(format!(
+                "filament '{name}': its end points must be finite, got {:?} and {:?}",
+                a, b
+            )));
+        }
+        if !(axis.norm() > 0.0) || elements == 0 {
             return Err(Error::model(format!(
                 "filament '{name}': needs a positive length and at least one element"
             )));
@@ -117,7 +123,9 @@ pub fn frame_normal_to(
         let i = t.iamin();
         let mut e = Vector3::zeros();
         e[i] = 1.0;
-        pick(e).expect("a coordinate axis is never parallel to t after iamin")
+        // A finite unit t is never parallel to its least aligned axis; a non-finite t gives
+        // non-finite directors, which the model's build reports.
+        pick(e).unwrap_or(e)
     });
     let d2 = t.cross(&d1);
     (d1, d2)

@@ -1,7 +1,7 @@
 //! The plugin registry: every plugin kind (beam model, material, boundary condition, …) is a
 //! trait; every plugin is a parameter struct implementing it, registered by name.
 //!
-//! Scenarios name plugins in RON's own enum syntax, `EnhancedDirectorBeam(quadrature: Radon7)`:
+//! Scenarios name plugins in RON's own enum syntax, `StVenantKirchhoff(young: 276000.0, poisson: 0.3)`:
 //! the boxed trait objects implement `Deserialize` through [`deserialize_plugin`], which reads
 //! the identifier, looks the name up in the registry and hands the parenthesised parameters to
 //! that plugin's own `Deserialize`. The registry is filled from two sources:
@@ -60,7 +60,8 @@ impl fmt::Display for ParamError {
     }
 }
 
-/// Checks a plugin's parameters right after deserialisation. The default accepts everything.
+/// Checks a plugin's parameters right after deserialisation (after every floating-point
+/// parameter has been checked finite, see `finite`). The default accepts everything else.
 pub trait Validate {
     fn validate(&self) -> Result<(), ParamError> {
         Ok(())
@@ -339,6 +340,8 @@ macro_rules! register_plugin {
                 unit: $unit,
                 deserialize: |d| {
                     let p: $ty = $crate::erased_serde::deserialize(d)?;
+                    $crate::finite::check_finite(&p)
+                        .map_err(<$crate::erased_serde::Error as $crate::serde::de::Error>::custom)?;
                     $crate::registry::Validate::validate(&p)
                         .map_err(<$crate::erased_serde::Error as $crate::serde::de::Error>::custom)?;
                     Ok(::std::boxed::Box::new(p))

@@ -31,6 +31,9 @@ pub struct RunOptions {
     /// Stop (as if interrupted) once this many increments have converged, counting those of
     /// the run resumed from.
     pub max_steps: Option<usize>,
+    /// Replace the run the output directory holds (its files are removed first); without it,
+    /// a directory holding another run is refused (see `output::guard`).
+    pub overwrite: bool,
 }
 
 /// `checkpoint.json`: the solver's state at the last converged step and the run's own
@@ -79,6 +82,122 @@ fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
     Ok(c)
 }
 
+/// Checks a checkpoint against the scenario's model before anything uses it: the same DOFs
+/// and conditions, a stage and an increment of the load case, a λ in [0, 1], finite DOFs, and
+/// contact couplings and pairs within the model (`--resume` after an edit that changed the
+/// mesh, a checkpoint of another scenario, a hand-edited one). The message says what differs.
+fn check_checkpoint(
+    c: &Checkpoint,
+    model: &Model,
+    scenario: &crate::scenario::Scenario,
+    stages: &[crate::load::Stage],
+) -> std::result::Result<(), String> {
+    use crate::contact::element::Pair;
+    let s = &c.state;
+    let fits = "the checkpoint does not fit this scenario's model";
+    if s.q.len() != model.n_dofs() {
+        return Err(format!(
+            "{fits}: it holds {} DOFs, the model has {} ({} filaments, {} nodes); was the mesh edited? Run without --resume (with --overwrite) to start again",
+            s.q.len(),
+            model.n_dofs(),
+            model.filaments.len(),
+            model.n_nodes()
+        ));
+    }
+    if s.conditions.len() != scenario.conditions.len() {
+        return Err(format!(
+            "{fits}: it holds the state of {} conditions, the scenario has {}",
+            s.conditions.len(),
+            scenario.conditions.len()
+        ));
+    }
+    if s.step == 0 || s.records.is_empty() || s.records.len() != s.step {
+        return Err(format!(
+            "not a valid checkpoint: increment {} with {} recorded steps (a checkpoint is written after a converged increment, numbered from 1)",
+            s.step,
+            s.records.len()
+        ));
+    }
+    if s.stage >= stages.len() {
+        return Err(format!(
+            "{fits}: it is in stage {} (numbered from 0) of a load case with {} stages",
+            s.stage,
+            stages.len()
+        ));
+    }
+    if !(0.0..=1.0).contains(&s.lambda) {
+        return Err(format!(
+            "not a valid checkpoint: load factor λ = {} outside [0, 1]",
+            s.lambda
+        ));
+    }
+    if !(s.increment.is_finite() && s.increment > 0.0) {
+        return Err(format!(
+            "not a valid checkpoint: increment size {} (must be positive)",
+            s.increment
+        ));
+    }
+    if let Some(d) = s.q.iter().position(|v| !v.is_finite()) {
+        return Err(format!(
+            "not a valid checkpoint: DOF {d} ({}) is not finite",
+            model.describe_dof(d)
+        ));
+    }
+    if let Some((dq, _)) = &s.predictor {
+        if dq.len() != model.n_dofs() || dq.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "{fits}: its predictor holds {} values, the model has {} DOFs",
+                dq.len(),
+                model.n_dofs()
+            ));
+        }
+    }
+    if let Some(p) = s
+        .contact_pairs
+        .iter()
+        .find(|p| p[0] >= model.n_dofs() || p[1] >= model.n_dofs())
+    {
+        return Err(format!(
+            "{fits}: its contact pattern couples DOFs {} and {}, the model has {} DOFs",
+            p[0],
+            p[1],
+            model.n_dofs()
+        ));
+    }
+    let n_f = model.filaments.len();
+    let n_tools = scenario.contact.as_ref().map_or(0, |c| c.tools.len());
+    let bad_pair = |p: &Pair| {
+        match *p {
+        Pair::Filaments { a, b } => (a >= n_f || b >= n_f).then(|| {
+            format!("filaments {a} and {b} (the model has {n_f} filaments)")
+        }),
+        Pair::Tool { filament, tool } => (filament >= n_f || tool >= n_tools).then(|| {
+            format!("filament {filament} and tool {tool} (the model has {n_f} filaments and {n_tools} tools)")
+        }),
+    }
+    };
+    if let Some(st) = &s.contact {
+        if scenario.contact.is_none() {
+            return Err(format!(
+                "{fits}: it holds a contact history, the scenario has no contact"
+            ));
+        }
+        let pairs = st
+            .friction
+            .iter()
+            .map(|x| &x.0 .0)
+            .chain(st.closing.iter().flatten().map(|x| &x.0))
+            .chain(st.ratchet.iter().map(|x| &x.0 .0))
+            .chain(st.shifts.iter().map(|x| &x.0 .0));
+        for p in pairs {
+            if let Some(m) = bad_pair(p) {
+                return Err(format!("{fits}: its contact history names {m}"));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -86,6 +205,9 @@ pub struct Summary {
     pub status: String,
     /// Why the run stopped, when it did not converge.
     pub message: Option<String>,
+    /// What stopped an interrupted run: `signal` (Ctrl-C, SIGTERM, SIGHUP) or `max_steps`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_by: Option<String>,
     pub title: String,
     pub scenario: String,
     pub scenario_sha256: String,
@@ -196,6 +318,8 @@ struct RunMonitor<'a> {
     last_contact: Vec<ContactElement>,
     hash: String,
     max_steps: Option<usize>,
+    /// `history.csv`, open for appending.
+    history: Option<std::fs::File>,
 }
 
 impl RunMonitor<'_> {
@@ -209,24 +333,52 @@ impl RunMonitor<'_> {
         }
     }
 
-    fn write_history(&self) -> Result<()> {
-        let mut s = String::from("step,stage,load_factor,iterations,residual,energy");
-        for c in &self.columns {
-            s.push(',');
-            s.push_str(c);
-        }
-        s.push('\n');
+    /// Writes `history.csv` with its header and the rows so far (those of the run resumed
+    /// from), atomically, then keeps it open to append one row per converged step.
+    fn start_history(&mut self) -> Result<()> {
+        let mut s = String::new();
+        let header = [
+            "step",
+            "stage",
+            "load_factor",
+            "iterations",
+            "residual",
+            "energy",
+        ];
+        let fields: Vec<&str> = header
+            .iter()
+            .copied()
+            .chain(self.columns.iter().map(String::as_str))
+            .collect();
+        s.push_str(&csv_line(&fields));
         for (r, row) in self.records.iter().zip(&self.rows) {
-            s.push_str(&format!(
-                "{},{},{:.12e},{},{:.6e},{:.12e}",
-                r.step, r.stage_name, r.lambda, r.iterations, r.residual, r.energy
-            ));
-            for v in row {
-                s.push_str(&format!(",{v:.12e}"));
-            }
-            s.push('\n');
+            s.push_str(&history_row(r, row));
         }
-        write_atomic(&self.out.join("history.csv"), s.as_bytes())
+        let path = self.out.join("history.csv");
+        write_atomic(&path, s.as_bytes())?;
+        self.history = Some(
+            std::fs::OpenOptions::new()
+                .append(true)
+                .open(&path)
+                .map_err(|e| Error::io(&path, e))?,
+        );
+        Ok(())
+    }
+
+    /// Appends the last converged step's row to `history.csv`.
+    fn append_history(&mut self) -> Result<()> {
+        use std::io::Write;
+        let (Some(r), Some(row)) = (self.records.last(), self.rows.last()) else {
+            return Ok(());
+        };
+        let line = history_row(r, row);
+        let path = self.out.join("history.csv");
+        if let Some(f) = &mut self.history {
+            f.write_all(line.as_bytes())
+                .and_then(|()| f.flush())
+                .map_err(|e| Error::io(&path, e))?;
+        }
+        Ok(())
     }
 }
 
@@ -327,7 +479,7 @@ impl Monitor for RunMonitor<'_> {
         for w in &mut self.writers {
             w.write(&frame)?;
         }
-        self.write_history()?;
+        self.append_history()?;
         write_state(&self.out.join("state.bin"), rec, q)?;
         self.log(format!(
             "step {:>4}  {:<12} λ={:.5}  {:>2} iterations  |r|={:.3e}  energy={:.6e}",
@@ -362,6 +514,42 @@ impl Monitor for RunMonitor<'_> {
         let json = serde_json::to_vec(&c).map_err(|e| Error::Other(e.to_string()))?;
         write_atomic(&self.out.join("checkpoint.json"), &json)
     }
+}
+
+/// One RFC 4180 record: fields joined by commas, a field holding a comma, a quote or a line
+/// break enclosed in quotes with its quotes doubled; CRLF-free (`\n` ends the record, which
+/// RFC 4180 readers accept).
+pub fn csv_line<S: AsRef<str>>(fields: &[S]) -> String {
+    let mut s = String::new();
+    for (i, f) in fields.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        let f = f.as_ref();
+        if f.contains([',', '"', '\n', '\r']) {
+            s.push('"');
+            s.push_str(&f.replace('"', "\"\""));
+            s.push('"');
+        } else {
+            s.push_str(f);
+        }
+    }
+    s.push('\n');
+    s
+}
+
+/// A row of `history.csv`.
+fn history_row(r: &StepRecord, row: &[f64]) -> String {
+    let mut fields = vec![
+        r.step.to_string(),
+        r.stage_name.clone(),
+        format!("{:.12e}", r.lambda),
+        r.iterations.to_string(),
+        format!("{:.6e}", r.residual),
+        format!("{:.12e}", r.energy),
+    ];
+    fields.extend(row.iter().map(|v| format!("{v:.12e}")));
+    csv_line(&fields)
 }
 
 /// "deepest penetration …" of a converged step: where the largest −g/r is, between what, along
@@ -437,10 +625,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         stages,
         columns,
         tool_labels,
+        ..
     } = scenario.prepare().map_err(|e| e.in_file(&path))?;
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let _guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
     let checkpoint = if opts.resume {
         let c = read_checkpoint(&out.join("checkpoint.json"))?;
+        check_checkpoint(&c, &model, &scenario, &stages)
+            .map_err(|m| Error::Other(format!("{}: {m}", out.join("checkpoint.json").display())))?;
         if c.scenario_sha256 != hash {
             eprintln!(
                 "warning: {} is not the scenario the checkpoint was written with (sha256 {} then, {} now); resuming with it as it is",
@@ -487,11 +678,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         last_contact: Vec::new(),
         hash: hash.clone(),
         max_steps: opts.max_steps,
+        history: None,
     };
     if let Some(c) = &checkpoint {
         monitor.records = c.state.records.clone();
         monitor.rows = c.probe_rows.clone();
     }
+    monitor.start_history()?;
     let mut engine = match &scenario.contact {
         Some(c) => {
             let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
@@ -541,12 +734,25 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         w.finish()?;
         files.extend(w.files());
     }
-    if monitor.records.is_empty() {
-        monitor.write_history()?;
-    }
+    let mut stopped_by = None;
     let (status, message) = match &outcome.status {
         Ok(()) => ("converged".to_string(), None),
-        Err(e @ Error::Interrupted { .. }) => ("interrupted".to_string(), Some(e.to_string())),
+        Err(e @ Error::Interrupted { .. }) => {
+            let by_signal = opts
+                .interrupt
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::SeqCst));
+            stopped_by = Some(if by_signal { "signal" } else { "max_steps" }.to_string());
+            let why = if by_signal {
+                e.to_string()
+            } else {
+                format!(
+                    "{e} (--max-steps {}: continue with --resume)",
+                    opts.max_steps.unwrap_or(0)
+                )
+            };
+            ("interrupted".to_string(), Some(why))
+        }
         Err(e) => ("failed".to_string(), Some(e.to_string())),
     };
     let last = monitor.records.last();
@@ -597,6 +803,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let summary = Summary {
         status,
         message,
+        stopped_by,
         title: scenario.title.clone(),
         scenario: path.display().to_string(),
         scenario_sha256: hash,

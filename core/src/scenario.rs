@@ -79,6 +79,28 @@ fn strip(e: Error) -> String {
     }
 }
 
+/// The size of a built model (its filaments' nodes, centreline length and smallest radius).
+fn model_size(model: &Model) -> crate::limits::TopologySize {
+    let q = &model.reference;
+    crate::limits::TopologySize {
+        filaments: model.filaments.len() as f64,
+        nodes: model.n_nodes() as f64,
+        length: (0..model.filaments.len())
+            .map(|f| {
+                let fil = &model.filaments[f];
+                (fil.first_node + 1..fil.first_node + fil.n_nodes)
+                    .map(|n| (model.position(q, n) - model.position(q, n - 1)).norm())
+                    .sum::<f64>()
+            })
+            .sum(),
+        min_radius: model
+            .filaments
+            .iter()
+            .map(|f| f.section.radius)
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
 /// A parsed scenario and where it came from.
 pub struct Loaded {
     pub scenario: Scenario,
@@ -114,30 +136,91 @@ pub fn fragment_to_ron<T: Serialize + ?Sized>(value: &T) -> String {
     ron::ser::to_string_pretty(value, cfg).unwrap_or_else(|e| format!("// cannot serialise: {e}"))
 }
 
-/// Parses scenario text; `path` is used in error messages.
+/// Byte offset of a 1-based (line, column) position of `text` (columns in characters).
+fn offset_of(text: &str, line: usize, col: usize) -> usize {
+    let mut at = 0;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        if i + 1 == line {
+            return at
+                + l.char_indices()
+                    .nth(col.saturating_sub(1))
+                    .map_or(l.len(), |(o, _)| o);
+        }
+        at += l.len();
+    }
+    text.len()
+}
+
+/// The parser's message, made plain where it misleads: a file that ends before the scenario
+/// does ("unexpected end of file"), a decimal number where an integer is expected.
+fn parse_message(text: &str, e: &ron::error::SpannedError) -> String {
+    let message = e.code.to_string();
+    let end = offset_of(text, e.span.end.line, e.span.end.col).min(text.len());
+    let start = offset_of(text, e.span.start.line, e.span.start.col).min(text.len());
+    let rest_is_blank = |o: usize| {
+        text.get(o..).is_some_and(|r| {
+            r.lines()
+                .all(|l| l.trim().is_empty() || l.trim().starts_with("//"))
+        })
+    };
+    let unterminated = message.ends_with("Expected end of string")
+        && text[start.min(text.len())..].matches('"').count() <= 1;
+    if matches!(e.code, ron::error::Error::Eof) || unterminated || rest_is_blank(end.max(start)) {
+        return format!(
+            "unexpected end of file: the scenario is incomplete (truncated?) — the parser stopped with: {message}"
+        );
+    }
+    // `elements: 2.5`: the integer `2` was read, then `.5` left over.
+    let after = &text[start..];
+    let before = &text[..start];
+    if before.ends_with(|c: char| c.is_ascii_digit())
+        && (after.starts_with('.') || after.starts_with('e') || after.starts_with('E'))
+    {
+        let num_start = before
+            .rfind(|c: char| !(c.is_ascii_digit() || c == '-' || c == '+'))
+            .map_or(0, |i| i + 1);
+        let num_end = start
+            + after
+                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '.' || c == '-' || c == '+'))
+                .unwrap_or(after.len());
+        return format!(
+            "an integer is expected here, found `{}`",
+            &text[num_start..num_end]
+        );
+    }
+    message
+}
+
+/// Parses scenario text; `path` is used in error messages. A UTF-8 byte-order mark is skipped.
 pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let scenario: Scenario = options().from_str(text).map_err(|e| Error::Scenario {
         file: path.to_path_buf(),
         line: e.span.start.line,
         column: e.span.start.col,
-        message: e.code.to_string(),
+        message: parse_message(text, &e),
     })?;
-    scenario.solver.validate().map_err(|e| Error::Model {
-        file: path.to_path_buf(),
-        message: format!("solver: {e}"),
-    })?;
-    if let Some(c) = &scenario.contact {
-        c.validate().map_err(|e| Error::Model {
+    // Plugins are checked finite as they are read; the settings that are not plugins here.
+    crate::finite::check_finite(&scenario.solver)
+        .and_then(|()| scenario.solver.validate())
+        .map_err(|e| Error::Model {
             file: path.to_path_buf(),
-            message: format!("contact: {e}"),
+            message: format!("solver: {e}"),
         })?;
+    if let Some(c) = &scenario.contact {
+        crate::finite::check_finite(c)
+            .and_then(|()| c.validate())
+            .map_err(|e| Error::Model {
+                file: path.to_path_buf(),
+                message: format!("contact: {e}"),
+            })?;
     }
     Ok(scenario)
 }
 
 /// Reads and parses a scenario file.
 pub fn load(path: &Path) -> Result<Loaded> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::limits::read_bounded(path, crate::limits::MAX_SCENARIO_BYTES, "scenario")?;
     let scenario = parse(&text, path)?;
     let hash = sha2::Sha256::digest(text.as_bytes())
         .iter()
@@ -159,6 +242,8 @@ pub struct Prepared {
     pub columns: Vec<String>,
     /// Labels of the rigid tools, in order.
     pub tool_labels: Vec<Option<String>>,
+    /// The model's size and least memory (see `limits`).
+    pub estimate: crate::limits::Estimate,
 }
 
 impl Scenario {
@@ -184,6 +269,14 @@ impl Scenario {
                 ))
             })?;
         }
+        {
+            let ls0 = crate::bc::LoadState {
+                stage: 0,
+                stage_name: &names[0],
+                lambda: 0.0,
+            };
+            crate::solver::preflight::prescribed_dofs(&model, &self.conditions, &cx, &ls0)?;
+        }
         let labels: Vec<Option<String>> = self
             .conditions
             .iter()
@@ -198,19 +291,82 @@ impl Scenario {
             conditions: &labels,
             tools: &tool_labels,
         };
-        let mut columns = Vec::new();
+        self.unique_names(&labels, &tool_labels)?;
+        let mut columns: Vec<String> = Vec::new();
+        let mut owner = std::collections::HashMap::new();
         for (i, p) in self.probes.iter().enumerate() {
             let cols = p.columns(&model, &names).map_err(|e| {
                 Error::model(format!("probes[{i}] ({}): {}", p.plugin_name(), strip(e)))
             })?;
+            for c in &cols {
+                if let Some(j) = owner.insert(c.clone(), i) {
+                    return Err(Error::model(format!(
+                        "probes[{j}] ({}) and probes[{i}] ({}) both write the column '{c}'; give them different labels",
+                        self.probes[j].plugin_name(),
+                        p.plugin_name()
+                    )));
+                }
+            }
             columns.extend(cols);
         }
+        let estimate = self.estimate(&model_size(&model));
         Ok(Prepared {
             model,
             stages,
             columns,
             tool_labels,
+            estimate,
         })
+    }
+
+    /// Names are identities: two conditions or two tools with the same name, or two outputs
+    /// writing the same series, are refused (a probe of a name would see only one of them).
+    fn unique_names(&self, conditions: &[Option<String>], tools: &[Option<String>]) -> Result<()> {
+        fn first_repeat(names: &[Option<String>]) -> Option<(usize, usize, &str)> {
+            let mut seen = std::collections::HashMap::new();
+            for (i, n) in names.iter().enumerate() {
+                if let Some(n) = n {
+                    if let Some(j) = seen.insert(n.as_str(), i) {
+                        return Some((j, i, n));
+                    }
+                }
+            }
+            None
+        }
+        if let Some((j, i, n)) = first_repeat(conditions) {
+            return Err(Error::model(format!(
+                "conditions[{j}] ({}) and conditions[{i}] ({}) are both named '{n}'; names are identities (probes and reports refer to them)",
+                self.conditions[j].plugin_name(),
+                self.conditions[i].plugin_name()
+            )));
+        }
+        if let Some((j, i, n)) = first_repeat(tools) {
+            let tools = &self
+                .contact
+                .as_ref()
+                .expect("tools come from contact")
+                .tools;
+            return Err(Error::model(format!(
+                "contact.tools[{j}] ({}) and contact.tools[{i}] ({}) are both named '{n}'; names are identities (probes and reports refer to them)",
+                tools[j].plugin_name(),
+                tools[i].plugin_name()
+            )));
+        }
+        let mut seen = std::collections::HashMap::new();
+        for (i, o) in self.outputs.iter().enumerate() {
+            for s in o.series() {
+                if let Some(j) = seen.insert(s.clone(), i) {
+                    if j != i {
+                        return Err(Error::model(format!(
+                            "outputs[{j}] ({}) and outputs[{i}] ({}) both write {s}; give them different names",
+                            self.outputs[j].plugin_name(),
+                            o.plugin_name()
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Serialises back to RON (the resolved scenario, defaults filled in).
@@ -218,9 +374,57 @@ impl Scenario {
         fragment_to_ron(self)
     }
 
-    /// Generates the filaments and discretises them: the model the run solves.
+    /// The least memory of a model of this size with this scenario's beam and contact.
+    pub fn estimate(&self, size: &crate::limits::TopologySize) -> crate::limits::Estimate {
+        let spacing = self
+            .contact
+            .as_ref()
+            .filter(|c| c.between_filaments || !c.tools.is_empty())
+            .map(|c| c.spacing);
+        crate::limits::Estimate::new(size, self.beam.layout().per_node, spacing)
+    }
+
+    /// Generates the filaments and discretises them: the model the run solves. A model the
+    /// machine's memory cannot hold is refused before it is generated (from the topology's
+    /// [`Topology::size`]) or, for a topology that cannot tell, right after.
     pub fn build(&self) -> Result<Model> {
+        let memory = crate::limits::machine_memory();
+        if let Some(size) = self.topology.size() {
+            self.estimate(&size).admit(memory).map_err(|e| {
+                Error::model(format!(
+                    "topology ({}): {}",
+                    self.topology.plugin_name(),
+                    strip(e)
+                ))
+            })?;
+        }
         let specs = self.topology.filaments()?;
+        {
+            let size = crate::limits::TopologySize {
+                filaments: specs.len() as f64,
+                nodes: specs.iter().map(|s| s.nodes.len() as f64).sum(),
+                length: specs
+                    .iter()
+                    .map(|s| {
+                        s.nodes
+                            .windows(2)
+                            .map(|w| (w[1] - w[0]).norm())
+                            .sum::<f64>()
+                    })
+                    .sum(),
+                min_radius: specs
+                    .iter()
+                    .map(|s| s.section.radius)
+                    .fold(f64::INFINITY, f64::min),
+            };
+            self.estimate(&size).admit(memory).map_err(|e| {
+                Error::model(format!(
+                    "topology ({}): {}",
+                    self.topology.plugin_name(),
+                    strip(e)
+                ))
+            })?;
+        }
         if specs.is_empty() {
             return Err(Error::model("the topology generated no filaments"));
         }
@@ -241,6 +445,26 @@ impl Scenario {
                 return Err(Error::model(format!(
                     "filament '{}': radius must be > 0 and bundle ≥ 1 (got {}, {})",
                     s.name, s.section.radius, s.section.bundle
+                )));
+            }
+            if let Some(n) = s
+                .nodes
+                .iter()
+                .position(|x| !x.iter().all(|v| v.is_finite()))
+            {
+                return Err(Error::model(format!(
+                    "filament '{}': node {n} is not finite ({:?}); check the topology's coordinates",
+                    s.name, s.nodes[n]
+                )));
+            }
+            if let Some(n) = s
+                .directors
+                .iter()
+                .position(|d| !d.iter().all(|v| v.iter().all(|c| c.is_finite())))
+            {
+                return Err(Error::model(format!(
+                    "filament '{}': the directors of node {n} are not finite; check the topology's directions",
+                    s.name
                 )));
             }
             let dofs = self.beam.reference_dofs(s);

@@ -87,6 +87,12 @@ impl StackingOrder for CrossingTable {
 pub trait Topology: PluginObject {
     /// The filaments of the sample in their reference (initial) configuration.
     fn filaments(&self) -> Result<Vec<FilamentSpec>>;
+    /// What [`Topology::filaments`] will generate, from the parameters alone, so that a model
+    /// too large for the machine is refused before it is allocated (see `limits`). `None`
+    /// (the default): the size is known once the filaments are generated.
+    fn size(&self) -> Option<crate::limits::TopologySize> {
+        None
+    }
     /// The weave pattern, for topologies that have one.
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         None

@@ -1,7 +1,9 @@
-//! Outputs: writers attached to a run (ParaView series now; cross-section pictures later), and
-//! the atomic file writing every output uses (write to a temporary file, then rename), so that
-//! an interrupted run never leaves a half-written file.
+//! Outputs: writers attached to a run (the ParaView series, the fabric report and its
+//! cross-section pictures), the guard of the output directory (one run at a time, no silent
+//! merge with another run's files), and the atomic file writing every output uses (write to a
+//! temporary file, then rename), so that an interrupted run never leaves a half-written file.
 
+pub mod guard;
 mod report;
 mod sections;
 mod vtk;
@@ -50,6 +52,11 @@ pub trait OutputWriter {
 /// The plugin: an output's parameters.
 pub trait Output: PluginObject {
     fn open(&self, dir: &Path, model: &Model) -> Result<Box<dyn OutputWriter>>;
+    /// The files or series this output writes (relative to the output directory, e.g.
+    /// `filaments.pvd`): two outputs writing the same one are refused before the run.
+    fn series(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 crate::plugin_kind!(Output, "output", "outputs");
@@ -60,9 +67,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
     ));
-    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
-    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
+        f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    })();
+    if written.is_err() {
+        // A full disk: the previous version of `path` stays, the partial copy goes.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }

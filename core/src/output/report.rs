@@ -31,6 +31,9 @@ impl Validate for FabricReport {}
 crate::register_plugin!(crate::output::Output, FabricReport, unit);
 
 impl Output for FabricReport {
+    fn series(&self) -> Vec<String> {
+        vec!["report.json".into(), "report.txt".into()]
+    }
     fn open(&self, dir: &Path, _model: &Model) -> Result<Box<dyn OutputWriter>> {
         Ok(Box::new(ReportWriter {
             dir: dir.to_path_buf(),

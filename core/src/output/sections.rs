@@ -64,6 +64,13 @@ impl Validate for CrossSections {
 crate::register_plugin!(crate::output::Output, CrossSections);
 
 impl Output for CrossSections {
+    fn series(&self) -> Vec<String> {
+        let axis = if self.axis == CutAxis::X { "x" } else { "y" };
+        self.at
+            .iter()
+            .map(|a| format!("sections/{axis}{a:.3}_*.svg"))
+            .collect()
+    }
     fn open(&self, dir: &Path, model: &Model) -> Result<Box<dyn OutputWriter>> {
         let sub = dir.join("sections");
         std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, e))?;

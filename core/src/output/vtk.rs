@@ -58,6 +58,12 @@ impl Validate for ParaView {
 crate::register_plugin!(crate::output::Output, ParaView);
 
 impl Output for ParaView {
+    fn series(&self) -> Vec<String> {
+        vec![
+            format!("{}.pvd", self.name),
+            format!("{}_contacts.pvd", self.name),
+        ]
+    }
     fn open(&self, dir: &Path, _model: &Model) -> Result<Box<dyn OutputWriter>> {
         std::fs::create_dir_all(dir.join(&self.name))
             .map_err(|e| Error::io(dir.join(&self.name), e))?;
@@ -257,7 +263,9 @@ fn scalars(name: &str, data: Vec<f64>) -> Attribute {
 fn to_vtk(frame: &Frame) -> Vtk {
     let m = frame.model;
     let q = frame.q;
-    let nn = m.n_nodes();
+    // The points are the filaments' nodes; the rigid bodies' auxiliary nodes (numbered after
+    // them) are not drawn, so no point array may count them.
+    let nn = m.n_filament_nodes();
     let mut points = Vec::with_capacity(3 * nn);
     let mut disp = Vec::with_capacity(3 * nn);
     let mut reaction = Vec::with_capacity(3 * nn);

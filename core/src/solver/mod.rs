@@ -4,6 +4,7 @@
 pub mod assembly;
 pub mod forcing;
 mod newton;
+pub mod preflight;
 
 pub use newton::{
     solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, SolverState,

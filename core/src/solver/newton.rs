@@ -227,12 +227,10 @@ pub fn solve(
         for &d in &dofs {
             if owner[d] != usize::MAX && owner[d] != ci {
                 return Err(Error::model(format!(
-                    "conditions {} and {} both prescribe DOF {} (node {}, component {})",
-                    owner[d] + 1,
-                    ci + 1,
-                    d,
-                    d / model.layout.per_node,
-                    d % model.layout.per_node
+                    "{} and {} both prescribe DOF {d} ({})",
+                    super::preflight::condition_name(owner[d], &*conditions[owner[d]]),
+                    super::preflight::condition_name(ci, &**c),
+                    model.describe_dof(d)
                 )));
             }
             owner[d] = ci;
@@ -541,6 +539,15 @@ pub fn solve(
                         monitor.checkpoint(&state)?;
                     }
                 }
+                Err(StepError::Fatal(reason)) => {
+                    outcome.status = Err(Error::Solver {
+                        stage: stage.name.clone(),
+                        step: step + 1,
+                        lambda: target,
+                        message: reason,
+                    });
+                    break 'stages;
+                }
                 Err(StepError::Interrupted) => {
                     outcome.status = Err(Error::Interrupted {
                         stage: stage.name.clone(),
@@ -599,6 +606,9 @@ struct Split {
 
 enum StepError {
     Failed(String),
+    /// A failure no smaller increment can cure (a non-finite residual or tangent at the start
+    /// of the run): the run stops at once with the reason.
+    Fatal(String),
     Interrupted,
 }
 
@@ -728,6 +738,10 @@ fn newton(
         }
         let residual = norm(rhs.iter().copied());
         let reference = norm(f_ext.iter().copied()).max(reaction_sq.sqrt());
+        if it == 0 && step == 1 {
+            super::preflight::finite_start(cx.model, q, r_int, f_ext, &system.k.values)
+                .map_err(StepError::Fatal)?;
+        }
         if !residual.is_finite() || !energy.is_finite() {
             return Err(StepError::Failed(format!(
                 "non-finite residual at iteration {it}"
@@ -1104,7 +1118,7 @@ fn largest_section_move(model: &Model, dofs: &super::assembly::DofMap, dq_free: 
 
 /// Every free DOF of a rigid body must be held by some condition: a body nobody constrains
 /// would make the tangent singular, so the run stops before its first increment and names it.
-fn check_bodies(
+pub(super) fn check_bodies(
     model: &Model,
     conditions: &[Box<dyn BoundaryCondition>],
     bcx: &BcContext,

@@ -161,6 +161,26 @@ impl AngleInterlock {
 }
 
 impl Topology for AngleInterlock {
+    fn size(&self) -> Option<TopologySize> {
+        // Per pair of columns: 5 + 4 wefts of length ly, 4 + 3 warps of length lx.
+        let (lx, ly) = (
+            self.weft_columns as f64 * self.weft_spacing,
+            self.warp_columns as f64 * self.warp_spacing,
+        );
+        let (wefts, warps) = (
+            4.5 * self.weft_columns as f64,
+            3.5 * self.warp_columns as f64,
+        );
+        let n = self.filaments_per_yarn as f64;
+        let nodes = |len: f64| (len / self.element_length).ceil().max(1.0) + 1.0;
+        Some(TopologySize {
+            filaments: (wefts + warps) * n,
+            nodes: n * (wefts * nodes(ly) + warps * nodes(lx)),
+            length: n * (wefts * ly + warps * lx),
+            min_radius: self.filament_radius,
+        })
+    }
+
     fn filaments(&self) -> Result<Vec<FilamentSpec>> {
         let r = self.filament_radius;
         let section = Section {

@@ -30,6 +30,11 @@ pub struct Helix {
 }
 
 impl Helix {
+    /// Length of the centreline: the helix and its two leads [length].
+    fn length(&self) -> f64 {
+        let k = self.pitch / (2.0 * std::f64::consts::PI);
+        self.angle * (self.radius * self.radius + k * k).sqrt() + 2.0 * self.lead
+    }
     /// Points and tangents along the whole filament at `n + 1` nodes equally spaced in length.
     fn sample(&self, n: usize) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
         let e = Vector3::from(self.axis).normalize();
@@ -149,10 +154,19 @@ impl Validate for Explicit {
                     }
                     let e = Vector3::from(h.axis);
                     let s = Vector3::from(h.start);
-                    if e.norm() == 0.0
-                        || (s - e * (e.dot(&s) / e.norm_squared())).norm()
-                            < 1e-12 * s.norm().max(1e-300)
-                    {
+                    if !(e.norm() > 0.0) {
+                        return Err(ParamError::new(
+                            field("helix.axis"),
+                            "must be a non-zero direction",
+                        ));
+                    }
+                    if !(s.norm() > 0.0) {
+                        return Err(ParamError::new(
+                            field("helix.start"),
+                            "must be a non-zero direction",
+                        ));
+                    }
+                    if (s - e * (e.dot(&s) / e.norm_squared())).norm() < 1e-12 * s.norm() {
                         return Err(ParamError::new(
                             field("helix"),
                             "`start` must not be parallel to `axis`",
@@ -166,6 +180,20 @@ impl Validate for Explicit {
                     ))
                 }
             }
+            if let Some(d1) = f.d1.map(Vector3::from) {
+                if !(d1.norm() > 0.0) {
+                    return Err(ParamError::new(field("d1"), "must be a non-zero direction"));
+                }
+                if let (Some(a), Some(b)) = (f.from, f.to) {
+                    let t = (Vector3::from(b) - Vector3::from(a)).normalize();
+                    if (d1 - t * t.dot(&d1)).norm() <= 1e-8 * d1.norm() {
+                        return Err(ParamError::new(
+                            field("d1"),
+                            "must not be parallel to the filament (it gives the direction of the first director, normal to the axis)",
+                        ));
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -173,6 +201,24 @@ impl Validate for Explicit {
 register_plugin!(tela_core::topology::Topology, Explicit);
 
 impl Topology for Explicit {
+    fn size(&self) -> Option<TopologySize> {
+        let mut size = TopologySize {
+            filaments: self.filaments.len() as f64,
+            min_radius: f64::INFINITY,
+            ..Default::default()
+        };
+        for f in &self.filaments {
+            size.nodes += f.elements as f64 + 1.0;
+            size.min_radius = size.min_radius.min(f.radius);
+            size.length += match (&f.from, &f.to, &f.helix) {
+                (Some(a), Some(b), _) => (Vector3::from(*b) - Vector3::from(*a)).norm(),
+                (_, _, Some(h)) => h.length(),
+                _ => 0.0,
+            };
+        }
+        Some(size)
+    }
+
     fn filaments(&self) -> Result<Vec<FilamentSpec>> {
         self.filaments
             .iter()

@@ -66,6 +66,19 @@ impl PlainWeave {
 }
 
 impl Topology for PlainWeave {
+    fn size(&self) -> Option<TopologySize> {
+        let n = self.filaments_per_yarn as f64;
+        let (lx, ly) = (self.length(self.weft), self.length(self.warp));
+        let nodes = |len: f64| (len / self.element_length).ceil().max(1.0) + 1.0;
+        let (warp, weft) = (self.warp as f64, self.weft as f64);
+        Some(TopologySize {
+            filaments: (warp + weft) * n,
+            nodes: n * (warp * nodes(lx) + weft * nodes(ly)),
+            length: n * (warp * lx + weft * ly),
+            min_radius: self.filament_radius,
+        })
+    }
+
     fn filaments(&self) -> Result<Vec<FilamentSpec>> {
         let r = self.filament_radius;
         let section = Section {

@@ -627,6 +627,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         tool_labels,
         ..
     } = scenario.prepare().map_err(|e| e.in_file(&path))?;
+    if !model.bodies.is_empty() {
+        // What the solver refuses before its first increment, refused before the output
+        // directory is touched.
+        let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+        crate::solver::preflight::held(&model, &scenario.conditions, &names)
+            .map_err(|e| e.in_file(&path))?;
+    }
     let _guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
     let checkpoint = if opts.resume {
         let c = read_checkpoint(&out.join("checkpoint.json"))?;

@@ -166,9 +166,9 @@ fn parse_message(text: &str, e: &ron::error::SpannedError) -> String {
     let unterminated = message.ends_with("Expected end of string")
         && text[start.min(text.len())..].matches('"').count() <= 1;
     if matches!(e.code, ron::error::Error::Eof) || unterminated || rest_is_blank(end.max(start)) {
-        return format!(
-            "unexpected end of file: the scenario is incomplete (truncated?) — the parser stopped with: {message}"
-        );
+        // The parser's own message would name what it read last ("unknown beam model
+        // 'Enh'"), which is only the file's truncated end.
+        return "unexpected end of file: the scenario is incomplete (truncated?)".to_string();
     }
     // `elements: 2.5`: the integer `2` was read, then `.5` left over.
     let after = &text[start..];

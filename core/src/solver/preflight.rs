@@ -94,6 +94,41 @@ pub fn finite_start(
     Ok(())
 }
 
+/// The prescribed DOFs (none prescribed twice) and every rigid body held by some condition,
+/// as the solver checks them before its first increment: what `tela run` refuses before it
+/// touches the output directory. Returns the start's system and state.
+pub fn held(
+    model: &Model,
+    conditions: &[Box<dyn BoundaryCondition>],
+    stage_names: &[String],
+) -> Result<(System, Vec<f64>)> {
+    let bcx = BcContext {
+        model,
+        stages: stage_names,
+    };
+    let ls0 = LoadState {
+        stage: 0,
+        stage_name: &stage_names[0],
+        lambda: 0.0,
+    };
+    let prescribed = prescribed_dofs(model, conditions, &bcx, &ls0)?;
+    let dofmap = DofMap::new(model.n_dofs(), &prescribed);
+    let extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
+    let mut system = System::new(model, dofmap, &extra);
+    let mut q0 = model.reference.clone();
+    {
+        let mut out = Vec::new();
+        for c in conditions {
+            c.prescribed(&bcx, &ls0, &mut out);
+        }
+        for (d, v) in out {
+            q0[d] = v;
+        }
+    }
+    super::newton::check_bodies(model, conditions, &bcx, &ls0, &q0, &mut system)?;
+    Ok((system, q0))
+}
+
 /// Largest number of free DOFs for which `tela check` factorises the start tangent.
 pub const CHECK_FACTOR_LIMIT: usize = 200_000;
 
@@ -119,21 +154,7 @@ pub fn preflight(
         stage_name: &stage_names[0],
         lambda: 0.0,
     };
-    let prescribed = prescribed_dofs(model, conditions, &bcx, &ls0)?;
-    let dofmap = DofMap::new(model.n_dofs(), &prescribed);
-    let extra: Vec<[usize; 2]> = conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
-    let mut system = System::new(model, dofmap, &extra);
-    let mut q0 = model.reference.clone();
-    {
-        let mut out = Vec::new();
-        for c in conditions {
-            c.prescribed(&bcx, &ls0, &mut out);
-        }
-        for (d, v) in out {
-            q0[d] = v;
-        }
-    }
-    super::newton::check_bodies(model, conditions, &bcx, &ls0, &q0, &mut system)?;
+    let (mut system, q0) = held(model, conditions, stage_names)?;
     let n_free = system.dofs.n_free();
     if n_free == 0 {
         return Ok(None);
@@ -177,5 +198,25 @@ pub fn preflight(
     };
     linear.analyse(&system.k, symmetric).map_err(unsupported)?;
     linear.factorize(&system.k).map_err(unsupported)?;
+    // A factor of a singular tangent may come out of round-off without a zero pivot: solve for
+    // a unit load on every free DOF and check the solution reproduces it.
+    let b = vec![1.0; n_free];
+    let mut x = b.clone();
+    linear.solve(&mut x).map_err(unsupported)?;
+    let mut kx = vec![0.0; n_free];
+    system.k.mul_vec(&x, &mut kx);
+    let misfit = kx
+        .iter()
+        .zip(&b)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    if !(misfit <= SUPPORT_MISFIT) {
+        return Err(Error::model(format!(
+            "the structure is not supported: the tangent at the start is singular (a unit load on every free DOF is reproduced only to {misfit:.1e}); fix or hold every filament and rigid body, e.g. with a Clamp"
+        )));
+    }
     Ok(None)
 }
+
+/// Largest misfit |K x − b|∞ of the start tangent's solve for a unit load b accepted as
+/// support (a singular tangent's solve misses by orders of magnitude more, or is not finite).
+const SUPPORT_MISFIT: f64 = 1e-3;

@@ -305,7 +305,11 @@ fn interrupt_keeps_the_last_converged_step() {
     assert!(ok.success());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert_eq!(
+        out.status.code(),
+        Some(4),
+        "exit code 4: stopped by a signal; {err}"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted", "{summary}");

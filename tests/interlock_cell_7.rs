@@ -7,7 +7,7 @@ use common::interlock::*;
 
 /// The same oracles as the one-filament cells' (88 crossings and stacked pairs in order,
 /// penetrations below 2 % r_M, constraints satisfied, the thickness between the tallest stack
-/// of single filaments and of unflattened bundles).
+/// of single filaments and of unflattened bundles), and its gold values.
 #[test]
 fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
     interlock_cell_reaches_equilibrium(
@@ -15,5 +15,12 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         2,
         7,
         "interlock_cell_7",
+        Gold {
+            thickness: 3.9402074257395734,
+            crimp_warp: 0.0499230326344445,
+            crimp_weft: 0.03676098563268311,
+            contact_force: 34.690662714086535,
+            penetration: 0.010098089711910136,
+        },
     );
 }

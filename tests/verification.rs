@@ -10,6 +10,15 @@ const E: f64 = 276000.0;
 const NU: f64 = 0.3;
 const L: f64 = 100.0;
 
+// Gold values of the verification cases (see `common::gold`; read with `TELA_GOLD=print`).
+const GOLD_TIP_U: f64 = -0.5545012289073903;
+const GOLD_TIP_W: f64 = 0.810312542663721;
+const GOLD_TIP_TH: f64 = 1.4301969762001963;
+const GOLD_TENSION: f64 = 0.0009226245826710056;
+const GOLD_TORSION: f64 = 0.0479770353626322;
+const GOLD_BENDING_W: f64 = 0.024601016278513136;
+const GOLD_BENDING_TH: f64 = 0.00036905492212150893;
+
 fn inertia(r: f64) -> f64 {
     PI * r.powi(4) / 4.0
 }
@@ -58,6 +67,26 @@ fn cantilever_tip_force_follows_the_elastica() {
         );
         seen.push((alpha * 1e6).round() as i64);
     }
+    // Gold values: Newton converges to 10⁻⁹ of the force, so the figures are reproducible to
+    // about 10⁻⁸; 10⁻⁶ leaves room for another machine's round-off.
+    gold(
+        "cantilever_tip_force: u/L at PL²/EI = 10",
+        ux.last().unwrap() / L,
+        GOLD_TIP_U,
+        1e-6,
+    );
+    gold(
+        "cantilever_tip_force: w/L at PL²/EI = 10",
+        -uz.last().unwrap() / L,
+        GOLD_TIP_W,
+        1e-6,
+    );
+    gold(
+        "cantilever_tip_force: θ at PL²/EI = 10",
+        *ry.last().unwrap(),
+        GOLD_TIP_TH,
+        1e-6,
+    );
     for k in 1..=10 {
         assert!(
             seen.contains(&(k * 1_000_000)),
@@ -116,6 +145,7 @@ fn axial_tension_matches_linear_theory() {
     let expect = 2.0 * L / (E * PI * 0.25);
     let got = last(&r, "end.ux");
     assert!((got / expect - 1.0).abs() < 0.005, "{got} vs {expect}");
+    gold("linear_tension: end.ux", got, GOLD_TENSION, 1e-6);
     assert!((last(&r, "hold.Fx") + 2.0).abs() < 1e-9);
 }
 
@@ -126,6 +156,7 @@ fn torsion_matches_linear_theory() {
     let expect = 5.0 * L / (shear_modulus() * 2.0 * inertia(0.5));
     let got = last(&r, "end.rx");
     assert!((got / expect - 1.0).abs() < 0.005, "{got} vs {expect}");
+    gold("linear_torsion: end.rx", got, GOLD_TORSION, 1e-6);
     assert!((last(&r, "clamp.Mx") + 5.0).abs() < 1e-9);
 }
 
@@ -144,6 +175,8 @@ fn small_deflection_bending_matches_linear_theory() {
     let (gw, gt) = (-last(&r, "tip.uz"), last(&r, "tip.ry"));
     assert!((gw / w - 1.0).abs() < 0.005, "deflection {gw} vs {w}");
     assert!((gt / th - 1.0).abs() < 0.005, "rotation {gt} vs {th}");
+    gold("linear_bending: tip deflection", gw, GOLD_BENDING_W, 1e-6);
+    gold("linear_bending: tip rotation", gt, GOLD_BENDING_TH, 1e-6);
 }
 
 /// The Poisson locking the correction removes: with the plain 3D law in the section, bending

@@ -6,6 +6,21 @@ mod common;
 use common::*;
 use std::f64::consts::PI;
 
+// Gold values (see `common::gold`; read with `TELA_GOLD=print`). Relative tolerance 10⁻⁴:
+// the contact cases converge to the force tolerance like the beams', but their figures also
+// depend on the contact status and on the penetration of a regularised law, which shift more
+// with another machine's round-off than a beam's deflection does.
+const CONTACT_TOL: f64 = 1e-4;
+const GOLD_PLANE_FZ: f64 = 9.999999999999108;
+const GOLD_PLANE_PEN: f64 = 0.000851256530758765;
+const GOLD_CAPSTAN: [f64; 3] = [1.594256852971247, 2.5691071368763683, 6.477032608946782];
+const GOLD_CROSSING: f64 = 0.052073791906123656;
+const GOLD_PARALLEL_PEN: f64 = 0.00034158911764628486;
+const GOLD_COMPRESSION: f64 = 1157.320479047982;
+const GOLD_COIL: f64 = 0.19946748642027368;
+const GOLD_AUGMENTED: f64 = 0.052124991356144894;
+const GOLD_AUGMENTED_PASSES: usize = 3;
+
 fn contact_summary(r: &tela::core::run::RunResult) -> &tela::core::contact::ContactReport {
     r.summary
         .contact
@@ -31,6 +46,18 @@ fn filament_pressed_on_a_plane_is_carried_by_it() {
         c.max_penetration_ratio
     );
     assert!(c.active > 0 && (c.normal_force / load - 1.0).abs() < 0.005);
+    gold(
+        "contact_plane: plane reaction",
+        fz,
+        GOLD_PLANE_FZ,
+        CONTACT_TOL,
+    );
+    gold(
+        "contact_plane: deepest penetration",
+        c.max_penetration_ratio,
+        GOLD_PLANE_PEN,
+        CONTACT_TOL,
+    );
 }
 
 /// The capstan scenario with the wrap angle θ: nodes placed so that the chords of length ≈ 0.2
@@ -73,6 +100,16 @@ fn capstan_ratio_is_exp_mu_theta() {
         let (ratio, r) = capstan(theta, None, &format!("theta{:.0}", theta * 100.0));
         let expect = (0.3 * theta).exp();
         println!("θ = {theta:.4}: T_out/T_in = {ratio:.4} (e^μθ = {expect:.4})");
+        let kept = GOLD_CAPSTAN[[PI / 2.0, PI, 2.0 * PI]
+            .iter()
+            .position(|&t| t == theta)
+            .unwrap()];
+        gold(
+            &format!("capstan θ = {theta:.4}: ratio"),
+            ratio,
+            kept,
+            CONTACT_TOL,
+        );
         assert!(
             (ratio / expect - 1.0).abs() < 0.03,
             "θ = {theta}: ratio {ratio} vs {expect}"
@@ -117,6 +154,12 @@ fn crossing_filaments_share_the_load_as_crossed_beams() {
         (total / fc - 1.0).abs() < 0.01,
         "contact force {total} vs crossed-beam theory {fc}"
     );
+    gold(
+        "crossing_filaments: contact force",
+        total,
+        GOLD_CROSSING,
+        CONTACT_TOL,
+    );
     let (la, lb) = (last(&r, "lower_a.Fz"), last(&r, "lower_b.Fz"));
     let (ua, ub) = (-last(&r, "upper_a.Fz"), -last(&r, "upper_b.Fz"));
     for v in [la, lb, ua, ub] {
@@ -140,6 +183,12 @@ fn parallel_filaments_carry_the_load_along_their_length() {
     assert!(
         (f / load - 1.0).abs() < 0.005,
         "contact force {f} vs load {load}"
+    );
+    gold(
+        "parallel_filaments: deepest penetration",
+        last(&r, "contact.max_penetration"),
+        GOLD_PARALLEL_PEN,
+        CONTACT_TOL,
     );
     assert!((last(&r, "lower_a.Fz") + last(&r, "lower_b.Fz") - load).abs() < 1e-6 * load);
     let c = contact_summary(&r);
@@ -242,6 +291,12 @@ fn compression_between_planes_flattens_the_section() {
         assert!(got > previous, "force must grow with the compression");
         previous = got;
     }
+    gold(
+        "compression_between_planes: force",
+        previous,
+        GOLD_COMPRESSION,
+        CONTACT_TOL,
+    );
 }
 
 /// Smallest distance between the axis of the coil at each node and the axis one turn further
@@ -288,6 +343,12 @@ fn compressed_coil_turns_are_held_apart_by_self_contact() {
         "turns interpenetrate: axes {closest} apart"
     );
     assert!(touching > 0, "the turns must touch");
+    gold(
+        "coil_self_contact: closest axes",
+        closest,
+        GOLD_COIL,
+        CONTACT_TOL,
+    );
     assert!(contact_summary(&r).active > 0);
     let free = run_modified(
         "scenarios/verification/coil_self_contact.ron",
@@ -366,5 +427,16 @@ fn augmented_passes_remove_the_penalty_penetration_at_the_predicted_rate() {
         (c.normal_force / fc - 1.0).abs() < 0.01,
         "augmented: force {} vs crossed-beam theory {fc}",
         c.normal_force
+    );
+    gold(
+        "crossing_filaments_augmented: force",
+        c.normal_force,
+        GOLD_AUGMENTED,
+        CONTACT_TOL,
+    );
+    assert_eq!(
+        passes.len() - first,
+        GOLD_AUGMENTED_PASSES,
+        "gold value: passes"
     );
 }

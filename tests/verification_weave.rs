@@ -78,6 +78,22 @@ fn fabric_report_reads_the_weave() {
     assert!(std::fs::read_to_string(dir.join("report.txt"))
         .unwrap()
         .contains("4 of 4 crossings respected"));
+    // Gold values (tolerances as the interlock cells', `common::interlock::Gold`).
+    let c = r.summary.contact.last().unwrap();
+    gold("weave_separation: thickness", t, 0.3990349772942267, 0.01);
+    gold("weave_separation: crimp", cw, 0.005642954001497391, 0.05);
+    gold(
+        "weave_separation: total contact force",
+        c.normal_force,
+        97.74957154947175,
+        0.05,
+    );
+    gold(
+        "weave_separation: deepest penetration",
+        c.max_penetration_ratio,
+        0.014054046758495697,
+        0.10,
+    );
 }
 
 /// The quick start — the initial configuration of the angle-interlock cell (1 macro-filament
@@ -93,7 +109,19 @@ fn fabric_report_reads_the_weave() {
 
 #[test]
 fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
-    interlock_cell_reaches_equilibrium("scenarios/quickstart.ron", 2, 1, "quickstart_interlock");
+    interlock_cell_reaches_equilibrium(
+        "scenarios/quickstart.ron",
+        2,
+        1,
+        "quickstart_interlock",
+        Gold {
+            thickness: 2.0509410811201945,
+            crimp_warp: 0.010590272824304772,
+            crimp_weft: 0.007260451828202304,
+            contact_force: 0.240618810644365,
+            penetration: 0.009636541893912878,
+        },
+    );
 }
 
 /// The paper's 8 × 8-column cell with one macro-filament per yarn (64 yarns, 1108 crossings and
@@ -105,6 +133,13 @@ fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
         8,
         1,
         "interlock_1",
+        Gold {
+            thickness: 2.101981259523904,
+            crimp_warp: 0.009601578826603277,
+            crimp_weft: 0.0066577244215873955,
+            contact_force: 5.8902942359081365,
+            penetration: 0.01911177615919538,
+        },
     );
 }
 
@@ -134,6 +169,38 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
     let t = rep["thickness"].as_f64().unwrap();
     println!("thickness {t} (4r = 0.4)");
     assert!(t >= 0.4 * (1.0 - 0.02), "thickness {t}");
+    // Gold values (tolerances as the interlock cells', `common::interlock::Gold`).
+    let c = r.summary.contact.last().unwrap();
+    gold(
+        "plain_weave_initial: thickness",
+        t,
+        0.44002925111603325,
+        0.01,
+    );
+    gold(
+        "plain_weave_initial: crimp warp",
+        rep["crimp"]["warp"].as_f64().unwrap(),
+        0.006543765933539503,
+        0.05,
+    );
+    gold(
+        "plain_weave_initial: crimp weft",
+        rep["crimp"]["weft"].as_f64().unwrap(),
+        0.006543650502013332,
+        0.05,
+    );
+    gold(
+        "plain_weave_initial: total contact force",
+        c.normal_force,
+        196.6406999644294,
+        0.05,
+    );
+    gold(
+        "plain_weave_initial: deepest penetration",
+        pen,
+        0.011241124136024544,
+        0.10,
+    );
 }
 
 /// A rigid body that no condition holds is named before the first increment (its free master

@@ -30,11 +30,28 @@ pub fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
 /// between the bounds of a stack without interpenetration: at least the tallest stack of yarns
 /// each one macro-filament thick (2 r_M), at most each its hexagonal bundle unflattened; and the
 /// cross-section pictures of the last step.
+/// The key figures of an interlock cell's final state, kept as gold values.
+///
+/// Tolerances, relative: thickness 1 %, crimp per family 5 %, total contact force 5 %, deepest
+/// penetration 10 %. The runs are bit-identical for any number of threads on one machine; on
+/// another (other CPU, compiler, SIMD path of the factorisation) round-off differs, and a
+/// path through hundreds of contact-status changes amplifies it — more in the small differences
+/// (crimp ~1 %, a penetration that is the penalty's residual) than in the thickness. The
+/// windows are a tenth of the acceptance windows above or less: a change of the method shows.
+pub struct Gold {
+    pub thickness: f64,
+    pub crimp_warp: f64,
+    pub crimp_weft: f64,
+    pub contact_force: f64,
+    pub penetration: f64,
+}
+
 pub fn interlock_cell_reaches_equilibrium(
     scenario: &str,
     columns: usize,
     filaments_per_yarn: usize,
     dir: &str,
+    kept: Gold,
 ) {
     let dir = out_dir(dir);
     let r = tela::run_file(&path(scenario), &dir, &Default::default()).unwrap();
@@ -103,6 +120,27 @@ pub fn interlock_cell_reaches_equilibrium(
         t >= lower * (1.0 - 0.02) && t <= 1.10 * upper,
         "thickness {t}, bounds [{lower}, {upper}]"
     );
+    let tag = |q: &str| format!("{scenario}: {q}");
+    gold(&tag("thickness"), t, kept.thickness, 0.01);
+    gold(
+        &tag("crimp warp"),
+        rep["crimp"]["warp"].as_f64().unwrap(),
+        kept.crimp_warp,
+        0.05,
+    );
+    gold(
+        &tag("crimp weft"),
+        rep["crimp"]["weft"].as_f64().unwrap(),
+        kept.crimp_weft,
+        0.05,
+    );
+    gold(
+        &tag("total contact force"),
+        r.summary.contact.last().unwrap().normal_force,
+        kept.contact_force,
+        0.05,
+    );
+    gold(&tag("deepest penetration"), pen, kept.penetration, 0.10);
     // Cross-section pictures of the last step, both directions.
     let svgs: Vec<_> = std::fs::read_dir(dir.join("sections"))
         .unwrap()

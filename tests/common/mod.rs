@@ -106,3 +106,19 @@ pub fn path(rel: &str) -> PathBuf {
 pub fn exists(p: &Path) -> bool {
     p.exists()
 }
+
+/// A gold value: a key figure of a regression or verification case kept with its tolerance,
+/// so that a drift is seen (the analytic acceptance windows are necessary conditions only). A
+/// change that must move one updates it in the same commit and says why. `TELA_GOLD=print`
+/// prints the figures instead of comparing them (to read the new values after such a change).
+pub fn gold(what: &str, got: f64, expected: f64, relative_tolerance: f64) {
+    if std::env::var("TELA_GOLD").as_deref() == Ok("print") {
+        println!("gold {what}: {got:?} (kept: {expected:?})");
+        return;
+    }
+    let rel = (got - expected).abs() / expected.abs().max(f64::MIN_POSITIVE);
+    assert!(
+        rel <= relative_tolerance,
+        "gold value '{what}' drifted: {got:?}, kept {expected:?} (relative change {rel:.2e}, tolerance {relative_tolerance:.0e}); if the change is intended, update the gold value in the same commit and say why"
+    );
+}

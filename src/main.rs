@@ -235,7 +235,7 @@ fn main() -> ExitCode {
 fn check(file: &std::path::Path) -> tela::core::Result<()> {
     let l = tela::core::scenario::load(file)?;
     let sc = &l.scenario;
-    let p = sc.prepare().map_err(|e| e.in_file(file))?;
+    let p = sc.prepare().map_err(|e| e.in_scenario(file, &l.text))?;
     let names: Vec<String> = p.stages.iter().map(|s| s.name.clone()).collect();
     let stabilised = sc.solver.stabilisation > 0.0
         || p.stages
@@ -249,7 +249,7 @@ fn check(file: &std::path::Path) -> tela::core::Result<()> {
         sc.contact.is_some(),
         stabilised,
     )
-    .map_err(|e| e.in_file(file))?;
+    .map_err(|e| e.in_scenario(file, &l.text))?;
     let m = &p.model;
     println!(
         "{}: ok — '{}': {} filaments, {} nodes, {} DOFs, {} conditions, {} probes",

@@ -120,6 +120,17 @@ fn refused(tag: &str, base: &str, subs: &[(&str, &str)], code: i32, needles: &[&
     );
 }
 
+/// `bad.ron:N:` for the line of `base` holding `needle` (where the plugin an error names is
+/// written; substitutions in the tests keep line numbers).
+fn at_line(base: &str, needle: &str) -> String {
+    let text = std::fs::read_to_string(path(base)).unwrap();
+    let n = text
+        .lines()
+        .position(|l| l.contains(needle))
+        .unwrap_or_else(|| panic!("{base} has no line with {needle:?}"));
+    format!("bad.ron:{}:", n + 1)
+}
+
 const TIP: &str = "scenarios/verification/macro_filament_tip_force.ron";
 const QUICK: &str = "scenarios/quickstart.ron";
 const PLANE: &str = "scenarios/verification/contact_plane.ron";
@@ -156,13 +167,14 @@ fn sizes_beyond_the_machine_are_refused_with_the_estimate() {
     ];
     for (tag, base, sub) in cases {
         let t0 = std::time::Instant::now();
+        let line = at_line(base, "topology:");
         refused(
             &format!("size_{tag}"),
             base,
             &[*sub],
             INPUT,
             &[
-                "bad.ron",
+                &line,
                 "topology (",
                 "too large for this machine",
                 "DOFs",
@@ -324,6 +336,7 @@ fn a_dof_prescribed_twice_is_named_by_check_and_run_alike() {
         )],
         INPUT,
         &[
+            &at_line(TIP, "Clamp(name: \"clamp\""),
             "conditions[0] (Clamp 'clamp') and conditions[1] (Clamp 'again') both prescribe DOF 0",
             "filament 'macro_filament' node 0 centroid x",
         ],
@@ -380,7 +393,10 @@ fn repeated_names_are_refused() {
             "tools: [RigidPlane(name: \"floor\", point: (0, 0, 0), normal: (0, 0, 1)), RigidPlane(name: \"floor\", point: (0, 0, 0), normal: (0, 0, 1))],",
         )],
         INPUT,
-        &["contact.tools[0] (RigidPlane) and contact.tools[1] (RigidPlane) are both named 'floor'"],
+        &[
+            &at_line(PLANE, "tools: [RigidPlane"),
+            "contact.tools[0] (RigidPlane) and contact.tools[1] (RigidPlane) are both named 'floor'",
+        ],
     );
     refused(
         "two_clamps",
@@ -390,7 +406,10 @@ fn repeated_names_are_refused() {
             "Clamp(name: \"clamp\", node: (filament: \"macro_filament\", at: End)),",
         )],
         INPUT,
-        &["conditions[0] (Clamp) and conditions[1] (Clamp) are both named 'clamp'"],
+        &[
+            &at_line(TIP, "Clamp(name: \"clamp\""),
+            "conditions[0] (Clamp) and conditions[1] (Clamp) are both named 'clamp'",
+        ],
     );
     refused(
         "two_probes",
@@ -400,7 +419,10 @@ fn repeated_names_are_refused() {
             "NodeDisplacement(node: (filament: \"macro_filament\", at: Start), label: \"tip\"),",
         )],
         INPUT,
-        &["probes[0] (NodeDisplacement) and probes[1] (NodeDisplacement) both write the column 'tip.ux'"],
+        &[
+            &at_line(TIP, "NodeDisplacement("),
+            "probes[0] (NodeDisplacement) and probes[1] (NodeDisplacement) both write the column 'tip.ux'",
+        ],
     );
     refused(
         "two_series",
@@ -410,7 +432,10 @@ fn repeated_names_are_refused() {
             "outputs: [ParaView(every: 1), ParaView(every: 2)]",
         )],
         INPUT,
-        &["outputs[0] (ParaView) and outputs[1] (ParaView) both write filaments.pvd"],
+        &[
+            &at_line(TIP, "outputs: [ParaView"),
+            "outputs[0] (ParaView) and outputs[1] (ParaView) both write filaments.pvd",
+        ],
     );
 }
 

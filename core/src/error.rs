@@ -55,6 +55,23 @@ impl Error {
             source,
         }
     }
+    /// Attaches the scenario file to a model error and, where the message names a plugin of
+    /// the scenario (`conditions[3] (Clamp)`, `probes[0]`, `contact.tools[1]`, `topology`, …),
+    /// the line and column where that plugin is written.
+    pub fn in_scenario(self, path: &std::path::Path, text: &str) -> Self {
+        match self.in_file(path) {
+            Error::Model { file, message } => match crate::scenario::locate(text, &message) {
+                Some((line, column)) => Error::Scenario {
+                    file,
+                    line,
+                    column,
+                    message,
+                },
+                None => Error::Model { file, message },
+            },
+            e => e,
+        }
+    }
     /// Attaches the scenario file to a model error raised while building.
     pub fn in_file(self, path: &std::path::Path) -> Self {
         match self {

@@ -618,7 +618,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         scenario,
         path,
         hash,
-        ..
+        text,
     } = loaded;
     let crate::scenario::Prepared {
         model,
@@ -626,13 +626,15 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         columns,
         tool_labels,
         ..
-    } = scenario.prepare().map_err(|e| e.in_file(&path))?;
+    } = scenario
+        .prepare()
+        .map_err(|e| e.in_scenario(&path, &text))?;
     if !model.bodies.is_empty() {
         // What the solver refuses before its first increment, refused before the output
         // directory is touched.
         let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
         crate::solver::preflight::held(&model, &scenario.conditions, &names)
-            .map_err(|e| e.in_file(&path))?;
+            .map_err(|e| e.in_scenario(&path, &text))?;
     }
     let _guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
     let checkpoint = if opts.resume {
@@ -697,7 +699,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
             Some(
                 ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names)
-                    .map_err(|e| e.in_file(&path))?,
+                    .map_err(|e| e.in_scenario(&path, &text))?,
             )
         }
         None => None,
@@ -711,7 +713,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         &mut monitor,
         checkpoint.as_ref().map(|c| &c.state),
     )
-    .map_err(|e| e.in_file(&path))?;
+    .map_err(|e| e.in_scenario(&path, &text))?;
     if let Some(b) = &monitor.bar {
         b.finish_and_clear();
     }

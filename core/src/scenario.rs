@@ -506,3 +506,149 @@ impl Scenario {
         Ok(model)
     }
 }
+
+/// Where in the scenario text the plugin a message names is written: for a message starting
+/// with `conditions[3]`, `probes[0]`, `outputs[1]`, `contact.tools[2]` or `topology`, `solver`,
+/// `contact` (what model, solver and contact errors start with), the 1-based line and column of
+/// that entry. A light scan of the RON text (strings and comments skipped), so that an error
+/// found after parsing still points into the file.
+pub fn locate(text: &str, message: &str) -> Option<(usize, usize)> {
+    let head = message.split([' ', ':']).next()?;
+    let mut path: Vec<(&str, Option<usize>)> = Vec::new();
+    for part in head.split('.') {
+        match part.split_once('[') {
+            Some((k, i)) => path.push((k, Some(i.trim_end_matches(']').parse().ok()?))),
+            None => path.push((part, None)),
+        }
+    }
+    if !matches!(
+        path.first()?.0,
+        "conditions"
+            | "probes"
+            | "outputs"
+            | "contact"
+            | "topology"
+            | "solver"
+            | "material"
+            | "beam"
+            | "load"
+    ) {
+        return None;
+    }
+    let b = text.as_bytes();
+    // Offsets of significant characters with their depth, comments and strings skipped.
+    let mut depth = 0usize;
+    let mut i = 0;
+    // The depth at which the current path component's key is searched, and the component.
+    let mut want_depth = 1;
+    let mut comp = 0;
+    let mut in_list: Option<(usize, usize)> = None; // (list depth, elements seen)
+    let line_col = |o: usize| {
+        let before = &text[..o];
+        let line = before.matches('\n').count() + 1;
+        let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        (line, col)
+    };
+    while i < b.len() {
+        let c = b[i];
+        if c == b'/' && b.get(i + 1) == Some(&b'/') {
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+            continue;
+        }
+        if c == b'/' && b.get(i + 1) == Some(&b'*') {
+            i += 2;
+            while i + 1 < b.len() && !(b[i] == b'*' && b[i + 1] == b'/') {
+                i += 1;
+            }
+            i += 2;
+            continue;
+        }
+        if c == b'"' {
+            i += 1;
+            while i < b.len() && b[i] != b'"' {
+                i += if b[i] == b'\\' { 2 } else { 1 };
+            }
+            i += 1;
+            continue;
+        }
+        if let Some((ld, seen)) = in_list {
+            // Looking for element `index` of the list opened at depth `ld`.
+            let index = path[comp].1?;
+            if depth == ld && !c.is_ascii_whitespace() && c != b',' && c != b']' {
+                if seen == index {
+                    if comp + 1 == path.len() {
+                        return Some(line_col(i));
+                    }
+                    comp += 1;
+                    want_depth = ld + 1;
+                    in_list = None;
+                    continue;
+                }
+            }
+            if depth == ld && c == b',' {
+                in_list = Some((ld, seen + 1));
+            }
+            if depth == ld && c == b']' {
+                return None;
+            }
+        } else if depth == want_depth && (c.is_ascii_alphabetic() || c == b'_') {
+            let start = i;
+            while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
+                i += 1;
+            }
+            let word = &text[start..i];
+            let mut j = i;
+            while j < b.len() && b[j].is_ascii_whitespace() {
+                j += 1;
+            }
+            if b.get(j) == Some(&b':') && word == path[comp].0 {
+                let mut k = j + 1;
+                while k < b.len() && b[k].is_ascii_whitespace() {
+                    k += 1;
+                }
+                match path[comp].1 {
+                    None if comp + 1 == path.len() => return Some(line_col(k)),
+                    None => {
+                        // A nested key: inside the value's parentheses.
+                        comp += 1;
+                        want_depth += 1;
+                    }
+                    Some(_) => {
+                        if b.get(k) != Some(&b'[') {
+                            return None;
+                        }
+                        in_list = Some((want_depth + 1, 0));
+                    }
+                }
+                i = k;
+            }
+            continue;
+        }
+        match c {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
+#[cfg(test)]
+mod locate_tests {
+    use super::locate;
+
+    #[test]
+    fn finds_the_entry_a_message_names() {
+        let text = "// c\nScenario(\n  title: \"a, [b]\",\n  conditions: [\n    Clamp(name: \"x\"),\n    Force(f: (0, 0)), // [\n    Clamp(),\n  ],\n  contact: (law: L, tools: [A(), B()]),\n  probes: [P],\n)";
+        assert_eq!(locate(text, "conditions[0] (Clamp): no"), Some((5, 5)));
+        assert_eq!(locate(text, "conditions[2] (Clamp): no"), Some((7, 5)));
+        assert_eq!(locate(text, "conditions[3] (Clamp): no"), None);
+        assert_eq!(locate(text, "contact.tools[1] (B) and"), Some((9, 34)));
+        assert_eq!(locate(text, "probes[0] (P): x"), Some((10, 12)));
+        assert_eq!(locate(text, "contact: x"), Some((9, 12)));
+        assert_eq!(locate(text, "the model"), None);
+    }
+}

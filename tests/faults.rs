@@ -166,6 +166,24 @@ fn a_checkpoint_that_does_not_fit_is_refused_before_use() {
         "{err}"
     );
     assert!(snapshot(&out) == before, "the stopped run's files changed");
+    // The same DOFs, split into other filaments.
+    let split = scenario(
+        &dir,
+        "split.ron",
+        TIP,
+        &[(
+            "(name: \"macro_filament\", from: (0, 0, 0), to: (10, 0, 0), elements: 40, radius: 0.1095, bundle: 1920),",
+            "(name: \"macro_filament\", from: (0, 0, 0), to: (5, 0, 0), elements: 20, radius: 0.1095, bundle: 1920),\n        (name: \"rest\", from: (5, 0, 0), to: (10, 0, 0), elements: 19, radius: 0.1095, bundle: 1920),",
+        )],
+    );
+    let (code, _, err) = resume(&split);
+    assert_eq!(code, INPUT, "{err}");
+    assert!(
+        err.contains("written for 1 filaments, the model has 2")
+            && err.contains("from filament 0 on (41 nodes then, 21 now)"),
+        "{err}"
+    );
+    assert!(snapshot(&out) == before, "the stopped run's files changed");
     // Hand-edited checkpoints.
     let original = std::fs::read_to_string(out.join("checkpoint.json")).unwrap();
     let edits: &[(&str, fn(&mut serde_json::Value), &[&str])] = &[

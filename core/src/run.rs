@@ -46,6 +46,10 @@ struct Checkpoint {
     scenario_sha256: String,
     state: solver::SolverState,
     probe_rows: Vec<Vec<f64>>,
+    /// Nodes of each filament of the model it was written for (checked on resume; absent in
+    /// checkpoints of earlier versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    filament_nodes: Option<Vec<usize>>,
 }
 
 const CHECKPOINT_FORMAT: u32 = 1;
@@ -103,6 +107,23 @@ fn check_checkpoint(
             model.filaments.len(),
             model.n_nodes()
         ));
+    }
+    if let Some(nodes) = &c.filament_nodes {
+        let here: Vec<usize> = model.filaments.iter().map(|f| f.n_nodes).collect();
+        if *nodes != here {
+            let first = nodes
+                .iter()
+                .zip(&here)
+                .position(|(a, b)| a != b)
+                .unwrap_or(nodes.len().min(here.len()));
+            return Err(format!(
+                "{fits}: it was written for {} filaments, the model has {}; they differ from filament {first} on ({} nodes then, {} now)",
+                nodes.len(),
+                here.len(),
+                nodes.get(first).map_or("no".into(), |n| n.to_string()),
+                here.get(first).map_or("no".into(), |n| n.to_string()),
+            ));
+        }
     }
     if s.conditions.len() != scenario.conditions.len() {
         return Err(format!(
@@ -510,6 +531,7 @@ impl Monitor for RunMonitor<'_> {
             scenario_sha256: self.hash.clone(),
             state: state.clone(),
             probe_rows: self.rows.clone(),
+            filament_nodes: Some(self.model.filaments.iter().map(|f| f.n_nodes).collect()),
         };
         let json = serde_json::to_vec(&c).map_err(|e| Error::Other(e.to_string()))?;
         write_atomic(&self.out.join("checkpoint.json"), &json)

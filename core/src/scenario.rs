@@ -341,11 +341,7 @@ impl Scenario {
             )));
         }
         if let Some((j, i, n)) = first_repeat(tools) {
-            let tools = &self
-                .contact
-                .as_ref()
-                .expect("tools come from contact")
-                .tools;
+            let tools = self.contact.as_ref().map_or(&[][..], |c| &c.tools[..]);
             return Err(Error::model(format!(
                 "contact.tools[{j}] ({}) and contact.tools[{i}] ({}) are both named '{n}'; names are identities (probes and reports refer to them)",
                 tools[j].plugin_name(),

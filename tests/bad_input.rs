@@ -317,6 +317,13 @@ fn an_overflowing_stiffness_stops_at_the_first_iteration() {
         err.contains("at step 1") && err.contains("non-finite residual at the first iteration"),
         "{err}"
     );
+    assert!(
+        err.contains(
+            &format!("(the load case: {}:", f.display())
+                .replace("bad.ron:", &at_line(TIP, "load: Ramp"))
+        ),
+        "{err}"
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["status"], "failed");

@@ -67,7 +67,8 @@ pub struct Resumed {
 }
 
 fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text =
+        crate::limits::read_bounded(path, crate::limits::MAX_CHECKPOINT_BYTES, "checkpoint")?;
     let c: Checkpoint = serde_json::from_str(&text).map_err(|e| {
         Error::Other(format!(
             "{}: not a readable checkpoint (line {}, column {}): {e}",
@@ -783,6 +784,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
                 )
             };
             ("interrupted".to_string(), Some(why))
+        }
+        Err(e @ Error::Solver { .. }) => {
+            // The stage it names is the load case's: where the scenario writes it.
+            let at = crate::scenario::locate(&text, "load").map_or(String::new(), |(l, c)| {
+                format!(" (the load case: {}:{l}:{c})", path.display())
+            });
+            ("failed".to_string(), Some(format!("{e}{at}")))
         }
         Err(e) => ("failed".to_string(), Some(e.to_string())),
     };

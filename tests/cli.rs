@@ -257,7 +257,10 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
     let steps = summary["steps"].as_u64().unwrap();
     assert!(steps >= 2, "{steps}");
     assert!(
-        err.contains(&format!("solve failed in stage 'big' at step {}", steps + 1)),
+        err.contains(&format!(
+            "solve failed in stage 'big' at step {}",
+            steps + 1
+        )),
         "{err}"
     );
     let state = std::fs::read(dir.join("state.bin")).unwrap();
@@ -307,7 +310,11 @@ fn interrupt_keeps_the_last_converged_step() {
     assert!(ok.success());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert_eq!(
+        out.status.code(),
+        Some(4),
+        "exit code 4: stopped by a signal; {err}"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted", "{summary}");

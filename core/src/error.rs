@@ -25,9 +25,14 @@ pub enum Error {
         lambda: f64,
         message: String,
     },
-    /// Interrupted by the user (Ctrl-C); the last converged step is on disk.
+    /// Stopped by the user (Ctrl-C, SIGTERM, SIGHUP) or by `--max-steps`; the last converged
+    /// step is on disk.
     #[error("interrupted in stage '{stage}' after step {step}; the last converged state is kept")]
     Interrupted { stage: String, step: usize },
+    /// The output directory cannot be taken for this run (another run writes into it, or it
+    /// holds another run's results); nothing in it was changed.
+    #[error("output directory {dir}: {message}")]
+    OutputDir { dir: PathBuf, message: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -48,6 +53,23 @@ impl Error {
         Error::Io {
             path: path.into(),
             source,
+        }
+    }
+    /// Attaches the scenario file to a model error and, where the message names a plugin of
+    /// the scenario (`conditions[3] (Clamp)`, `probes[0]`, `contact.tools[1]`, `topology`, …),
+    /// the line and column where that plugin is written.
+    pub fn in_scenario(self, path: &std::path::Path, text: &str) -> Self {
+        match self.in_file(path) {
+            Error::Model { file, message } => match crate::scenario::locate(text, &message) {
+                Some((line, column)) => Error::Scenario {
+                    file,
+                    line,
+                    column,
+                    message,
+                },
+                None => Error::Model { file, message },
+            },
+            e => e,
         }
     }
     /// Attaches the scenario file to a model error raised while building.

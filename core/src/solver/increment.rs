@@ -582,6 +582,12 @@ impl Run {
                 )?;
                 Ok(Ok(()))
             }
+            Err(StepError::Fatal(message)) => Ok(Err(Error::Solver {
+                stage: stage.name.clone(),
+                step: self.step + 1,
+                lambda: target,
+                message,
+            })),
             Err(StepError::Interrupted) => Ok(Err(Error::Interrupted {
                 stage: stage.name.clone(),
                 step: self.step,
@@ -873,12 +879,10 @@ fn prescribed_set(
         for &d in &dofs {
             if owner[d] != usize::MAX && owner[d] != ci {
                 return Err(Error::model(format!(
-                    "conditions {} and {} both prescribe DOF {} (node {}, component {})",
-                    owner[d] + 1,
-                    ci + 1,
-                    d,
-                    d / model.layout.per_node,
-                    d % model.layout.per_node
+                    "{} and {} both prescribe DOF {d} ({})",
+                    super::preflight::condition_name(owner[d], &*cx.conditions[owner[d]]),
+                    super::preflight::condition_name(ci, &**c),
+                    model.describe_dof(d)
                 )));
             }
             owner[d] = ci;
@@ -891,7 +895,7 @@ fn prescribed_set(
 
 /// Every free DOF of a rigid body must be held by some condition: a body nobody constrains
 /// would make the tangent singular, so the run stops before its first increment and names it.
-fn check_bodies(
+pub(super) fn check_bodies(
     model: &Model,
     conditions: &[Box<dyn BoundaryCondition>],
     bcx: &BcContext,

@@ -17,6 +17,9 @@ use std::time::Instant;
 /// Why an increment did not converge.
 pub(crate) enum StepError {
     Failed(String),
+    /// A failure no smaller increment can cure (a non-finite residual or tangent at the start
+    /// of the run): the run stops at once with the reason.
+    Fatal(String),
     Interrupted,
 }
 
@@ -80,6 +83,16 @@ pub(crate) fn newton(
         let t = Instant::now();
         let energy = evaluate(parts, q, &mut forces, system, true);
         let bal = balance(system, &forces, energy, &mut rhs);
+        if it == 0 && step == 1 {
+            super::preflight::finite_start(
+                cx.model,
+                q,
+                forces.r_int,
+                forces.f_ext,
+                &system.k.values,
+            )
+            .map_err(StepError::Fatal)?;
+        }
         for p in parts.iter_mut() {
             if let Verdict::CutBack(reason) = p.verdict(it, bal.residual) {
                 return Err(StepError::Failed(reason));

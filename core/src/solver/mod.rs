@@ -7,6 +7,7 @@ pub mod forcing;
 mod globalisation;
 mod increment;
 mod iteration;
+pub mod preflight;
 
 pub use increment::{
     solve, IterationInfo as IterationInfoRef, Monitor, SilentMonitor, SolveOutcome, SolverState,

@@ -126,22 +126,8 @@ pub(crate) fn newton(
         });
         let force_ok = bal.residual <= target + floor;
         if force_ok && (it == 0 || energy_ok) || bal.residual <= floor {
-            let mut verdicts = parts.iter_mut().map(|p| p.at_convergence());
-            // Every contribution is asked (each updates its own state when it refuses).
-            let all = verdicts
-                .by_ref()
-                .fold(true, |a, v| a & (v == AtConvergence::Accept));
-            if all {
-                let stabilisation_force = parts
-                    .iter()
-                    .filter_map(|p| p.largest_force())
-                    .fold(0.0, f64::max);
-                return Ok(Converged {
-                    iterations: it,
-                    residual: bal.residual,
-                    energy: bal.energy,
-                    stabilisation_force,
-                });
+            if let Some(done) = accept(parts, it, &bal) {
+                return Ok(done);
             }
         }
         parts.iter_mut().for_each(|p| p.iterated(it));
@@ -169,42 +155,21 @@ pub(crate) fn newton(
             e0 = e;
         }
         energy_ok = e <= s.energy_tolerance * e0 || e == 0.0;
-        applied.0 = Globaliser::bound(
-            max_move,
-            largest_section_move(cx.model, &system.dofs, &rhs),
+        let (bound, step) = safe_step(
+            cx,
+            parts,
+            system,
+            &mut glob,
+            q,
             &mut rhs,
+            &r_copy,
+            (bal.residual, first_residual, floor),
+            max_move,
         );
-        let s0: f64 = rhs.iter().zip(&r_copy).map(|(a, b)| a * b).sum();
-        let mut trial = Vec::with_capacity(q.len());
-        let (mut tr, mut tf) = (vec![0.0; q.len()], vec![0.0; q.len()]);
-        let step = glob.search(s0, bal.residual, first_residual, floor, |alpha| {
-            trial.clear();
-            trial.extend_from_slice(q);
-            let dq: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
-            apply(cx, system, &mut trial, &dq, &mut Vec::new());
-            let mut f = Forces {
-                r_int: &mut tr,
-                f_ext: &mut tf,
-            };
-            evaluate(parts, &trial, &mut f, system, false);
-            let g = system.dofs.free.iter().map(|&d| tf[d] - tr[d]);
-            let (slope, sq) = rhs
-                .iter()
-                .zip(g)
-                .fold((0.0, 0.0), |(s, n), (a, b)| (s + a * b, n + b * b));
-            (slope, sq.sqrt())
-        });
+        applied = (bound, 0.0);
         match step {
-            Step::Skip => {
-                applied.1 = 0.0;
-                continue;
-            }
-            Step::Scaled(alpha) => {
-                if alpha != 1.0 {
-                    rhs.iter_mut().for_each(|v| *v *= alpha);
-                }
-                applied.1 = alpha;
-            }
+            Step::Skip => continue,
+            Step::Scaled(alpha) => applied.1 = alpha,
         }
         apply(cx, system, q, &rhs, &mut node_scratch);
     }
@@ -212,6 +177,73 @@ pub(crate) fn newton(
         "no convergence in {} Newton iterations",
         s.max_iterations
     )))
+}
+
+/// An iterate that meets the convergence criteria: every contribution is asked (each updates
+/// its own state when it refuses); the increment's figures when all accept.
+fn accept(parts: &mut [Box<dyn Contribution + '_>], it: usize, bal: &Balance) -> Option<Converged> {
+    let all = parts
+        .iter_mut()
+        .map(|p| p.at_convergence())
+        .fold(true, |a, v| a & (v == AtConvergence::Accept));
+    all.then(|| Converged {
+        iterations: it,
+        residual: bal.residual,
+        energy: bal.energy,
+        stabilisation_force: parts
+            .iter()
+            .filter_map(|p| p.largest_force())
+            .fold(0.0, f64::max),
+    })
+}
+
+/// The globalisation of a correction `rhs` (solved against the right-hand side `r_copy`):
+/// bounded, then searched along with residual-only evaluations of every contribution, and
+/// scaled in place. `(residual, first, floor)`: the current and the increment's first
+/// residual norms and the round-off floor. Returns the bound's factor and the step.
+#[allow(clippy::too_many_arguments)]
+fn safe_step(
+    cx: &Ctx,
+    parts: &mut [Box<dyn Contribution + '_>],
+    system: &mut System,
+    glob: &mut Globaliser,
+    q: &[f64],
+    rhs: &mut [f64],
+    r_copy: &[f64],
+    (residual, first, floor): (f64, f64, f64),
+    max_move: Option<f64>,
+) -> (f64, Step) {
+    let bound = Globaliser::bound(
+        max_move,
+        largest_section_move(cx.model, &system.dofs, rhs),
+        rhs,
+    );
+    let s0: f64 = rhs.iter().zip(r_copy).map(|(a, b)| a * b).sum();
+    let mut trial = Vec::with_capacity(q.len());
+    let (mut tr, mut tf) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+    let step = glob.search(s0, residual, first, floor, |alpha| {
+        trial.clear();
+        trial.extend_from_slice(q);
+        let dq: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
+        apply(cx, system, &mut trial, &dq, &mut Vec::new());
+        let mut f = Forces {
+            r_int: &mut tr,
+            f_ext: &mut tf,
+        };
+        evaluate(parts, &trial, &mut f, system, false);
+        let g = system.dofs.free.iter().map(|&d| tf[d] - tr[d]);
+        let (slope, sq) = rhs
+            .iter()
+            .zip(g)
+            .fold((0.0, 0.0), |(s, n), (a, b)| (s + a * b, n + b * b));
+        (slope, sq.sqrt())
+    });
+    if let Step::Scaled(alpha) = step {
+        if alpha != 1.0 {
+            rhs.iter_mut().for_each(|v| *v *= alpha);
+        }
+    }
+    (bound, step)
 }
 
 /// Every contribution's forces (and, with `tangent`, stiffness) at `q`; the energy.

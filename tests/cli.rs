@@ -404,11 +404,11 @@ fn line_search_safeguards_keep_the_equilibrium() {
     };
     let (plain, _) = run(
         "plain",
-        "line_search: EnergySlope(residual_growth: None), damping: Off",
+        "line_search: Always(residual_growth: None), damping: Off",
     );
     let (guarded, log) = run(
         "guarded",
-        "line_search: EnergySlope(residual_growth: Some(2.0)), damping: Marquardt",
+        "line_search: Always(residual_growth: Some(2.0)), damping: Marquardt",
     );
     assert!(
         (guarded / plain - 1.0).abs() < 1e-8,

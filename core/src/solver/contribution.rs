@@ -56,9 +56,9 @@ pub(crate) trait Contribution {
     fn operator<'s>(&'s self, _system: &'s System) -> Option<Box<dyn Operator + 's>> {
         None
     }
-    /// Whether Newton's corrections are to be bounded now (contact elements exist:
-    /// [`super::Bound::WithContact`]).
-    fn bounds_corrections(&self) -> bool {
+    /// Whether the increment has contact elements: the globalisation's `WithContact` parts
+    /// apply ([`super::Bound::WithContact`], [`super::LineSearch::WithContact`]).
+    fn in_contact(&self) -> bool {
         false
     }
     /// The largest force it holds at the last evaluation, for the step record (the
@@ -257,7 +257,7 @@ impl Contribution for Contact<'_, '_> {
             &sp.dofs,
         )))
     }
-    fn bounds_corrections(&self) -> bool {
+    fn in_contact(&self) -> bool {
         !self.engine.elements.is_empty()
     }
 }

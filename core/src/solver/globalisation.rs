@@ -20,14 +20,17 @@ pub(crate) enum Step {
 #[derive(Debug, Clone)]
 pub(crate) struct Globaliser {
     strategy: Globalisation,
+    /// Whether the increment has contact elements (the strategy's `WithContact` parts apply).
+    in_contact: bool,
     /// Marquardt damping μ of the tangent; 0: plain Newton.
     damping: f64,
 }
 
 impl Globaliser {
-    pub fn new(strategy: Globalisation) -> Self {
+    pub fn new(strategy: Globalisation, in_contact: bool) -> Self {
         Globaliser {
             strategy,
+            in_contact,
             damping: 0.0,
         }
     }
@@ -39,11 +42,10 @@ impl Globaliser {
     }
 
     /// The largest admissible move of a section point in one correction [length]: the
-    /// bound's limit × `r_min`, when it applies (`in_contact`: the increment has contact
-    /// elements).
-    pub fn move_limit(&self, r_min: f64, in_contact: bool) -> Option<f64> {
+    /// bound's limit × `r_min`, when it applies.
+    pub fn move_limit(&self, r_min: f64) -> Option<f64> {
         match self.strategy.bound {
-            Bound::WithContact(m) if in_contact => Some(m * r_min),
+            Bound::WithContact(m) if self.in_contact => Some(m * r_min),
             Bound::Always(m) => Some(m * r_min),
             _ => None,
         }
@@ -95,7 +97,10 @@ impl Globaliser {
             return Step::Skip;
         }
         let alpha = match self.strategy.line_search {
-            LineSearch::EnergySlope { residual_growth } if s0 > 0.0 => {
+            LineSearch::WithContact { residual_growth } if s0 > 0.0 && self.in_contact => {
+                energy_slope(s0, residual, first, residual_growth, eval)
+            }
+            LineSearch::Always { residual_growth } if s0 > 0.0 => {
                 energy_slope(s0, residual, first, residual_growth, eval)
             }
             _ => 1.0,
@@ -180,11 +185,14 @@ mod tests {
     use super::*;
 
     fn strategy(line_search: LineSearch, damping: Damping) -> Globaliser {
-        Globaliser::new(Globalisation {
-            bound: Bound::default(),
-            line_search,
-            damping,
-        })
+        Globaliser::new(
+            Globalisation {
+                bound: Bound::default(),
+                line_search,
+                damping,
+            },
+            true,
+        )
     }
 
     /// A correction three times too long on a quadratic energy: s(α) = s0 (1 − 3α). The
@@ -218,7 +226,7 @@ mod tests {
     #[test]
     fn an_exploding_residual_is_halved_before_the_slope_is_looked_at() {
         let mut g = strategy(
-            LineSearch::EnergySlope {
+            LineSearch::Always {
                 residual_growth: Some(10.0),
             },
             Damping::Off,
@@ -233,7 +241,7 @@ mod tests {
         assert_eq!(step, Step::Scaled(0.0625));
         // Without the cap the energy slope alone decides (here: the full step descends).
         let mut nocap = strategy(
-            LineSearch::EnergySlope {
+            LineSearch::Always {
                 residual_growth: None,
             },
             Damping::Off,
@@ -295,8 +303,15 @@ mod tests {
     #[test]
     fn the_bound_scales_the_whole_correction() {
         let g = strategy(LineSearch::default(), Damping::Off);
-        assert_eq!(g.move_limit(0.1, true), Some(0.05));
-        assert_eq!(g.move_limit(0.1, false), None);
+        assert_eq!(g.move_limit(0.1), Some(0.05));
+        let mut free = g.clone();
+        free.in_contact = false;
+        assert_eq!(free.move_limit(0.1), None);
+        // Without contact the default line search takes full steps.
+        assert_eq!(
+            free.search(1.0, 1.0, 1.0, 0.0, |_| unreachable!()),
+            Step::Scaled(1.0)
+        );
         let mut dq = vec![1.0, -2.0];
         assert_eq!(Globaliser::bound(Some(0.5), 2.0, &mut dq), 0.25);
         assert_eq!(dq, vec![0.25, -0.5]);

@@ -67,10 +67,9 @@ pub(crate) fn newton(
     let (mut first_residual, mut round_off) = (f64::NAN, 0.0);
     let (mut applied, mut last_solve) = ((1.0, 1.0), None);
     let mut forcing = super::forcing::Forcing::new();
-    let mut glob = Globaliser::new(s.globalisation);
-    let rmin = smallest_radius(cx.model);
-    let bounded = parts.iter().any(|p| p.bounds_corrections());
-    let max_move = glob.move_limit(rmin, bounded);
+    let in_contact = parts.iter().any(|p| p.in_contact());
+    let mut glob = Globaliser::new(s.globalisation, in_contact);
+    let max_move = glob.move_limit(smallest_radius(cx.model));
     let mut node_scratch = Vec::new();
     let mut forces = Forces {
         r_int: work.r_int,

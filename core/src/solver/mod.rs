@@ -37,7 +37,7 @@ fn d_cut() -> usize {
     12
 }
 fn d_growth() -> f64 {
-    2.0
+    1.5
 }
 fn d_freeze() -> usize {
     8
@@ -52,7 +52,7 @@ fn yes() -> bool {
     true
 }
 fn d_easy() -> usize {
-    20
+    5
 }
 
 /// Newton–Raphson settings (`solver: Newton(...)` in a scenario). Every default is the
@@ -174,10 +174,18 @@ impl Default for Bound {
     }
 }
 
-/// The line search along a Newton correction.
+/// The line search along a Newton correction, on the energy slope s(α) = Δqᵀ g(q + αΔq).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum LineSearch {
-    /// On the energy slope s(α) = Δqᵀ g(q + αΔq): a full step that overshoots the minimum of
+    /// In the increments that have contact elements (default,
+    /// `WithContact(residual_growth: Some(10.0))`), where a full step can throw filaments into
+    /// one another. Without contact full Newton steps are better: on the macro-filament bent
+    /// by a tip force (`scenarios/verification/macro_filament_tip_force.ron`) the search cuts
+    /// the steps that the next iteration would correct quadratically, and the first
+    /// increment is cut back eleven times (61 increments, 496 iterations, against 10 and
+    /// 114 with full steps).
+    WithContact { residual_growth: Option<f64> },
+    /// In every increment. A full step that overshoots the minimum of
     /// the energy along Δq by more than half its initial slope is cut (regula falsi, at most
     /// four extra residual evaluations) — for flexible macro-filaments, whose full Newton steps
     /// stretch the element chords they turn. `residual_growth`: a full step that takes the
@@ -186,15 +194,15 @@ pub enum LineSearch {
     /// accepts steps that keep descending along the correction while the force across it
     /// explodes (a transverse move δ of a bending-soft macro-filament's node stretches its
     /// chords by δ²/2L). Against the first residual, not the last: a cap per iteration would
-    /// let the residual compound. Default: `EnergySlope(residual_growth: Some(10.0))`.
-    EnergySlope { residual_growth: Option<f64> },
+    /// let the residual compound.
+    Always { residual_growth: Option<f64> },
     /// Full Newton steps.
     Off,
 }
 
 impl Default for LineSearch {
     fn default() -> Self {
-        LineSearch::EnergySlope {
+        LineSearch::WithContact {
             residual_growth: Some(10.0),
         }
     }
@@ -262,7 +270,10 @@ impl Validate for Newton {
         positive("force_tolerance", self.force_tolerance)?;
         positive("energy_tolerance", self.energy_tolerance)?;
         crate::registry::non_negative("stabilisation", self.stabilisation)?;
-        if let LineSearch::EnergySlope {
+        if let LineSearch::WithContact {
+            residual_growth: Some(g),
+        }
+        | LineSearch::Always {
             residual_growth: Some(g),
         } = self.globalisation.line_search
         {

@@ -20,6 +20,9 @@ fn d_soft() -> f64 {
 fn d_separated() -> f64 {
     5e-3
 }
+fn d_sep_stab() -> (f64, f64) {
+    (1e-4, 1e-5)
+}
 fn d_stab() -> (f64, f64) {
     (1e-4, 1e-6)
 }
@@ -73,11 +76,14 @@ pub struct InitialConfiguration {
     /// convergence it is a drag on what moved in the increment: held at 10⁻⁴ all along it
     /// slows the separation down and the 2 × 2 cell with 7 macro-filaments per yarn ends with
     /// 2.7 % r of penetration (1.0 % without it), while the 8 × 8 cell with 7 per yarn stalls
-    /// in its first increment without it. Fading from 10⁻⁴ to 10⁻⁶ (default) holds the
-    /// superimposed start and leaves the late separation nearly undragged. An increment that
-    /// fails is retried smaller with ten times the faded value per cut-back, up to the
-    /// stage's largest.
-    #[serde(default = "d_stab")]
+    /// in its first increment without it. Fading from 10⁻⁴ holds the
+    /// superimposed start and leaves the late separation less dragged; fading further (to
+    /// 10⁻⁶) the paper's cell needs 23–29 Newton iterations per increment from the middle of
+    /// the separation on (5–10 at its start), and with the stabilisation held at 10⁻⁴ the
+    /// 8 × 8 one-filament cell ends with 2 of its 1108 crossings out of order. Default
+    /// (10⁻⁴, 10⁻⁵). An increment that fails is retried smaller with ten times the faded
+    /// value per cut-back, up to the stage's largest.
+    #[serde(default = "d_sep_stab")]
     pub separation_stabilisation: (f64, f64),
     /// Numerical stabilisation of the relaxation, at its start and its end (× E r_min): after
     /// the switch to standard normals yarns resting on one another at zero gap have no contact
@@ -225,7 +231,7 @@ mod tests {
         assert_eq!(plain[0].penalty, (5e-4, 5e-3));
         assert_eq!(plain[1].regularisation, (1.0, 0.02));
         assert_eq!(plain[1].contact, StageContact::Closing);
-        assert_eq!(plain[0].stabilisation, Some((1e-4, 1e-6)));
+        assert_eq!(plain[0].stabilisation, Some((1e-4, 1e-5)));
         assert_eq!(plain[1].stabilisation, Some((1e-4, 1e-6)));
         for (bad, field) in [
             (

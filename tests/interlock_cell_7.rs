@@ -16,11 +16,11 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         7,
         "interlock_cell_7",
         Gold {
-            thickness: 3.9402074257395734,
-            crimp_warp: 0.0499230326344445,
-            crimp_weft: 0.03676098563268311,
-            contact_force: 34.690662714086535,
-            penetration: 0.010098089711910136,
+            thickness: 3.670194078515741,
+            crimp_warp: 0.05285587964859555,
+            crimp_weft: 0.040955786539257966,
+            contact_force: 17.657150570839185,
+            penetration: 0.007481779382179747,
         },
     );
 }

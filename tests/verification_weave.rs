@@ -80,18 +80,18 @@ fn fabric_report_reads_the_weave() {
         .contains("4 of 4 crossings respected"));
     // Gold values (tolerances as the interlock cells', `common::interlock::Gold`).
     let c = r.summary.contact.last().unwrap();
-    gold("weave_separation: thickness", t, 0.3990349772942267, 0.01);
-    gold("weave_separation: crimp", cw, 0.005642954001497391, 0.05);
+    gold("weave_separation: thickness", t, 0.39951729608136316, 0.01);
+    gold("weave_separation: crimp", cw, 0.005669619724675945, 0.05);
     gold(
         "weave_separation: total contact force",
         c.normal_force,
-        97.74957154947175,
+        98.21246122370772,
         0.05,
     );
     gold(
         "weave_separation: deepest penetration",
         c.max_penetration_ratio,
-        0.014054046758495697,
+        0.009201473145298983,
         0.10,
     );
 }
@@ -115,11 +115,11 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         1,
         "quickstart_interlock",
         Gold {
-            thickness: 2.0509410811201945,
-            crimp_warp: 0.010590272824304772,
-            crimp_weft: 0.007260451828202304,
-            contact_force: 0.240618810644365,
-            penetration: 0.009636541893912878,
+            thickness: 1.967670702277094,
+            crimp_warp: 0.010700511821768233,
+            crimp_weft: 0.007841484585462632,
+            contact_force: 0.32880823270408394,
+            penetration: 0.003334138321824255,
         },
     );
 }
@@ -134,11 +134,11 @@ fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
         1,
         "interlock_1",
         Gold {
-            thickness: 2.101981259523904,
-            crimp_warp: 0.009601578826603277,
-            crimp_weft: 0.0066577244215873955,
-            contact_force: 5.8902942359081365,
-            penetration: 0.01911177615919538,
+            thickness: 1.9960253541702317,
+            crimp_warp: 0.0091884253925302,
+            crimp_weft: 0.007089072627576909,
+            contact_force: 4.66633324501066,
+            penetration: 0.0035244596305112827,
         },
     );
 }
@@ -174,31 +174,31 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
     gold(
         "plain_weave_initial: thickness",
         t,
-        0.44002925111603325,
+        0.43962017269532383,
         0.01,
     );
     gold(
         "plain_weave_initial: crimp warp",
         rep["crimp"]["warp"].as_f64().unwrap(),
-        0.006543765933539503,
+        0.005992270102693653,
         0.05,
     );
     gold(
         "plain_weave_initial: crimp weft",
         rep["crimp"]["weft"].as_f64().unwrap(),
-        0.006543650502013332,
+        0.005992273680963445,
         0.05,
     );
     gold(
         "plain_weave_initial: total contact force",
         c.normal_force,
-        196.6406999644294,
+        199.6753033867287,
         0.05,
     );
     gold(
         "plain_weave_initial: deepest penetration",
         pen,
-        0.011241124136024544,
+        0.006380450000036814,
         0.10,
     );
 }

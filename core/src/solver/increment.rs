@@ -957,6 +957,7 @@ mod tests {
         stage.min_increment = 0.01;
         let s = Newton {
             max_cutbacks: 3,
+            growth: 2.0,
             ..Newton::default()
         };
         let mut c = IncrementControl::start(&stage, None);

@@ -5,18 +5,6 @@ mod common;
 use common::*;
 use std::process::Command;
 
-fn tela(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tela"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 /// Writes the quick-start scenario with one substitution and runs `tela check` on it.
 fn check_modified(tag: &str, from: &str, to: &str) -> (i32, String) {
     let text = std::fs::read_to_string(path("scenarios/verification/macro_filament_tip_force.ron"))

@@ -4,7 +4,6 @@
 
 mod common;
 use common::*;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -17,38 +16,6 @@ const OUTPUT_DIR: i32 = 6;
 
 const TIP: &str = "scenarios/verification/macro_filament_tip_force.ron";
 const QUICK: &str = "scenarios/quickstart.ron";
-
-fn tela(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tela"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-/// Every file under `d` with its bytes (the lock file aside: it holds the last run's pid).
-fn snapshot(d: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![d.to_path_buf()];
-    while let Some(p) = stack.pop() {
-        for e in std::fs::read_dir(&p).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if !p.ends_with(".tela.lock") {
-                m.insert(
-                    p.strip_prefix(d).unwrap().to_path_buf(),
-                    std::fs::read(&p).unwrap(),
-                );
-            }
-        }
-    }
-    m
-}
 
 fn files_ending(d: &Path, suffix: &str) -> Vec<PathBuf> {
     snapshot(d)

@@ -3,7 +3,9 @@
 
 pub mod interlock;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 use tela::core::run::{RunOptions, RunResult};
 
 pub fn root() -> PathBuf {
@@ -121,4 +123,38 @@ pub fn gold(what: &str, got: f64, expected: f64, relative_tolerance: f64) {
         rel <= relative_tolerance,
         "gold value '{what}' drifted: {got:?}, kept {expected:?} (relative change {rel:.2e}, tolerance {relative_tolerance:.0e}); if the change is intended, update the gold value in the same commit and say why"
     );
+}
+
+/// Runs the `tela` binary: (exit code, stdout, stderr).
+pub fn tela(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tela"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Every file under `d` with its bytes (the lock file aside: it holds the last run's pid), to
+/// check that a refused or failed run changed nothing of an earlier one.
+pub fn snapshot(d: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    let mut stack = vec![d.to_path_buf()];
+    while let Some(p) = stack.pop() {
+        for e in std::fs::read_dir(&p).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if !p.ends_with(".tela.lock") {
+                m.insert(
+                    p.strip_prefix(d).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    m
 }

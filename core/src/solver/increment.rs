@@ -863,33 +863,26 @@ fn augmentation_due(
 }
 
 /// Every condition's prescribed DOFs at the start (labelled), and all of them; a DOF two
-/// conditions prescribe is refused.
+/// conditions prescribe is refused ([`super::preflight::prescribed_dofs`], the check
+/// `tela check` makes too).
 fn prescribed_set(
     cx: &Ctx,
     ls0: &LoadState,
 ) -> Result<(Vec<(Option<String>, Vec<usize>)>, Vec<usize>)> {
-    let (model, bcx) = (cx.model, cx.bcx());
-    let mut condition_dofs = Vec::new();
-    let mut owner = vec![usize::MAX; model.n_dofs()];
-    let mut all = Vec::new();
-    for (ci, c) in cx.conditions.iter().enumerate() {
-        let mut out = Vec::new();
-        c.prescribed(&bcx, ls0, &mut out);
-        let dofs: Vec<usize> = out.iter().map(|x| x.0).collect();
-        for &d in &dofs {
-            if owner[d] != usize::MAX && owner[d] != ci {
-                return Err(Error::model(format!(
-                    "{} and {} both prescribe DOF {d} ({})",
-                    super::preflight::condition_name(owner[d], &*cx.conditions[owner[d]]),
-                    super::preflight::condition_name(ci, &**c),
-                    model.describe_dof(d)
-                )));
-            }
-            owner[d] = ci;
-        }
-        all.extend_from_slice(&dofs);
-        condition_dofs.push((c.label().map(str::to_string), dofs));
-    }
+    let bcx = cx.bcx();
+    let all = super::preflight::prescribed_dofs(cx.model, cx.conditions, &bcx, ls0)?;
+    let condition_dofs = cx
+        .conditions
+        .iter()
+        .map(|c| {
+            let mut out = Vec::new();
+            c.prescribed(&bcx, ls0, &mut out);
+            (
+                c.label().map(str::to_string),
+                out.iter().map(|x| x.0).collect(),
+            )
+        })
+        .collect();
     Ok((condition_dofs, all))
 }
 

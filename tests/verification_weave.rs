@@ -78,6 +78,22 @@ fn fabric_report_reads_the_weave() {
     assert!(std::fs::read_to_string(dir.join("report.txt"))
         .unwrap()
         .contains("4 of 4 crossings respected"));
+    // A yarn of one filament: its envelope is the filament's circle (r = 0.1), whatever the
+    // roller — area π r², width = height = 2r, fibre volume fraction 1.
+    let yarns = rep["yarns"].as_array().unwrap();
+    assert_eq!(yarns.len(), 4);
+    for y in yarns {
+        let f = |k: &str| y[k].as_f64().unwrap();
+        assert!(
+            (f("area") / (std::f64::consts::PI * 0.01) - 1.0).abs() < 1e-12,
+            "{y}"
+        );
+        assert!((f("width") / 0.2 - 1.0).abs() < 1e-12, "{y}");
+        assert!((f("height") / 0.2 - 1.0).abs() < 1e-12, "{y}");
+        assert!((f("fibre_volume_fraction") - 1.0).abs() < 1e-12, "{y}");
+        assert_eq!(y["filaments"], 1);
+        assert_eq!(y["components"], 1);
+    }
     // Gold values (tolerances as the interlock cells', `common::interlock::Gold`).
     let c = r.summary.contact.last().unwrap();
     gold("weave_separation: thickness", t, 0.39951729608136316, 0.01);

@@ -116,6 +116,27 @@ pub fn interlock_cell_reaches_equilibrium(
     let upper = tallest_stack(&a) as f64 * bundle;
     let t = rep["thickness"].as_f64().unwrap();
     println!("thickness {t}: bounds [{lower}, {upper}]");
+    // Every yarn's mid-length envelope (roller 15 r_M) holds all its filaments in one contour
+    // whose area is at least theirs (less their overlaps: penetrations below 2 % r_M), and
+    // its fibre volume fraction is their area over the contour's.
+    let fibre = filaments_per_yarn as f64 * std::f64::consts::PI * rm * rm;
+    for y in rep["yarns"].as_array().unwrap() {
+        assert_eq!(
+            y["filaments"].as_u64().unwrap() as usize,
+            filaments_per_yarn,
+            "{y}"
+        );
+        assert_eq!(y["components"], 1, "{y}");
+        let (area, vf) = (
+            y["area"].as_f64().unwrap(),
+            y["fibre_volume_fraction"].as_f64().unwrap(),
+        );
+        assert!((vf * area / fibre - 1.0).abs() < 1e-12, "{y}");
+        assert!(vf <= 1.02 && area >= 0.98 * fibre, "{y}");
+        for k in ["width", "height"] {
+            assert!(y[k].as_f64().unwrap() >= 2.0 * rm * (1.0 - 1e-9), "{y}");
+        }
+    }
     assert!(
         t >= lower * (1.0 - 0.02) && t <= 1.10 * upper,
         "thickness {t}, bounds [{lower}, {upper}]"

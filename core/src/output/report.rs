@@ -7,14 +7,19 @@
 //! * thickness: extent in z of the filament surfaces (z ± r over all nodes);
 //! * crimp of a filament: its centreline length over its end-to-end distance, minus 1; per
 //!   family (first element of the filaments' `path`), the mean over its filaments;
-//! * yarn section at mid-length: width (across the yarn, in the plane) and height (z) of the
-//!   box around its filaments' sections there;
-//! * fibre volume fraction in a yarn: filament area / (π/4 · width · height) (elliptical
-//!   envelope); in the cell: filament volume / (cell area × thickness);
+//! * yarn section at mid-length: the cut normal to the yarn's mean axis at its middle
+//!   (`envelope::cut`), enveloped by a roughness roller of 15 r_M (`envelope::DEFAULT_ROLLER`,
+//!   the paper's §4.3): the area of the envelope's largest contour, its width (extent across
+//!   the yarn, in the plane) and height (extent along the thickness direction), how many
+//!   filaments it holds and how many contours the roller left (1 unless the yarn is split);
+//! * fibre volume fraction in a yarn: area of the macro-filaments in that contour over its
+//!   area (a macro-filament's area π r_M² is its fibres' N_f π r_f², eq. 3); in the cell:
+//!   filament volume / (cell area × thickness);
 //! * stacking check: for each pair of yarns with a prescribed order at the crossing of their
 //!   reference axes, the sign of the difference of their current mean heights there.
 
 use super::{write_atomic, Frame, Output, OutputWriter};
+use crate::envelope;
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::registry::Validate;
@@ -51,9 +56,15 @@ struct ReportWriter {
 struct YarnSection {
     yarn: usize,
     family: String,
+    area: f64,
     width: f64,
     height: f64,
     fibre_volume_fraction: f64,
+    /// Filaments in the envelope's largest contour, of those the cut meets.
+    filaments: usize,
+    /// Contours of the envelope (more than 1: the roller splits the yarn; the figures are the
+    /// largest's).
+    components: usize,
 }
 
 #[derive(Debug, Serialize)]
@@ -69,7 +80,7 @@ struct Report {
     crossings_out_of_order: Vec<(usize, usize)>,
 }
 
-fn build(frame: &Frame) -> Report {
+fn build(frame: &Frame) -> Result<Report> {
     let m = frame.model;
     let q = frame.q;
     let (mut zmin, mut zmax) = (f64::MAX, f64::MIN);
@@ -114,37 +125,29 @@ fn build(frame: &Frame) -> Report {
     }
     let thickness = zmax - zmin;
     let area = (xy_max.x - xy_min.x) * (xy_max.y - xy_min.y);
-    // Yarn sections at mid-length, and the mean axis of each yarn for the stacking check.
+    // Yarn sections at mid-length (their envelopes), and the reference axis of each yarn for
+    // the stacking check.
     let mut sections = Vec::new();
     let mut axes = BTreeMap::new();
     for (&y, fils) in &yarns {
         let f0 = &m.filaments[fils[0]];
         let a = m.position(&m.reference, f0.first_node);
         let b = m.position(&m.reference, f0.first_node + f0.n_nodes - 1);
-        let t = (b - a).normalize();
-        let across = Vector3::z()
-            .cross(&t)
-            .try_normalize(1e-12)
-            .unwrap_or(Vector3::x());
-        let (mut u0, mut u1, mut w0, mut w1, mut fibre) =
-            (f64::MAX, f64::MIN, f64::MAX, f64::MIN, 0.0);
-        for &f in fils {
-            let fil = &m.filaments[f];
-            let r = fil.section.radius;
-            let c = m.point_at(q, f, 0.5 * m.elements[f].len() as f64);
-            u0 = u0.min(c.dot(&across) - r);
-            u1 = u1.max(c.dot(&across) + r);
-            w0 = w0.min(c.z - r);
-            w1 = w1.max(c.z + r);
-            fibre += std::f64::consts::PI * r * r;
-        }
-        let (width, height) = (u1 - u0, w1 - w0);
+        let cut = envelope::cut::cut_yarn(m, q, fils, 0.5);
+        let sec = envelope::cut::section(&cut, envelope::DEFAULT_ROLLER).map_err(|e| {
+            Error::Other(format!(
+                "FabricReport: the envelope of yarn {y} at mid-length: {e}"
+            ))
+        })?;
         sections.push(YarnSection {
             yarn: y,
             family: f0.path.first().cloned().unwrap_or_default(),
-            width,
-            height,
-            fibre_volume_fraction: fibre / (std::f64::consts::PI / 4.0 * width * height),
+            area: sec.area,
+            width: sec.width,
+            height: sec.height,
+            fibre_volume_fraction: sec.fibre_volume_fraction,
+            filaments: sec.contour.discs.len(),
+            components: sec.components,
         });
         axes.insert(y, (a, b, fils.clone()));
     }
@@ -184,7 +187,7 @@ fn build(frame: &Frame) -> Report {
         .iter()
         .map(|e| -e.gap / e.scale.radius)
         .fold(0.0, f64::max);
-    Report {
+    Ok(Report {
         step: frame.record.step,
         thickness,
         crimp: crimp
@@ -201,7 +204,7 @@ fn build(frame: &Frame) -> Report {
         crossings_checked: checked,
         crossings_in_order: good,
         crossings_out_of_order: bad,
-    }
+    })
 }
 
 impl OutputWriter for ReportWriter {
@@ -209,7 +212,7 @@ impl OutputWriter for ReportWriter {
         if !frame.last || self.written {
             return Ok(());
         }
-        let r = build(frame);
+        let r = build(frame)?;
         let json = serde_json::to_string_pretty(&r).map_err(|e| Error::Other(e.to_string()))?;
         write_atomic(&self.dir.join("report.json"), json.as_bytes())?;
         let mut t = format!(
@@ -227,11 +230,22 @@ impl OutputWriter for ReportWriter {
             "max penetration      {:.3} % of r\n",
             100.0 * r.max_penetration_ratio
         ));
-        t.push_str(&format!("stacking order       {} of {} crossings respected\n\nyarn  family   width     height    Vf\n", r.crossings_in_order, r.crossings_checked));
+        t.push_str(&format!("stacking order       {} of {} crossings respected\n\nyarn sections at mid-length (envelope by a roller of {} r_M)\nyarn  family   area        width     height    Vf     filaments\n", r.crossings_in_order, r.crossings_checked, envelope::DEFAULT_ROLLER));
         for y in &r.yarns {
             t.push_str(&format!(
-                "{:<5} {:<8} {:<9.5} {:<9.5} {:.3}\n",
-                y.yarn, y.family, y.width, y.height, y.fibre_volume_fraction
+                "{:<5} {:<8} {:<11.5e} {:<9.5} {:<9.5} {:.3}  {}{}\n",
+                y.yarn,
+                y.family,
+                y.area,
+                y.width,
+                y.height,
+                y.fibre_volume_fraction,
+                y.filaments,
+                if y.components > 1 {
+                    format!(" (largest of {} parts)", y.components)
+                } else {
+                    String::new()
+                }
             ));
         }
         write_atomic(&self.dir.join("report.txt"), t.as_bytes())?;

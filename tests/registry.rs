@@ -44,6 +44,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("outputs", r#"ParaView(every: 5, name: "fibres")"#),
     ("outputs", "FabricReport"),
     ("outputs", "CrossSections(at: [0.25, 0.5], axis: Y, every: 5, width: 600)"),
+    ("outputs", "YarnEnvelopes(roller: 10, stations: 12, points: 40, every: 5)"),
     (
         "probes",
         r#"NodePosition(node: (filament: "a", at: End), label: "tip")"#,

@@ -1,7 +1,8 @@
 //! # tela-plugins
 //!
 //! Tela's built-in plugins, one file each, grouped by the pipeline stage they belong to:
-//! topologies → materials and beam models → boundary conditions and load cases → probes.
+//! topologies → materials and beam models → boundary conditions and load cases → probes →
+//! post-processing outputs.
 //! Every plugin registers itself with `tela_core::register_plugin!`; the core never names them.
 //! A binary must reference this crate (`tela_plugins::link()`) or the linker may drop the
 //! registrations.
@@ -11,6 +12,7 @@ pub mod beam;
 pub mod contact;
 pub mod load;
 pub mod material;
+pub mod post;
 pub mod probe;
 pub mod tool;
 pub mod topology;
@@ -53,5 +55,6 @@ pub fn link() -> &'static [&'static str] {
         "Periodic",
         "BodyConditions",
         "InitialConfiguration",
+        "YarnEnvelopes",
     ]
 }

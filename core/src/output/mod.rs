@@ -10,7 +10,7 @@ mod vtk;
 
 pub use report::FabricReport;
 pub use sections::{CrossSections, CutAxis};
-pub use vtk::ParaView;
+pub use vtk::{write_collection, ParaView};
 
 use crate::error::{Error, Result};
 use crate::model::Model;

@@ -167,7 +167,8 @@ impl PvdWriter {
     }
 }
 
-fn write_collection(path: &Path, files: &[(f64, PathBuf)]) -> Result<()> {
+/// Writes a ParaView collection (`.pvd`) of `(time, file)` entries, files relative to it.
+pub fn write_collection(path: &Path, files: &[(f64, PathBuf)]) -> Result<()> {
     {
         let mut s = String::from(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",

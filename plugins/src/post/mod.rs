@@ -1,0 +1,5 @@
+//! Post-processing outputs: yarn envelope surfaces for ParaView.
+
+pub mod envelopes;
+
+pub use envelopes::YarnEnvelopes;

@@ -25,6 +25,15 @@ pub fn run_file(
     tela_core::run::run_file(path, out, opts)
 }
 
+/// Loads plugin libraries (`tela --plugin PATH`), in order; the first that fails stops.
+pub fn load_libraries(paths: &[std::path::PathBuf]) -> tela_core::Result<()> {
+    init();
+    for p in paths {
+        tela_core::library::load(p)?;
+    }
+    Ok(())
+}
+
 /// Every registered plugin of every kind, for listings.
 pub fn all_plugins() -> Vec<tela_core::registry::Listing> {
     use tela_core::registry::listing;
@@ -56,6 +65,9 @@ pub fn plugins_markdown() -> String {
             s.push_str(&format!("\n## {} (`{}:`)\n", l.kind, l.key));
         }
         s.push_str(&format!("\n### `{}`\n\n{}\n", l.name, l.summary));
+        if let Some(lib) = &l.library {
+            s.push_str(&format!("\nLoaded from `{}`.\n", lib.display()));
+        }
         if !l.params.is_empty() {
             s.push_str("\n| parameter | type | default | description |\n|---|---|---|---|\n");
             for p in &l.params {

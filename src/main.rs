@@ -7,7 +7,7 @@
 //! directory is in use by another run or holds another run's results; 130 a second Ctrl-C
 //! (aborted at once).
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,6 +27,26 @@ struct Cli {
     threads: Option<usize>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// Plugin libraries to load before anything is read.
+#[derive(Args)]
+struct Libraries {
+    /// Load the plugins of this shared library (a `cdylib` crate ending with
+    /// `tela_core::export_plugins!`, built with the same rustc and tela-core); repeatable.
+    #[arg(long = "plugin", value_name = "PATH")]
+    plugin: Vec<PathBuf>,
+}
+
+/// Plugin libraries, and whether the scenario may load its own.
+#[derive(Args)]
+struct ScenarioLibraries {
+    #[command(flatten)]
+    libraries: Libraries,
+    /// Load the libraries the scenario's `plugins: [...]` list names (relative to the
+    /// scenario file). A library runs its code when loaded: allow it for scenarios you trust.
+    #[arg(long)]
+    allow_scenario_plugins: bool,
 }
 
 #[derive(Subcommand)]
@@ -56,9 +76,15 @@ enum Command {
         /// another run is refused.
         #[arg(long, conflicts_with = "resume")]
         overwrite: bool,
+        #[command(flatten)]
+        libraries: ScenarioLibraries,
     },
     /// Validate a scenario (parse, plugins, parameters, model) without solving.
-    Check { file: PathBuf },
+    Check {
+        file: PathBuf,
+        #[command(flatten)]
+        libraries: ScenarioLibraries,
+    },
     /// List every plugin by kind with its parameters.
     Plugins {
         /// Only this kind (e.g. "beam model", "boundary condition").
@@ -67,6 +93,8 @@ enum Command {
         /// Print the Markdown reference instead.
         #[arg(long)]
         markdown: bool,
+        #[command(flatten)]
+        libraries: Libraries,
     },
     /// Benchmarks (see docs/PERFORMANCE.md).
     Bench {
@@ -126,7 +154,11 @@ fn main() -> ExitCode {
             resume,
             max_steps,
             overwrite,
+            libraries,
         } => {
+            if let Err(code) = load_libraries(&libraries.libraries) {
+                return code;
+            }
             let flag = Arc::new(AtomicBool::new(false));
             let f2 = flag.clone();
             // SIGINT, SIGTERM and SIGHUP (the `termination` feature of ctrlc) all stop the run
@@ -144,6 +176,7 @@ fn main() -> ExitCode {
                 resume,
                 max_steps,
                 overwrite,
+                allow_scenario_plugins: libraries.allow_scenario_plugins,
             };
             match tela::run_file(&file, &out, &opts) {
                 Ok(r) => {
@@ -179,14 +212,26 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Check { file } => match check(&file) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(error_code(&e))
+        Command::Check { file, libraries } => {
+            if let Err(code) = load_libraries(&libraries.libraries) {
+                return code;
             }
-        },
-        Command::Plugins { kind, markdown } => {
+            match check(&file, libraries.allow_scenario_plugins) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(error_code(&e))
+                }
+            }
+        }
+        Command::Plugins {
+            kind,
+            markdown,
+            libraries,
+        } => {
+            if let Err(code) = load_libraries(&libraries) {
+                return code;
+            }
             if markdown {
                 print!("{}", tela::plugins_markdown());
                 return ExitCode::SUCCESS;
@@ -205,6 +250,9 @@ fn main() -> ExitCode {
                     l.name,
                     l.summary.lines().next().unwrap_or("")
                 );
+                if let Some(lib) = &l.library {
+                    println!("      (loaded from {})", lib.display());
+                }
                 for p in &l.params {
                     let d = p
                         .default
@@ -231,9 +279,17 @@ fn main() -> ExitCode {
     }
 }
 
+/// Loads the `--plugin` libraries; the exit code on failure.
+fn load_libraries(libraries: &Libraries) -> Result<(), ExitCode> {
+    tela::load_libraries(&libraries.plugin).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(error_code(&e))
+    })
+}
+
 /// `tela check`: what `tela run` checks before its first increment, without solving.
-fn check(file: &std::path::Path) -> tela::core::Result<()> {
-    let l = tela::core::scenario::load(file)?;
+fn check(file: &std::path::Path, allow_scenario_plugins: bool) -> tela::core::Result<()> {
+    let l = tela::core::scenario::load_allowing(file, allow_scenario_plugins)?;
     let sc = &l.scenario;
     let p = sc.prepare().map_err(|e| e.in_scenario(file, &l.text))?;
     let names: Vec<String> = p.stages.iter().map(|s| s.name.clone()).collect();

@@ -33,6 +33,11 @@ pub enum Error {
     /// holds another run's results); nothing in it was changed.
     #[error("output directory {dir}: {message}")]
     OutputDir { dir: PathBuf, message: String },
+    /// A plugin library that cannot be loaded (missing, not a library, not a Tela plugin, built
+    /// against another tela-core, or refused by the scenario's permissions); nothing of it was
+    /// registered.
+    #[error("plugin library {path}: {message}")]
+    Library { path: PathBuf, message: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

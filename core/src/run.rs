@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::output::{write_atomic, Frame, OutputWriter};
 use crate::probe::ProbeContext;
-use crate::scenario::{load, Loaded};
+use crate::scenario::{load_allowing, Loaded};
 use crate::solver::{self, IterationInfoRef, Monitor, StepRecord};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -34,6 +34,9 @@ pub struct RunOptions {
     /// Replace the run the output directory holds (its files are removed first); without it,
     /// a directory holding another run is refused (see `output::guard`).
     pub overwrite: bool,
+    /// Load the plugin libraries the scenario's `plugins` list names (a library runs its code;
+    /// without it such a scenario is refused, unless its libraries are loaded already).
+    pub allow_scenario_plugins: bool,
 }
 
 /// `checkpoint.json`: the solver's state at the last converged step and the run's own
@@ -234,6 +237,10 @@ pub struct Summary {
     pub scenario: String,
     pub scenario_sha256: String,
     pub tela_version: String,
+    /// Every plugin library loaded by the run (path, SHA-256, what it registered): with the
+    /// scenario's hash, what it takes to reproduce the run.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub plugin_libraries: Vec<crate::library::LibraryRecord>,
     pub units: crate::scenario::Units,
     pub filaments: usize,
     pub nodes: usize,
@@ -318,7 +325,7 @@ impl RunResult {
 
 /// Loads and runs a scenario file, writing into `out`.
 pub fn run_file(path: &Path, out: &Path, opts: &RunOptions) -> Result<RunResult> {
-    let loaded = load(path)?;
+    let loaded = load_allowing(path, opts.allow_scenario_plugins)?;
     run(loaded, out, opts)
 }
 
@@ -847,6 +854,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         scenario: path.display().to_string(),
         scenario_sha256: hash,
         tela_version: crate::VERSION.to_string(),
+        plugin_libraries: crate::library::loaded(),
         units: scenario.units.clone(),
         filaments: model.filaments.len(),
         nodes: model.n_nodes(),

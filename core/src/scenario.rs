@@ -50,6 +50,10 @@ fn default_outputs() -> Vec<Box<dyn Output>> {
 pub struct Scenario {
     /// What the scenario is (printed in the summary).
     pub title: String,
+    /// Plugin libraries the scenario needs, relative to the scenario file (loaded before the
+    /// rest is read, and only when the command line allows it: `--allow-scenario-plugins`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub plugins: Vec<PathBuf>,
     #[serde(default)]
     pub description: String,
     #[serde(default)]
@@ -218,9 +222,18 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
     Ok(scenario)
 }
 
-/// Reads and parses a scenario file.
+/// Reads and parses a scenario file; a `plugins` list is refused (see [`load_allowing`]).
 pub fn load(path: &Path) -> Result<Loaded> {
+    load_allowing(path, false)
+}
+
+/// Reads a scenario file, loads the plugin libraries its `plugins` list names (when
+/// `allow_plugins`; a library already loaded, by `--plugin`, needs no permission) and parses it.
+pub fn load_allowing(path: &Path, allow_plugins: bool) -> Result<Loaded> {
     let text = crate::limits::read_bounded(path, crate::limits::MAX_SCENARIO_BYTES, "scenario")?;
+    if text.contains("plugins") {
+        load_listed_libraries(&text, path, allow_plugins)?;
+    }
     let scenario = parse(&text, path)?;
     let hash = sha2::Sha256::digest(text.as_bytes())
         .iter()
@@ -232,6 +245,102 @@ pub fn load(path: &Path) -> Result<Loaded> {
         text,
         hash,
     })
+}
+
+/// Reads the scenario's `plugins` list alone (every other field skipped) and loads each
+/// library as it is read, so that an error names the entry's line and column.
+fn load_listed_libraries(text: &str, path: &Path, allow: bool) -> Result<()> {
+    use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
+    use std::fmt;
+    #[derive(Clone, Copy)]
+    struct Cx<'a> {
+        base: &'a Path,
+        allow: bool,
+    }
+    struct Head<'a>(Cx<'a>);
+    impl<'de> DeserializeSeed<'de> for Head<'_> {
+        type Value = ();
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+            d.deserialize_struct("Scenario", &["plugins"], self)
+        }
+    }
+    impl<'de> Visitor<'de> for Head<'_> {
+        type Value = ();
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a scenario")
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut m: A) -> std::result::Result<(), A::Error> {
+            while let Some(key) = m.next_key::<String>()? {
+                if key == "plugins" {
+                    m.next_value_seed(List(self.0))?;
+                } else {
+                    m.next_value::<IgnoredAny>()?;
+                }
+            }
+            Ok(())
+        }
+    }
+    struct List<'a>(Cx<'a>);
+    impl<'de> DeserializeSeed<'de> for List<'_> {
+        type Value = ();
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+            d.deserialize_seq(self)
+        }
+    }
+    impl<'de> Visitor<'de> for List<'_> {
+        type Value = ();
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a list of plugin library paths")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut s: A) -> std::result::Result<(), A::Error> {
+            while s.next_element_seed(Library(self.0))?.is_some() {}
+            Ok(())
+        }
+    }
+    struct Library<'a>(Cx<'a>);
+    impl<'de> DeserializeSeed<'de> for Library<'_> {
+        type Value = ();
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+            let written = String::deserialize(d)?;
+            let lib = self.0.base.join(&written);
+            if !self.0.allow && !crate::library::is_loaded(&lib) {
+                return Err(de::Error::custom(format!(
+                    "the scenario loads the plugin library '{written}', which runs its code: pass --allow-scenario-plugins to allow the scenario's libraries, or load it with --plugin {}",
+                    lib.display()
+                )));
+            }
+            crate::library::load(&lib).map_err(de::Error::custom)?;
+            Ok(())
+        }
+    }
+    use serde::Deserializer;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let base = path.parent().unwrap_or(Path::new("."));
+    let mut de = ron::Deserializer::from_str_with_options(text, &options()).map_err(|e| {
+        Error::Scenario {
+            file: path.to_path_buf(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: parse_message(text, &e),
+        }
+    })?;
+    match Head(Cx { base, allow }).deserialize(&mut de) {
+        Ok(()) => Ok(()),
+        // A library that fails is reported at its entry; other syntax errors are left to the
+        // full parse, whose messages know the scenario's fields.
+        Err(e) => {
+            let spanned = de.span_error(e);
+            match &spanned.code {
+                ron::error::Error::Message(m) => Err(Error::Scenario {
+                    file: path.to_path_buf(),
+                    line: spanned.span.start.line,
+                    column: spanned.span.start.col,
+                    message: m.clone(),
+                }),
+                _ => Ok(()),
+            }
+        }
+    }
 }
 
 /// A scenario checked against its model: what `tela check` verifies and `tela run` solves.

@@ -93,6 +93,9 @@ enum Command {
         /// Print the Markdown reference instead.
         #[arg(long)]
         markdown: bool,
+        /// Print the stamp a plugin library must carry to be loaded by this tela.
+        #[arg(long)]
+        stamp: bool,
         #[command(flatten)]
         libraries: Libraries,
     },
@@ -227,10 +230,15 @@ fn main() -> ExitCode {
         Command::Plugins {
             kind,
             markdown,
+            stamp,
             libraries,
         } => {
             if let Err(code) = load_libraries(&libraries) {
                 return code;
+            }
+            if stamp {
+                print!("{}", tela::core::library::stamp());
+                return ExitCode::SUCCESS;
             }
             if markdown {
                 print!("{}", tela::plugins_markdown());

@@ -97,22 +97,30 @@ pub fn stamp_mismatch(theirs: &str) -> Option<String> {
             .find(|(key, _)| *key == k)
             .map_or("(none)".to_string(), |(_, v)| v.to_string())
     };
-    let differing: Vec<String> = ours
-        .iter()
-        .filter(|(k, v)| get(&them, k) != *v)
-        .map(|(k, v)| format!("{k}: {} (this tela: {v})", get(&them, k)))
-        .collect();
-    if differing.is_empty() {
+    let differs = |k: &str| get(&them, k) != get(&ours, k);
+    if !ours.iter().any(|(k, _)| differs(k)) {
         return None;
     }
-    Some(format!(
-        "it was built against tela-core {} with {}; this tela is tela-core {} with {}. Differing: {}. Rebuild the library against this tela: the same rustc, tela-core sources, dependency versions and profile (build it with the same cargo command and Cargo.lock as tela)",
+    let mut why = format!(
+        "it was built against tela-core {} with {}, this tela is tela-core {} with {}",
         get(&them, "tela-core"),
         get(&them, "rustc"),
         get(&ours, "tela-core"),
-        get(&ours, "rustc"),
-        differing.join("; ")
-    ))
+        get(&ours, "rustc")
+    );
+    for (k, v) in &ours {
+        if matches!(*k, "tela-core" | "rustc") || !differs(k) {
+            continue;
+        }
+        why.push_str(&format!("; {k} {} (this tela: {v})", get(&them, k)));
+        if *k == "build" {
+            why.push_str(
+                ": tela-core or its dependencies were built with other versions, features or profile",
+            );
+        }
+    }
+    why.push_str(". Rebuild the library against this tela, in the same cargo command (`cargo build --release -p tela -p PLUGIN` in tela's workspace, see examples/power-law-contact/README.md)");
+    Some(why)
 }
 
 /// What a library's registration function fills: entries of any plugin kind, boxed as the
@@ -262,9 +270,10 @@ pub fn load(path: &Path) -> Result<LibraryRecord> {
     // SAFETY: loading runs the library's initialisers; the caller has been allowed to run
     // this library's code (`--plugin`, or `--allow-scenario-plugins` for a scenario's list).
     let lib = unsafe { libloading::Library::new(&canonical) }.map_err(|e| {
+        let detail = std::error::Error::source(&e).map_or(e.to_string(), |s| s.to_string());
         fail(
             path,
-            format!("not a shared library this system can load ({e})"),
+            format!("not a shared library this system can load ({detail})"),
         )
     })?;
     // The library stays mapped whatever happens next: its initialisers have run, and

@@ -1,6 +1,8 @@
 //! The worked example of `docs/writing-a-plugin.md`, compiled and run: a new boundary condition
 //! written outside Tela's crates, chosen by name in a scenario, verified against theory. The
-//! documentation quotes the code between the `tutorial` markers; a test checks that it does.
+//! documentation quotes the code between the `tutorial` markers; a test checks that it does,
+//! and that it quotes the library of its part 2 (`examples/power-law-contact`, built and run by
+//! `tests/dynamic_plugin.rs`).
 
 mod common;
 use common::*;
@@ -94,5 +96,27 @@ fn the_tutorial_quotes_this_file() {
     assert!(
         doc.contains(code.trim()),
         "docs/writing-a-plugin.md must quote the code of tests/tutorial_plugin.rs verbatim"
+    );
+}
+
+#[test]
+fn the_tutorial_quotes_the_library_example() {
+    let src = std::fs::read_to_string(path("examples/power-law-contact/src/lib.rs")).unwrap();
+    let code = src
+        .split("// --- library tutorial: begin\n")
+        .nth(1)
+        .unwrap()
+        .split("// --- library tutorial: end")
+        .next()
+        .unwrap();
+    let manifest = std::fs::read_to_string(path("examples/power-law-contact/Cargo.toml")).unwrap();
+    let doc = std::fs::read_to_string(path("docs/writing-a-plugin.md")).unwrap();
+    assert!(
+        doc.contains(code.trim()),
+        "docs/writing-a-plugin.md must quote the code of examples/power-law-contact/src/lib.rs verbatim"
+    );
+    assert!(
+        doc.contains(manifest.trim()),
+        "docs/writing-a-plugin.md must quote examples/power-law-contact/Cargo.toml verbatim"
     );
 }

@@ -210,7 +210,20 @@ fn runtime_registration_extends_the_scenario_language() {
             Ok(Box::new(m))
         },
     };
+    // The list of names is cached once made; a registration must replace it (the names of
+    // "unknown material, known: …" and of `tela plugins`).
+    let before = tela::core::registry::names::<dyn tela::core::material::Material>();
+    assert!(!before.contains(&"RuntimeSvk"));
     register_dynamic(entry).unwrap();
+    let after = tela::core::registry::names::<dyn tela::core::material::Material>();
+    assert!(after.contains(&"RuntimeSvk") && after.len() == before.len() + 1);
+    assert!(
+        std::ptr::eq(
+            after,
+            tela::core::registry::names::<dyn tela::core::material::Material>()
+        ),
+        "an unchanged registry reuses its list"
+    );
     let m: Box<dyn tela::core::material::Material> =
         parse_fragment("RuntimeSvk(young: 10, poisson: 0.25)").unwrap();
     assert!((m.axial_modulus() - 10.0).abs() < 1e-12);

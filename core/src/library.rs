@@ -379,3 +379,31 @@ macro_rules! export_plugins {
         }
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The program's own stamp fits; one that differs says both builds and what differs.
+    #[test]
+    fn a_stamp_fits_only_its_own_build() {
+        assert_eq!(stamp_mismatch(stamp()), None);
+        let ours = stamp_fields(stamp());
+        let rustc = ours.iter().find(|(k, _)| *k == "rustc").unwrap().1;
+        let other = stamp().replace(rustc, "rustc 1.0.0");
+        let why = stamp_mismatch(&other).expect("refused");
+        let expect = format!(
+            "it was built against tela-core {} with rustc 1.0.0, this tela is tela-core {} with {rustc}. Rebuild",
+            crate::VERSION,
+            crate::VERSION
+        );
+        assert!(why.starts_with(&expect), "{why}");
+        let build = ours.iter().find(|(k, _)| *k == "build").unwrap().1;
+        let why = stamp_mismatch(&stamp().replace(build, "0123")).expect("refused");
+        assert!(
+            why.contains(&format!("; build 0123 (this tela: {build}): ")),
+            "{why}"
+        );
+        assert!(stamp_mismatch("not a stamp").is_some());
+    }
+}

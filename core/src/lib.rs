@@ -17,6 +17,7 @@ pub mod envelope;
 pub mod error;
 pub mod fdcheck;
 pub mod finite;
+pub mod library;
 pub mod limits;
 pub mod linear;
 pub mod load;

@@ -19,11 +19,12 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         7,
         "interlock_cell_7",
         Gold {
-            thickness: 3.670194078515741,
-            crimp_warp: 0.05285587964859555,
-            crimp_weft: 0.040955786539257966,
-            contact_force: 17.657150570839185,
-            penetration: 0.007481779382179747,
+            thickness: 3.632579476630448,
+            crimp_warp: 0.05373353145616553,
+            crimp_weft: 0.041145187310784447,
+            contact_force: 21.0919838572046,
+            penetration: 0.007948035723022091,
+            drag_ratio: 0.04056167570720617,
         },
     );
     let csv =

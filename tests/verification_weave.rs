@@ -131,11 +131,12 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         1,
         "quickstart_interlock",
         Gold {
-            thickness: 1.967670702277094,
-            crimp_warp: 0.010700511821768233,
-            crimp_weft: 0.007841484585462632,
-            contact_force: 0.32880823270408394,
-            penetration: 0.003334138321824255,
+            thickness: 2.0512628946057454,
+            crimp_warp: 0.010604418918675489,
+            crimp_weft: 0.007346684458714398,
+            contact_force: 0.24160466762270175,
+            penetration: 0.003069303594343362,
+            drag_ratio: 3.1949223693264204e-05,
         },
     );
 }
@@ -155,6 +156,7 @@ fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
             crimp_weft: 0.007089072627576909,
             contact_force: 4.66633324501066,
             penetration: 0.0035244596305112827,
+            drag_ratio: 0.12883461847635116,
         },
     );
 }

@@ -30,10 +30,19 @@ pub struct Stage {
     pub regularisation: (f64, f64),
     /// Numerical stabilisation of this stage (× E r_min, as the solver's `stabilisation`) at
     /// its start and at its end, interpolated geometrically in λ (linearly when one of them is
-    /// 0), instead of the solver's; None: the solver's. A stabilisation that fades over the
-    /// stage holds what floats in its first increments and leaves its last ones nearly at
-    /// rest (the force −c (x − xₙ) is a drag on what moves in an increment).
+    /// 0), instead of the solver's; None: the solver's. A drag −c (x − xₙ) on what moves in an
+    /// increment holds what floats in the first increments; fading over the stage leaves its
+    /// last ones nearly at rest. The schedule is a floor: after a hard increment (more Newton
+    /// iterations than three times the solver's `easy_iterations`) the next one is held twice
+    /// as much, tenfold after a cut-back, never more than the stage's largest value, and the
+    /// raise halves after every other increment.
     pub stabilisation: Option<(f64, f64)>,
+    /// Whether the stage's end is an equilibrium of its loads (a load step), not a step of a
+    /// procedure: after its last increment, while the stabilisation's drag is above the force
+    /// tolerance, increments at λ = 1 go on, each anchored at the one before (a
+    /// pseudo-transient continuation at rest), so that the unstabilised residual meets the
+    /// tolerance.
+    pub ends_in_equilibrium: bool,
 }
 
 /// The contact formulation of a stage.
@@ -77,13 +86,11 @@ impl Stage {
             penalty: (1.0, 1.0),
             regularisation: (1.0, 1.0),
             stabilisation: None,
+            ends_in_equilibrium: true,
         }
     }
-    /// Penalty factor at load factor `lambda` of the stage.
-    pub fn penalty_at(&self, lambda: f64) -> f64 {
-        geometric(self.penalty, lambda)
-    }
-    /// Stabilisation factor of the stage at load factor `lambda` (None: the solver's).
+    /// Stabilisation factor of the stage's schedule at load factor `lambda` (None: the
+    /// solver's).
     pub fn stabilisation_at(&self, lambda: f64) -> Option<f64> {
         self.stabilisation.map(|(a, b)| {
             if a > 0.0 && b > 0.0 {
@@ -92,6 +99,10 @@ impl Stage {
                 a + (b - a) * lambda.clamp(0.0, 1.0)
             }
         })
+    }
+    /// Penalty factor at load factor `lambda` of the stage.
+    pub fn penalty_at(&self, lambda: f64) -> f64 {
+        geometric(self.penalty, lambda)
     }
     /// Regularisation factor at load factor `lambda` of the stage.
     pub fn regularisation_at(&self, lambda: f64) -> f64 {

@@ -260,6 +260,10 @@ pub struct Summary {
     /// Largest stabilisation force on a DOF at the last converged step (`Newton(stabilisation)`;
     /// 0 without): how far the final state is from an unstabilised equilibrium.
     pub final_stabilisation_force: Option<f64>,
+    /// The stabilisation's drag ‖c (q − qₙ)‖ at the last converged step relative to
+    /// max(‖f_ext‖, ‖reactions‖): the unstabilised residual of the final state (0 without
+    /// stabilisation; a stage that ends in equilibrium settles until it is below 10⁻³).
+    pub final_drag_ratio: Option<f64>,
     pub wall_time_s: f64,
     /// The process's peak resident memory so far [MB] (Linux's VmHWM; absent elsewhere).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -453,6 +457,22 @@ impl Monitor for RunMonitor<'_> {
         self.log(format!(
             "  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"
         ));
+    }
+    fn settling(&mut self, stage: &str, ratio: f64) {
+        self.log(format!(
+            "  '{stage}' ends with a stabilisation drag of {ratio:.2e} of the reactions: settling at λ = 1"
+        ));
+    }
+    fn settled(&mut self, stage: &str, at_rest: bool, failed: Option<&str>) {
+        self.log(match (at_rest, failed) {
+            (true, _) => format!("  '{stage}' at rest"),
+            (false, None) => format!(
+                "  '{stage}' not at rest after the settling increments allowed: kept as it is (summary.json: final_drag_ratio)"
+            ),
+            (false, Some(reason)) => format!(
+                "  a settling increment of '{stage}' did not converge ({reason}): kept the last equilibrium (summary.json: final_drag_ratio)"
+            ),
+        });
     }
     fn augmentation(
         &mut self,
@@ -877,6 +897,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         final_residual: last.map(|r| r.residual),
         strain_energy: last.map(|r| r.energy),
         final_stabilisation_force: last.map(|r| r.stabilisation_force),
+        final_drag_ratio: last.map(|r| {
+            if r.drag > 0.0 {
+                r.drag / r.reference
+            } else {
+                0.0
+            }
+        }),
         wall_time_s: start.elapsed().as_secs_f64(),
         peak_memory_mb: peak_memory_mb(),
         threads: rayon::current_num_threads(),

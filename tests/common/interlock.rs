@@ -44,6 +44,9 @@ pub struct Gold {
     pub crimp_weft: f64,
     pub contact_force: f64,
     pub penetration: f64,
+    /// The final state's stabilisation drag relative to the reactions (summary.json's
+    /// `final_drag_ratio`), kept like the others: below 10⁻³ the relaxation ended at rest.
+    pub drag_ratio: f64,
 }
 
 pub fn interlock_cell_reaches_equilibrium(
@@ -104,6 +107,11 @@ pub fn interlock_cell_reaches_equilibrium(
         assert!(c.relative_to_radius < 1e-3, "{c:?}");
     }
     assert!(!r.summary.constraints.is_empty());
+    let drag = r.summary.final_drag_ratio.unwrap();
+    println!("final drag {drag:.3e} of the reactions");
+    if kept.drag_ratio <= 1e-3 {
+        assert!(drag <= 1e-3, "the relaxation ended at rest: drag {drag:e}");
+    }
     let rm = 0.1095;
     assert_eq!(tallest_stack(&a), 9);
     let lower = tallest_stack(&a) as f64 * 2.0 * rm;
@@ -162,6 +170,7 @@ pub fn interlock_cell_reaches_equilibrium(
         0.05,
     );
     gold(&tag("deepest penetration"), pen, kept.penetration, 0.10);
+    gold(&tag("final drag ratio"), drag, kept.drag_ratio, 0.5);
     // Cross-section pictures of the last step, both directions.
     let svgs: Vec<_> = std::fs::read_dir(dir.join("sections"))
         .unwrap()

@@ -61,9 +61,9 @@ pub(crate) trait Contribution {
     fn in_contact(&self) -> bool {
         false
     }
-    /// The largest force it holds at the last evaluation, for the step record (the
-    /// stabilisation's; None for the others).
-    fn largest_force(&self) -> Option<f64> {
+    /// The drag it adds at the last evaluation (the stabilisation's; None for the others):
+    /// how far a converged state is from the unstabilised equilibrium.
+    fn drag(&self) -> Option<Drag> {
         None
     }
 }
@@ -104,6 +104,16 @@ impl Contribution for Conditions<'_> {
     }
 }
 
+/// The stabilisation's forces at an evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Drag {
+    /// Largest on a DOF (a director's term as the force at the section's contour).
+    pub largest: f64,
+    /// ‖c (q − qₙ)‖ over the free DOFs, in the residual's own measure: what the residual of
+    /// the unstabilised problem is at a converged state.
+    pub norm: f64,
+}
+
 /// Numerical stabilisation (`Newton(stabilisation)`, a stage's own): −c (x − xₙ) on every free
 /// centroid DOF and −c r² (d − dₙ) on every free director DOF, xₙ, dₙ at the start of the
 /// increment.
@@ -111,7 +121,7 @@ pub(crate) struct Stabilisation<'a> {
     /// (DOF, stiffness, 1 or 1/r: the force at the contour a director's term stands for).
     dofs: Vec<(usize, f64, f64)>,
     q_start: &'a [f64],
-    largest: f64,
+    drag: Drag,
 }
 
 impl<'a> Stabilisation<'a> {
@@ -124,7 +134,7 @@ impl<'a> Stabilisation<'a> {
                     .map(|(d, _, w)| (d, c * w * w, 1.0 / w))
                     .collect(),
                 q_start,
-                largest: 0.0,
+                drag: Drag::default(),
             }
         })
     }
@@ -137,24 +147,25 @@ impl<'a> Stabilisation<'a> {
 /// the anchored form converges it in 5.
 impl Contribution for Stabilisation<'_> {
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
-        if tangent {
-            self.largest = 0.0;
-            let mut sink = system.sink();
-            for &(d, c, to_force) in &self.dofs {
-                let v = c * (q[d] - self.q_start[d]);
-                f.r_int[d] += v;
-                self.largest = self.largest.max(v.abs() * to_force);
-                sink.add(d, d, c);
-            }
-        } else {
-            for &(d, c, _) in &self.dofs {
-                f.r_int[d] += c * (q[d] - self.q_start[d]);
+        let (mut largest, mut squares) = (0.0f64, 0.0);
+        let mut sink = tangent.then(|| system.sink());
+        for &(d, c, to_force) in &self.dofs {
+            let v = c * (q[d] - self.q_start[d]);
+            f.r_int[d] += v;
+            largest = largest.max(v.abs() * to_force);
+            squares += v * v;
+            if let Some(s) = sink.as_mut() {
+                s.add(d, d, c);
             }
         }
+        self.drag = Drag {
+            largest,
+            norm: squares.sqrt(),
+        };
         0.0
     }
-    fn largest_force(&self) -> Option<f64> {
-        Some(self.largest)
+    fn drag(&self) -> Option<Drag> {
+        Some(self.drag)
     }
 }
 

@@ -34,6 +34,12 @@ pub struct StepRecord {
     pub cutbacks: usize,
     /// Largest stabilisation force on a DOF at convergence (0 without stabilisation).
     pub stabilisation_force: f64,
+    /// The stabilisation's drag ‖c (q − qₙ)‖ at convergence, the residual the unstabilised
+    /// problem has there, and max(‖f_ext‖, ‖reactions‖) it is measured against.
+    #[serde(default)]
+    pub drag: f64,
+    #[serde(default)]
+    pub reference: f64,
     /// Augmented-Lagrangian pass this equilibrium is (0: an ordinary increment).
     #[serde(default)]
     pub augmentation: usize,
@@ -75,6 +81,10 @@ pub struct SolverState {
     /// been prepared (the shifts updated) and is to be solved.
     #[serde(default)]
     pub augmentation: (usize, bool),
+    /// The raise on the stage's scheduled stabilisation for the next increment and the
+    /// settling increments done at λ = 1, if any.
+    #[serde(default)]
+    pub stabilisation: Option<(f64, Option<usize>)>,
     /// The converged DOF vector.
     pub q: Vec<f64>,
     /// The secant predictor's last increment and its Δλ (stages without contact).
@@ -101,6 +111,12 @@ pub trait Monitor {
     fn stage_started(&mut self, _index: usize, _stage: &Stage) {}
     fn iteration(&mut self, _info: &IterationInfo) {}
     fn cutback(&mut self, _stage: &str, _from: f64, _to: f64, _reason: &str) {}
+    /// A stage's last increment left a drag of `ratio` × max(‖f_ext‖, ‖reactions‖): it settles
+    /// at λ = 1.
+    fn settling(&mut self, _stage: &str, _ratio: f64) {}
+    /// Settling ended: at rest, or not (`failed`: a settling increment did not converge, the
+    /// stage ends with the last equilibrium; neither: the increments allowed are spent).
+    fn settled(&mut self, _stage: &str, _at_rest: bool, _failed: Option<&str>) {}
     /// An augmented-Lagrangian pass: its number, the deepest penetration (× r) it starts from,
     /// the elements with a shift; `failed`: the pass did not converge (its shifts are undone and
     /// the stage ends with the last converged state).
@@ -283,6 +299,12 @@ struct IncrementControl {
     augmenting: bool,
     /// Cut-backs spent on the current increment.
     cut_here: usize,
+    /// Factor (≥ 1) on the stage's scheduled stabilisation, following the increments'
+    /// difficulty.
+    raise: f64,
+    /// Increments at λ = 1 after the stage's last, each anchored at the one before, while the
+    /// stabilisation's drag exceeds the force tolerance (stages that end in equilibrium).
+    settling: Option<usize>,
 }
 
 impl IncrementControl {
@@ -294,17 +316,22 @@ impl IncrementControl {
             passes: 0,
             augmenting: false,
             cut_here: 0,
+            raise: 1.0,
+            settling: None,
         };
         if let Some(r) = resume {
             c.lambda = r.lambda;
             c.dl = r.increment;
             c.last_step = r.predictor.clone();
             (c.passes, c.augmenting) = r.augmentation;
+            if let Some((raise, settling)) = r.stabilisation {
+                (c.raise, c.settling) = (raise, settling);
+            }
         }
         c
     }
     fn running(&self) -> bool {
-        self.lambda < 1.0 - 1e-12 || self.augmenting
+        self.lambda < 1.0 - 1e-12 || self.augmenting || self.settling.is_some()
     }
     /// The λ the next increment aims at.
     fn target(&self) -> f64 {
@@ -315,12 +342,48 @@ impl IncrementControl {
             target
         }
     }
-    /// After a converged increment of `iterations`: the increment grows when it was easy.
-    fn converged(&mut self, iterations: usize, s: &Newton, stage: &Stage) {
+    /// After a converged increment: the increment grows when it was easy; the stabilisation's
+    /// raise follows the increment's difficulty (doubled after a hard one, halved after any
+    /// other down to none); at λ = 1 a stage that ends in equilibrium settles while the drag
+    /// is above its rest tolerance.
+    fn converged(&mut self, conv: &Converged, s: &Newton, stage: &Stage) {
         self.cut_here = 0;
-        if iterations <= s.easy_iterations {
+        if conv.iterations <= s.easy_iterations {
             self.dl = (self.dl * s.growth).min(stage.max_increment);
         }
+        if stage.stabilisation.is_none() {
+            return;
+        }
+        self.raise = if self.settling.is_some() {
+            // At rest: every settling increment starts closer to equilibrium.
+            1.0
+        } else if conv.iterations > s.max_iterations / 2 {
+            (self.raise * 2.0).min(MAX_RAISE)
+        } else {
+            (self.raise / 2.0).max(1.0)
+        };
+        if self.lambda < 1.0 - 1e-12 || !stage.ends_in_equilibrium || self.augmenting {
+            return;
+        }
+        let rest = REST * conv.reference;
+        self.settling = match self.settling {
+            _ if conv.drag.norm <= rest => None,
+            Some(n) if n + 1 >= MAX_SETTLING => None,
+            Some(n) => Some(n + 1),
+            None => Some(0),
+        };
+    }
+    /// The stabilisation factor of an increment aiming at `target` (None: the solver's).
+    fn stabilisation(&self, stage: &Stage, target: f64) -> Option<f64> {
+        let (start, end) = stage.stabilisation?;
+        let scheduled = stage.stabilisation_at(target)?;
+        // Settling: a tenth of the schedule's end for each settling increment, towards the
+        // unstabilised equilibrium; a cut-back raises it back.
+        let scheduled = match self.settling {
+            Some(n) => scheduled * 10f64.powi(-(n as i32 + 1)),
+            None => scheduled,
+        };
+        Some((scheduled * self.raise).min(start.max(end)).max(scheduled))
     }
     /// After a failed increment: halves it, or says why the stage cannot go on.
     fn cut_back(
@@ -330,6 +393,9 @@ impl IncrementControl {
         stage: &Stage,
     ) -> std::result::Result<f64, String> {
         self.cut_here += 1;
+        if stage.stabilisation.is_some() {
+            self.raise = (self.raise * 10.0).min(MAX_RAISE);
+        }
         let next = self.dl / 2.0;
         if self.cut_here > s.max_cutbacks || next < stage.min_increment {
             return Err(format!(
@@ -343,6 +409,13 @@ impl IncrementControl {
         Ok(next)
     }
 }
+
+/// Settling increments at λ = 1 a stage may take (its end is then reported as it is).
+const MAX_SETTLING: usize = 3;
+/// Largest raise of a stage's scheduled stabilisation (never above the stage's start value).
+const MAX_RAISE: f64 = 1e3;
+/// The drag at rest, relative to the reactions.
+const REST: f64 = 1e-3;
 
 /// A solve in progress: the system and its solver, the contact pattern of a direct solve, the
 /// outcome so far.
@@ -539,16 +612,9 @@ impl Run {
             }
         }
         cx.prescribe(&ls, &mut q);
-        // A stage's fading stabilisation is raised tenfold at each cut-back of the increment,
-        // up to the stage's largest: a late increment that fails with the faded value retries
-        // smaller and better held.
-        let stabilisation = match stage.stabilisation {
-            Some((a, b)) => {
-                let c = stage.stabilisation_at(target).unwrap_or(0.0);
-                (c * 10f64.powi(inc.cut_here as i32)).min(a.max(b))
-            }
-            None => cx.settings.stabilisation,
-        };
+        let stabilisation = inc
+            .stabilisation(stage, target)
+            .unwrap_or(cx.settings.stabilisation);
         let res = {
             let mut parts = contributions(
                 cx,
@@ -576,12 +642,9 @@ impl Run {
             )
         };
         match res {
-            Ok(conv) => {
-                self.accept(
-                    cx, si, stage, inc, &ls, q, conv, predictor, contact, monitor,
-                )?;
-                Ok(Ok(()))
-            }
+            Ok(conv) => self.accept(
+                cx, si, stage, inc, &ls, q, conv, predictor, contact, monitor,
+            ),
             Err(StepError::Fatal(message)) => Ok(Err(Error::Solver {
                 stage: stage.name.clone(),
                 step: self.step + 1,
@@ -605,6 +668,13 @@ impl Run {
                         .map_or(0.0, |r| r.max_penetration_ratio);
                     monitor.augmentation(&stage.name, inc.passes, deepest, 0, Some(&reason));
                 }
+                Ok(Ok(()))
+            }
+            Err(StepError::Failed(reason)) if inc.settling.is_some() => {
+                // The load does not change while settling: nothing to cut back. The stage ends
+                // with its last equilibrium, whose drag summary.json reports.
+                inc.settling = None;
+                monitor.settled(&stage.name, false, Some(&reason));
                 Ok(Ok(()))
             }
             Err(StepError::Failed(reason)) => {
@@ -703,7 +773,7 @@ impl Run {
         predictor: bool,
         mut contact: Option<&mut ContactEngine>,
         monitor: &mut dyn Monitor,
-    ) -> Result<()> {
+    ) -> Flow {
         self.step += 1;
         self.outcome.iterations += conv.iterations;
         let lambda_before = inc.lambda;
@@ -717,7 +787,9 @@ impl Run {
             residual: conv.residual,
             energy: conv.energy,
             cutbacks: inc.cut_here,
-            stabilisation_force: conv.stabilisation_force,
+            stabilisation_force: conv.drag.largest,
+            drag: conv.drag.norm,
+            reference: conv.reference,
             augmentation: if inc.augmenting { inc.passes } else { 0 },
         };
         inc.augmenting = false;
@@ -751,7 +823,16 @@ impl Run {
         };
         monitor.converged(&rec, &self.outcome.q, &reactions, elements)?;
         self.outcome.records.push(rec);
-        inc.converged(conv.iterations, cx.settings, stage);
+        let settling = inc.settling;
+        inc.converged(&conv, cx.settings, stage);
+        match (settling, inc.settling) {
+            (Some(_), None) => {
+                let at_rest = conv.drag.norm <= REST * conv.reference;
+                monitor.settled(&stage.name, at_rest, None)
+            }
+            (None, Some(_)) => monitor.settling(&stage.name, conv.drag.norm / conv.reference),
+            _ => {}
+        }
         if let Some(c) = contact.as_deref_mut() {
             augmentation_due(c, inc, &stage.name, monitor);
         }
@@ -759,7 +840,7 @@ impl Run {
             let state = self.checkpoint(cx, si, inc, contact.as_deref());
             monitor.checkpoint(&state)?;
         }
-        Ok(())
+        Ok(Ok(()))
     }
 
     /// Everything a restart needs after the increment just converged.
@@ -777,6 +858,7 @@ impl Run {
             lambda: inc.lambda,
             increment: inc.dl,
             augmentation: (inc.passes, inc.augmenting),
+            stabilisation: Some((inc.raise, inc.settling)),
             q: o.q.clone(),
             predictor: inc.last_step.clone(),
             conditions: cx.conditions.iter().map(|c| c.state()).collect(),
@@ -956,10 +1038,10 @@ mod tests {
         let mut c = IncrementControl::start(&stage, None);
         assert_eq!(c.target(), 0.25);
         c.lambda = c.target();
-        c.converged(s.easy_iterations, &s, &stage);
+        c.converged(&converged(s.easy_iterations, 0.0), &s, &stage);
         assert_eq!(c.dl, 0.5, "grown ×2, capped at the stage's largest");
         c.lambda = c.target();
-        c.converged(s.easy_iterations + 1, &s, &stage);
+        c.converged(&converged(s.easy_iterations + 1, 0.0), &s, &stage);
         assert_eq!(c.dl, 0.5, "a hard increment does not grow");
         assert_eq!(c.target(), 1.0);
         for expect in [0.25, 0.125, 0.0625] {
@@ -979,6 +1061,92 @@ mod tests {
         c.dl = 0.5;
         assert_eq!(c.target(), 1.0);
         c.lambda = 1.0;
+        assert!(!c.running());
+    }
+
+    /// A converged increment of `iterations` with the stabilisation's drag `drag` against
+    /// reactions of 1.
+    fn converged(iterations: usize, drag: f64) -> Converged {
+        Converged {
+            iterations,
+            residual: 0.0,
+            energy: 0.0,
+            drag: part::Drag {
+                largest: drag,
+                norm: drag,
+            },
+            reference: 1.0,
+        }
+    }
+
+    /// The stabilisation's schedule is a floor the increments' difficulty raises: doubled
+    /// after a hard increment, tenfold at a cut-back, never above the stage's largest, halved
+    /// back after any other; at λ = 1 a stage that ends in equilibrium settles — a tenth of the
+    /// schedule's end per settling increment — while the drag is above 10⁻³ of the reactions,
+    /// at most `MAX_SETTLING` times; a procedure's stage (the separation) does not.
+    #[test]
+    fn stabilisation_follows_difficulty_and_settles_at_rest() {
+        let mut stage = Stage::fixed("s", 2, StageContact::AsConfigured);
+        stage.stabilisation = Some((1e-4, 1e-6));
+        let s = Newton::default();
+        let hard = s.max_iterations / 2 + 1;
+        let mut c = IncrementControl::start(&stage, None);
+        // The factor on the schedule at the next target.
+        let at = |c: &IncrementControl| {
+            let target = c.target();
+            c.stabilisation(&stage, target).unwrap() / stage.stabilisation_at(target).unwrap()
+        };
+        let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
+        assert!(
+            close(stage.stabilisation_at(0.5).unwrap(), 1e-5),
+            "geometric"
+        );
+        assert!(close(at(&c), 1.0), "the schedule");
+        c.lambda = 0.5;
+        c.converged(&converged(hard, 0.0), &s, &stage);
+        assert!(close(at(&c), 2.0), "doubled after a hard increment");
+        c.cut_back("r", &s, &stage).unwrap();
+        assert!(close(at(&c), 20.0), "tenfold at a cut-back");
+        c.cut_back("r", &s, &stage).unwrap();
+        c.cut_back("r", &s, &stage).unwrap();
+        assert_eq!(
+            c.stabilisation(&stage, c.target()),
+            Some(1e-4),
+            "never above the stage's largest"
+        );
+        c.dl = 0.5;
+        c.raise = 4.0;
+        c.converged(&converged(hard - 1, 0.0), &s, &stage);
+        assert!(close(at(&c), 2.0), "halved after an ordinary increment");
+        // λ = 1 with a drag above rest: settling, a tenth of the end value each time.
+        c.raise = 1.0;
+        c.lambda = 1.0;
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        assert_eq!(c.settling, Some(0));
+        assert!(c.running());
+        assert!(close(at(&c), 0.1), "a tenth of the end value");
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        assert!(close(at(&c), 0.01));
+        c.converged(&converged(3, 5e-4), &s, &stage);
+        assert_eq!(c.settling, None, "at rest");
+        assert!(!c.running());
+        // Not at rest: ends after MAX_SETTLING increments all the same.
+        let mut c = IncrementControl::start(&stage, None);
+        c.lambda = 1.0;
+        let mut n = 0;
+        loop {
+            c.converged(&converged(3, 1.0), &s, &stage);
+            if !c.running() {
+                break;
+            }
+            n += 1;
+        }
+        assert_eq!(n, MAX_SETTLING);
+        // A stage that is a step of a procedure does not settle.
+        stage.ends_in_equilibrium = false;
+        let mut c = IncrementControl::start(&stage, None);
+        c.lambda = 1.0;
+        c.converged(&converged(3, 1.0), &s, &stage);
         assert!(!c.running());
     }
 }

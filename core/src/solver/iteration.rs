@@ -5,7 +5,7 @@
 use super::assembly::DofMap;
 use super::assembly::System;
 use super::contribution::{
-    contour_dofs, smallest_radius, AtConvergence, Contribution, Forces, Verdict,
+    contour_dofs, smallest_radius, AtConvergence, Contribution, Drag, Forces, Verdict,
 };
 use super::globalisation::{Globaliser, Step};
 use super::increment::{Ctx, IterationInfo, Monitor, Timings};
@@ -28,8 +28,10 @@ pub(crate) struct Converged {
     pub iterations: usize,
     pub residual: f64,
     pub energy: f64,
-    /// Largest stabilisation force at convergence (0 without).
-    pub stabilisation_force: f64,
+    /// The stabilisation's forces at convergence (zero without).
+    pub drag: Drag,
+    /// max(‖f_ext‖, ‖reactions‖) at convergence.
+    pub reference: f64,
 }
 
 /// The residual of an evaluation over the free DOFs.
@@ -189,10 +191,8 @@ fn accept(parts: &mut [Box<dyn Contribution + '_>], it: usize, bal: &Balance) ->
         iterations: it,
         residual: bal.residual,
         energy: bal.energy,
-        stabilisation_force: parts
-            .iter()
-            .filter_map(|p| p.largest_force())
-            .fold(0.0, f64::max),
+        drag: parts.iter().find_map(|p| p.drag()).unwrap_or_default(),
+        reference: bal.reference,
     })
 }
 

@@ -76,22 +76,20 @@ pub struct InitialConfiguration {
     /// convergence it is a drag on what moved in the increment: held at 10⁻⁴ all along it
     /// slows the separation down and the 2 × 2 cell with 7 macro-filaments per yarn ends with
     /// 2.7 % r of penetration (1.0 % without it), while the 8 × 8 cell with 7 per yarn stalls
-    /// in its first increment without it. Fading from 10⁻⁴ holds the
-    /// superimposed start and leaves the late separation less dragged; fading further (to
-    /// 10⁻⁶) the paper's cell needs 23–29 Newton iterations per increment from the middle of
-    /// the separation on (5–10 at its start), and with the stabilisation held at 10⁻⁴ the
-    /// 8 × 8 one-filament cell ends with 2 of its 1108 crossings out of order. Default
-    /// (10⁻⁴, 10⁻⁵). An increment that fails is retried smaller with ten times the faded
-    /// value per cut-back, up to the stage's largest.
+    /// in its first increment without it; held at 10⁻⁴ the 8 × 8 one-filament cell ends with 2
+    /// of its 1108 crossings out of order. Default (10⁻⁴, 10⁻⁵). The schedule is a floor
+    /// that the increments' difficulty raises ([`tela_core::load::Stage::stabilisation`]): the paper's cell,
+    /// which needs 52–59 Newton iterations per late increment at the scheduled value and
+    /// 5–12 at 10⁻⁴, is held more where it needs it.
     #[serde(default = "d_sep_stab")]
     pub separation_stabilisation: (f64, f64),
     /// Numerical stabilisation of the relaxation, at its start and its end (× E r_min): after
     /// the switch to standard normals yarns resting on one another at zero gap have no contact
     /// stiffness and float; −c (x − xₙ) holds them within an increment, and its fading leaves
-    /// the last increments at rest (`final_stabilisation_force` in summary.json says how far:
-    /// 10⁻⁴ N for the 2 × 2 × 7 cell, against 0.04–0.1 N held at 10⁻⁴). Default
-    /// (10⁻⁴, 10⁻⁶); fading to 10⁻⁷ the 8 × 8 cell's last relaxation increments do not
-    /// converge.
+    /// the last increments less dragged. Default (10⁻⁴, 10⁻⁶); fading to 10⁻⁷ the 8 × 8 cell's
+    /// last relaxation increments do not converge. The relaxation's end is an equilibrium
+    /// ([`tela_core::load::Stage::ends_in_equilibrium`]): when its drag is above 10⁻³ of the reactions it
+    /// settles at λ = 1 (`final_drag_ratio` in summary.json says how far from rest it ends).
     #[serde(default = "d_stab")]
     pub relaxation_stabilisation: (f64, f64),
     /// Factor (≤ 1) on the width of the contact law's regularisation at the end of the
@@ -162,6 +160,8 @@ impl LoadCase for InitialConfiguration {
         let with = |mut s: Stage, penalty: (f64, f64)| {
             s.penalty = penalty;
             s.stabilisation = Some(self.separation_stabilisation);
+            // Steps of a procedure: only the relaxation's end is an equilibrium.
+            s.ends_in_equilibrium = false;
             s
         };
         let mut v = Vec::new();
@@ -193,6 +193,7 @@ impl LoadCase for InitialConfiguration {
         );
         relaxation.regularisation = (1.0, self.relaxation_regularisation);
         relaxation.stabilisation = Some(self.relaxation_stabilisation);
+        relaxation.ends_in_equilibrium = true;
         v.push(relaxation);
         v
     }

@@ -63,6 +63,7 @@ impl LoadCase for Ramp {
             penalty: (1.0, 1.0),
             regularisation: (1.0, 1.0),
             stabilisation: None,
+            ends_in_equilibrium: true,
         }]
     }
 }
@@ -132,6 +133,7 @@ impl LoadCase for Sequence {
                 penalty: (1.0, 1.0),
                 regularisation: (1.0, 1.0),
                 stabilisation: None,
+                ends_in_equilibrium: true,
             })
             .collect()
     }

@@ -37,6 +37,8 @@ fn envelope_surfaces_of_straight_hexagonal_yarns() {
         energy: 0.0,
         cutbacks: 0,
         stabilisation_force: 0.0,
+        drag: 0.0,
+        reference: 0.0,
         augmentation: 0,
     };
     let reactions = vec![0.0; m.reference.len()];

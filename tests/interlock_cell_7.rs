@@ -19,12 +19,12 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         7,
         "interlock_cell_7",
         Gold {
-            thickness: 3.632579476630448,
-            crimp_warp: 0.05373353145616553,
-            crimp_weft: 0.041145187310784447,
-            contact_force: 21.0919838572046,
-            penetration: 0.007948035723022091,
-            drag_ratio: 0.04056167570720617,
+            thickness: 4.1091403687418495,
+            crimp_warp: 0.052763292649066124,
+            crimp_weft: 0.03943241874812922,
+            contact_force: 12.44515123009381,
+            penetration: 0.006556050482520272,
+            drag_ratio: 9.013995066990674e-05,
         },
     );
     let csv =

@@ -131,18 +131,20 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         1,
         "quickstart_interlock",
         Gold {
-            thickness: 2.0512628946057454,
-            crimp_warp: 0.010604418918675489,
-            crimp_weft: 0.007346684458714398,
-            contact_force: 0.24160466762270175,
-            penetration: 0.003069303594343362,
-            drag_ratio: 3.1949223693264204e-05,
+            thickness: 2.0534586139860025,
+            crimp_warp: 0.010629604643006932,
+            crimp_weft: 0.007312924550280665,
+            contact_force: 0.24142244587148645,
+            penetration: 0.0030550253571982352,
+            drag_ratio: 2.0397694864951245e-05,
         },
     );
 }
 
 /// The paper's 8 × 8-column cell with one macro-filament per yarn (64 yarns, 1108 crossings and
-/// stacked pairs): the same oracles as the quick start's.
+/// stacked pairs): the same oracles as the quick start's, except rest: it ends with a
+/// stabilisation drag of 12 % of its reactions and its settling does not converge — part of
+/// its final state is held by the drag (docs/solver.md, "Not yet"); the kept value tracks it.
 #[test]
 fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
     interlock_cell_reaches_equilibrium(
@@ -151,12 +153,12 @@ fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
         1,
         "interlock_1",
         Gold {
-            thickness: 1.9960253541702317,
-            crimp_warp: 0.0091884253925302,
-            crimp_weft: 0.007089072627576909,
-            contact_force: 4.66633324501066,
-            penetration: 0.0035244596305112827,
-            drag_ratio: 0.12883461847635116,
+            thickness: 1.99333724923925,
+            crimp_warp: 0.009236924782222957,
+            crimp_weft: 0.007024475356335991,
+            contact_force: 4.022273318063639,
+            penetration: 0.0032520154906638113,
+            drag_ratio: 0.11912606305915632,
         },
     );
 }
@@ -187,36 +189,40 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
     let t = rep["thickness"].as_f64().unwrap();
     println!("thickness {t} (4r = 0.4)");
     assert!(t >= 0.4 * (1.0 - 0.02), "thickness {t}");
+    // At rest: the relaxation settles until the stabilisation's drag is below 10⁻³ of the
+    // reactions.
+    let drag = r.summary.final_drag_ratio.unwrap();
+    assert!(drag <= 1e-3, "drag {drag:e} of the reactions");
     // Gold values (tolerances as the interlock cells', `common::interlock::Gold`).
     let c = r.summary.contact.last().unwrap();
     gold(
         "plain_weave_initial: thickness",
         t,
-        0.43962017269532383,
+        0.4266593675366696,
         0.01,
     );
     gold(
         "plain_weave_initial: crimp warp",
         rep["crimp"]["warp"].as_f64().unwrap(),
-        0.005992270102693653,
+        0.0059750230047427855,
         0.05,
     );
     gold(
         "plain_weave_initial: crimp weft",
         rep["crimp"]["weft"].as_f64().unwrap(),
-        0.005992273680963445,
+        0.005975035593689781,
         0.05,
     );
     gold(
         "plain_weave_initial: total contact force",
         c.normal_force,
-        199.6753033867287,
+        195.83570285117995,
         0.05,
     );
     gold(
         "plain_weave_initial: deepest penetration",
         pen,
-        0.006380450000036814,
+        0.006290743193941434,
         0.10,
     );
 }

@@ -2,8 +2,8 @@
 //! yarns are twisted (by conditions that name the stage "twist"), then `separation_steps`
 //! equal increments of the separation — contact with the scenario's policies, normally the
 //! weave-driven normal (eq. 10) and the gradual gap reduction (eq. 11), each increment removing
-//! at most Δg_red of every penetration — then a relaxation with standard contact to static
-//! equilibrium.
+//! at most Δg_red of every penetration — then a stiffening of the penalty to the law's own
+//! with those policies still on, and a relaxation with standard contact to static equilibrium.
 
 use tela_core::load::StageContact;
 use tela_core::prelude::*;
@@ -13,6 +13,9 @@ fn twenty() -> usize {
 }
 fn thirty() -> usize {
     30
+}
+fn d_stiffening() -> usize {
+    10
 }
 fn d_soft() -> f64 {
     5e-4
@@ -31,7 +34,8 @@ fn d_narrow() -> f64 {
 }
 
 /// Initial configuration from the weave pattern: [twist], separation in equal steps with the
-/// scenario's contact policies, relaxation with standard contact. Every default is the
+/// scenario's contact policies, [stiffening of the penalty with them], relaxation with standard
+/// contact. Every default is the
 /// recommended procedure (the one every weave scenario of the repository converges with); a
 /// scenario gives the numbers of steps, and changes the rest only to study the procedure.
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
@@ -47,6 +51,14 @@ pub struct InitialConfiguration {
     /// penetration by at most the gap reduction's Δg_red.
     #[serde(default = "twenty")]
     pub separation_steps: usize,
+    /// Increments of the stiffening stage "stiffening" between the separation and the
+    /// relaxation (0: none): the weave's normals and gap reduction kept, the penalty raised
+    /// from `separation_penalty_end` to the law's own, so that what the soft penalty let
+    /// binders press into the columns is pushed out along the weave's normals before the
+    /// switch to standard normals, which cannot tell the side of a pair penetrated deeper
+    /// than its radii.
+    #[serde(default = "d_stiffening")]
+    pub stiffening_steps: usize,
     /// Increments of the relaxation stage "relaxation", with standard contact.
     #[serde(default = "thirty")]
     pub relaxation_steps: usize,
@@ -58,7 +70,8 @@ pub struct InitialConfiguration {
     #[serde(default = "d_soft")]
     pub separation_penalty: f64,
     /// Factor on the law's penalty at the end of the separation, reached geometrically from
-    /// `separation_penalty`; the relaxation stiffens it on to the law's own. A deep
+    /// `separation_penalty`; the stiffening (the relaxation, without one) stiffens it on to the
+    /// law's own. A deep
     /// penetration is removed by at most Δg_red per increment, and by less when the contact
     /// force that reduction takes, at most ε·Δg_red per unit length, does not overcome the
     /// yarns' bending and tension: the late separation, where binders wrap tightly round the
@@ -179,6 +192,18 @@ impl LoadCase for InitialConfiguration {
             ),
             (soft, separated),
         ));
+        let mut from = separated;
+        if self.stiffening_steps > 0 {
+            v.push(with(
+                Stage::fixed(
+                    "stiffening",
+                    self.stiffening_steps,
+                    StageContact::AsConfigured,
+                ),
+                (separated, 1.0),
+            ));
+            from = 1.0;
+        }
         let mut relaxation = with(
             Stage::fixed(
                 "relaxation",
@@ -189,7 +214,7 @@ impl LoadCase for InitialConfiguration {
                     Relaxation::Standard => StageContact::Standard,
                 },
             ),
-            (separated, 1.0),
+            (from, 1.0),
         );
         relaxation.regularisation = (1.0, self.relaxation_regularisation);
         relaxation.stabilisation = Some(self.relaxation_stabilisation);
@@ -208,13 +233,14 @@ mod tests {
     }
 
     /// The stages and their continuations: the separation's penalty from `separation_penalty`
-    /// to its end value, the relaxation's from there to the law's, and the regularisation
-    /// narrowed only in the relaxation, geometrically from 1.
+    /// to its end value, the relaxation's from there to the law's (without a stiffening), and
+    /// the regularisation narrowed only in the relaxation, geometrically from 1.
     #[test]
     fn stages_carry_the_penalty_and_regularisation_continuations() {
         let c = case(
-            "(separation_steps: 40, relaxation_steps: 30, separation_penalty: 0.0005, \
-             separation_penalty_end: 0.005, relaxation_regularisation: 0.04)",
+            "(separation_steps: 40, stiffening_steps: 0, relaxation_steps: 30, \
+             separation_penalty: 0.0005, separation_penalty_end: 0.005, \
+             relaxation_regularisation: 0.04)",
         );
         c.validate().unwrap();
         let s = c.stages();
@@ -227,13 +253,25 @@ mod tests {
         assert_eq!(s[1].regularisation, (1.0, 0.04));
         assert!((s[1].regularisation_at(0.5) - 0.2).abs() < 1e-15);
         assert_eq!(s[1].regularisation_at(1.0), 0.04);
-        // The defaults: the recommended procedure, stabilised in every stage.
+        // The defaults: the recommended procedure, stabilised in every stage; the stiffening
+        // takes the penalty to the law's with the separation's contact, the relaxation keeps
+        // it, and only the relaxation's end is an equilibrium.
         let plain = case("()").stages();
+        let names: Vec<&str> = plain.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["separation", "stiffening", "relaxation"]);
         assert_eq!(plain[0].penalty, (5e-4, 5e-3));
-        assert_eq!(plain[1].regularisation, (1.0, 0.02));
-        assert_eq!(plain[1].contact, StageContact::Closing);
+        assert_eq!(
+            (plain[1].increments, plain[1].penalty, plain[1].contact),
+            (10, (5e-3, 1.0), StageContact::AsConfigured)
+        );
+        assert_eq!(plain[2].penalty, (1.0, 1.0));
+        assert_eq!(plain[2].regularisation, (1.0, 0.02));
+        assert_eq!(plain[2].contact, StageContact::Closing);
         assert_eq!(plain[0].stabilisation, Some((1e-4, 1e-5)));
-        assert_eq!(plain[1].stabilisation, Some((1e-4, 1e-6)));
+        assert_eq!(plain[1].stabilisation, Some((1e-4, 1e-5)));
+        assert_eq!(plain[2].stabilisation, Some((1e-4, 1e-6)));
+        let ends: Vec<bool> = plain.iter().map(|s| s.ends_in_equilibrium).collect();
+        assert_eq!(ends, [false, false, true]);
         for (bad, field) in [
             (
                 "(relaxation_regularisation: 0.0)",

@@ -28,6 +28,7 @@ pub mod registry;
 pub mod run;
 pub mod scenario;
 pub mod solver;
+pub mod start;
 pub mod topology;
 
 extern crate self as tela_core;

@@ -104,8 +104,42 @@ fn geometric((a, b): (f64, f64), lambda: f64) -> f64 {
     a * (b / a).powf(lambda.clamp(0.0, 1.0))
 }
 
+/// What a load case sees of the state its run starts from — the reference configuration, or
+/// the finished run a scenario starts from (`start_from`, [`crate::start`]) — to place its own
+/// tools and set up its own results.
+pub struct LoadContext<'a> {
+    pub model: &'a crate::model::Model,
+    /// The start state's DOFs.
+    pub q: &'a [f64],
+    /// Names of every stage of the run (those of a run started from first).
+    pub stages: &'a [String],
+    /// Index, among the run's rigid tools, of the first one [`LoadCase::tools`] adds (they come
+    /// after the scenario's own `contact.tools`).
+    pub first_tool: usize,
+    /// The scenario's units (for the labels of plots).
+    pub units: &'a crate::scenario::Units,
+}
+
 pub trait LoadCase: PluginObject {
     fn stages(&self) -> Vec<Stage>;
+    /// Rigid tools the load case places itself from the start state (the transverse
+    /// compression's two planes), appended to the scenario's `contact.tools`. Default: none.
+    fn tools(&self, _cx: &LoadContext) -> crate::Result<Vec<Box<dyn crate::contact::RigidTool>>> {
+        Ok(Vec::new())
+    }
+    /// Writers of the load case's own results (a loading curve), fed every converged frame as
+    /// the outputs' writers are. Default: none.
+    fn writers(
+        &self,
+        _cx: &LoadContext,
+        _dir: &std::path::Path,
+    ) -> crate::Result<Vec<Box<dyn crate::output::OutputWriter>>> {
+        Ok(Vec::new())
+    }
+    /// The files those writers write (an output writing one of them too is refused).
+    fn series(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 crate::plugin_kind!(LoadCase, "load case", "load");

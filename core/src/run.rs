@@ -40,16 +40,16 @@ pub struct RunOptions {
 /// history, written atomically after every converged step. Floats are written in their
 /// shortest round-trip form and read back exactly, so a resumed run continues digit for digit.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
-struct Checkpoint {
+pub(crate) struct Checkpoint {
     format: u32,
     tela_version: String,
-    scenario_sha256: String,
-    state: solver::SolverState,
+    pub(crate) scenario_sha256: String,
+    pub(crate) state: solver::SolverState,
     probe_rows: Vec<Vec<f64>>,
     /// Nodes of each filament of the model it was written for (checked on resume; absent in
     /// checkpoints of earlier versions).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    filament_nodes: Option<Vec<usize>>,
+    pub(crate) filament_nodes: Option<Vec<usize>>,
 }
 
 const CHECKPOINT_FORMAT: u32 = 1;
@@ -66,7 +66,7 @@ pub struct Resumed {
     pub scenario_sha256: String,
 }
 
-fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
+pub(crate) fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
     let text =
         crate::limits::read_bounded(path, crate::limits::MAX_CHECKPOINT_BYTES, "checkpoint")?;
     let c: Checkpoint = serde_json::from_str(&text).map_err(|e| {
@@ -96,6 +96,7 @@ fn check_checkpoint(
     model: &Model,
     scenario: &crate::scenario::Scenario,
     stages: &[crate::load::Stage],
+    n_tools: usize,
 ) -> std::result::Result<(), String> {
     use crate::contact::element::Pair;
     let s = &c.state;
@@ -187,7 +188,8 @@ fn check_checkpoint(
         ));
     }
     let n_f = model.filaments.len();
-    let n_tools = scenario.contact.as_ref().map_or(0, |c| c.tools.len());
+    // The scenario's tools and the load case's (`LoadCase::tools`).
+    let n_tools = n_tools;
     let bad_pair = |p: &Pair| {
         match *p {
         Pair::Filaments { a, b } => (a >= n_f || b >= n_f).then(|| {
@@ -246,6 +248,9 @@ pub struct Summary {
     /// Set when the run continued an earlier one from its checkpoint (`tela run --resume`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub resumed_from: Option<Resumed>,
+    /// The finished run this one started from (`start_from`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub started_from: Option<crate::start::StartedFrom>,
     pub final_stage: Option<String>,
     pub final_load_factor: Option<f64>,
     pub final_residual: Option<f64>,
@@ -648,10 +653,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         stages,
         columns,
         tool_labels,
+        start: start_run,
+        first_stage,
         ..
     } = scenario
         .prepare()
         .map_err(|e| e.in_scenario(&path, &text))?;
+    let mut scenario = scenario;
     if !model.bodies.is_empty() {
         // What the solver refuses before its first increment, refused before the output
         // directory is touched.
@@ -662,7 +670,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let _guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
     let checkpoint = if opts.resume {
         let c = read_checkpoint(&out.join("checkpoint.json"))?;
-        check_checkpoint(&c, &model, &scenario, &stages)
+        check_checkpoint(&c, &model, &scenario, &stages, tool_labels.len())
             .map_err(|m| Error::Other(format!("{}: {m}", out.join("checkpoint.json").display())))?;
         if c.scenario_sha256 != hash {
             eprintln!(
@@ -676,7 +684,38 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     } else {
         None
     };
+    // The finished run this one starts from (also when resuming: the load case places its
+    // tools from the start state).
+    let started = match &start_run {
+        Some(st) => Some(
+            crate::start::read_start(&scenario, st, &model, &stages, first_stage)
+                .map_err(|e| e.in_scenario(&path, &text))?,
+        ),
+        None => None,
+    };
+    let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+    let load_cx = crate::load::LoadContext {
+        model: &model,
+        q: started.as_ref().map_or(&model.reference, |s| &s.state.q),
+        stages: &names,
+        first_tool: scenario.contact.as_ref().map_or(0, |c| c.tools.len()),
+        units: &scenario.units,
+    };
+    let load_tools = scenario
+        .load
+        .tools(&load_cx)
+        .map_err(|e| Error::model(format!("load ({}): {e}", scenario.load.plugin_name())))
+        .map_err(|e| e.in_scenario(&path, &text))?;
+    if let Some(c) = &mut scenario.contact {
+        c.tools.extend(load_tools);
+    }
     let mut writers = Vec::new();
+    for mut w in scenario.load.writers(&load_cx, out)? {
+        if let Some(c) = &checkpoint {
+            w.resume(&c.state.records)?;
+        }
+        writers.push(w);
+    }
     for o in &scenario.outputs {
         let mut w = o.open(out, &model)?;
         if let Some(c) = &checkpoint {
@@ -734,7 +773,10 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         &scenario.solver,
         engine.as_mut(),
         &mut monitor,
-        checkpoint.as_ref().map(|c| &c.state),
+        checkpoint
+            .as_ref()
+            .map(|c| &c.state)
+            .or(started.as_ref().map(|s| &s.state)),
     )
     .map_err(|e| e.in_scenario(&path, &text))?;
     if let Some(b) = &monitor.bar {
@@ -864,6 +906,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             lambda: c.state.lambda,
             scenario_sha256: c.scenario_sha256.clone(),
         }),
+        started_from: started.as_ref().map(|s| s.info.clone()),
         final_stage: last.map(|r| r.stage_name.clone()),
         final_load_factor: last.map(|r| r.lambda),
         final_residual: last.map(|r| r.residual),

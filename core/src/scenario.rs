@@ -54,6 +54,10 @@ pub struct Scenario {
     pub description: String,
     #[serde(default)]
     pub units: Units,
+    /// The finished run this one starts from (`start_from: (run: "…", scenario: "…")`, paths
+    /// relative to this file): its state is the start, its stages are done ([`crate::start`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_from: Option<crate::start::StartFrom>,
     /// Generator of the filaments.
     pub topology: Box<dyn Topology>,
     pub material: Box<dyn Material>,
@@ -200,6 +204,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario> {
         column: e.span.start.col,
         message: parse_message(text, &e),
     })?;
+    let mut scenario = scenario;
+    if let Some(sf) = &mut scenario.start_from {
+        sf.base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    }
     // Plugins are checked finite as they are read; the settings that are not plugins here.
     crate::finite::check_finite(&scenario.solver)
         .and_then(|()| scenario.solver.validate())
@@ -244,6 +252,10 @@ pub struct Prepared {
     pub tool_labels: Vec<Option<String>>,
     /// The model's size and least memory (see `limits`).
     pub estimate: crate::limits::Estimate,
+    /// The run this one starts from (`start_from`), as its scenario tells.
+    pub start: Option<crate::start::StartScenario>,
+    /// Index in `stages` of the load case's first stage (those before are the start run's).
+    pub first_stage: usize,
 }
 
 impl Scenario {
@@ -251,10 +263,11 @@ impl Scenario {
     /// nodes, stages and conditions); errors name the condition or probe.
     pub fn prepare(&self) -> Result<Prepared> {
         let model = self.build()?;
-        let stages = self.load.stages();
-        if stages.is_empty() {
+        if self.load.stages().is_empty() {
             return Err(Error::model("the load case has no stages"));
         }
+        let start = crate::start::start_scenario(self, 0)?;
+        let (stages, first_stage) = crate::start::stages_after(start.as_ref(), self.load.stages())?;
         let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
         let cx = crate::bc::BcContext {
             model: &model,
@@ -282,11 +295,35 @@ impl Scenario {
             .iter()
             .map(|c| c.label().map(str::to_string))
             .collect();
-        let tool_labels: Vec<Option<String>> = self
+        let mut tool_labels: Vec<Option<String>> = self
             .contact
             .iter()
             .flat_map(|c| c.tools.iter().map(|t| t.label().map(str::to_string)))
             .collect();
+        // The load case's own tools (placed here at the reference; the run places them at its
+        // start state): their names, for probes.
+        let load_tools = self
+            .load
+            .tools(&crate::load::LoadContext {
+                model: &model,
+                q: &model.reference,
+                stages: &names,
+                first_tool: tool_labels.len(),
+                units: &self.units,
+            })
+            .map_err(|e| {
+                Error::model(format!("load ({}): {}", self.load.plugin_name(), strip(e)))
+            })?;
+        if !load_tools.is_empty() && self.contact.is_none() {
+            return Err(Error::model(format!(
+                "load ({}): its tools need contact: add `contact: (law: …)`",
+                self.load.plugin_name()
+            )));
+        }
+        for t in &load_tools {
+            t.check(&names)?;
+        }
+        tool_labels.extend(load_tools.iter().map(|t| t.label().map(str::to_string)));
         let names = crate::probe::Names {
             conditions: &labels,
             tools: &tool_labels,
@@ -316,6 +353,8 @@ impl Scenario {
             columns,
             tool_labels,
             estimate,
+            start,
+            first_stage,
         })
     }
 
@@ -349,6 +388,20 @@ impl Scenario {
             )));
         }
         let mut seen = std::collections::HashMap::new();
+        for s in self.load.series() {
+            if let Some((i, o)) = self
+                .outputs
+                .iter()
+                .enumerate()
+                .find(|(_, o)| o.series().contains(&s))
+            {
+                return Err(Error::model(format!(
+                    "outputs[{i}] ({}) writes {s}, which the load case ({}) writes; give it another name",
+                    o.plugin_name(),
+                    self.load.plugin_name()
+                )));
+            }
+        }
         for (i, o) in self.outputs.iter().enumerate() {
             for s in o.series() {
                 if let Some(j) = seen.insert(s.clone(), i) {
@@ -528,6 +581,7 @@ pub fn locate(text: &str, message: &str) -> Option<(usize, usize)> {
             | "material"
             | "beam"
             | "load"
+            | "start_from"
     ) {
         return None;
     }

@@ -1,5 +1,7 @@
 //! Load cases.
 pub mod initial_configuration;
 pub mod ramp;
+pub mod transverse_compression;
 pub use initial_configuration::InitialConfiguration;
 pub use ramp::{Ramp, Sequence};
+pub use transverse_compression::TransverseCompression;

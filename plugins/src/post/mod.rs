@@ -1,5 +1,6 @@
-//! Post-processing outputs: yarn envelope surfaces for ParaView.
+//! Post-processing outputs: yarn envelope surfaces for ParaView, and plots of curves.
 
 pub mod envelopes;
+pub mod plot;
 
 pub use envelopes::YarnEnvelopes;

@@ -75,6 +75,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("gap", "Gradual(max_reduction: 0.01, ratchet: true)"),
     ("topology", "AngleInterlock(weft_columns: 4, warp_columns: 2, filaments_per_yarn: 7)"),
     ("load", "InitialConfiguration(twist_steps: 5, separation_steps: 20, relaxation_steps: 3)"),
+    ("load", "TransverseCompression(final_thickness: 0.6, increments: 10, moving: Top, area: 4.0)"),
     ("topology", "PlainWeave(warp: 2, weft: 3, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("gap", "NoReduction"),
     ("tools", r#"RigidPlane(name: "floor", point: (0, 0, 0), normal: (0, 0, 1), translation: (0, 0, 1), stage: "press")"#),

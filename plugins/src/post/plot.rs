@@ -72,7 +72,7 @@ where
             .y_desc(&p.y_label)
             .label_style((FAMILY, 14))
             .axis_desc_style((FAMILY, 16))
-            .x_label_formatter(&|v| format!("{v:.3}"))
+            .x_label_formatter(&|v| format!("{v:.4}"))
             .y_label_formatter(&|v| format!("{v:.3e}"))
             .draw()
             .map_err(|e| err(&e))?;

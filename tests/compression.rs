@@ -1,0 +1,240 @@
+//! Transverse compression (`TransverseCompression`, paper §5.1) and starting from a finished
+//! run (`start_from`): the planes' force on one filament against the contact law's oracle,
+//! their balance, the loading curve's figures against their definitions; a run started from
+//! the quick start keeps its state and the conditions' history; a missing start run and a
+//! different topology are refused with what to do.
+
+mod common;
+use common::*;
+use std::f64::consts::PI;
+use std::path::Path;
+use tela::core::run::RunOptions;
+use tela::plugins::load::transverse_compression::read_curve;
+
+/// The compression oracle of `compression_between_planes.ron` (tests/verification_contact.rs):
+/// F = (π L E / 4)(δ − 2 g(F/L)), g the penetration the regularised penalty gives for the line
+/// load F/L, solved by fixed point.
+fn flattening_force(delta: f64, len: f64, e: f64, eps: f64, g0: f64) -> f64 {
+    let gap_for = |p: f64| {
+        let g = (2.0 * g0 * p / eps).sqrt();
+        if g < g0 {
+            g
+        } else {
+            p / eps + g0 / 2.0
+        }
+    };
+    let mut f = PI * len * e * delta / 4.0;
+    for _ in 0..200 {
+        f = PI * len * e * (delta - 2.0 * gap_for(f / len)) / 4.0;
+    }
+    f
+}
+
+/// One filament between the planes the load case places at its section's extreme heights:
+/// the force follows the oracle within 2 % at every step, the planes balance to what the
+/// solver's residual allows, and the curve's gap, compaction, pressure and fibre volume
+/// fraction are those of their definitions.
+#[test]
+fn transverse_compression_of_a_filament_follows_the_contact_law() {
+    let rel = "scenarios/verification/transverse_compression_filament.ron";
+    let dir = out_dir("compression_filament");
+    let r = tela::run_file(&root().join(rel), &dir, &RunOptions::default()).unwrap();
+    assert!(r.converged(), "{:?}", r.summary.message);
+    let (e, len, radius, area) = (276000.0f64, 2.0f64, 0.1f64, 0.4f64);
+    let (h0, closure) = (2.0 * radius, 0.02 * 2.0 * radius);
+    let curve = read_curve(&dir.join("compression.csv")).unwrap();
+    assert_eq!(curve.len(), r.records.len());
+    let top = r.probe("top.Fz").unwrap();
+    let bottom = r.probe("bottom.Fz").unwrap();
+    let n_nodes = r.model.n_nodes() as f64;
+    let mut previous = 0.0;
+    for (i, (row, rec)) in curve.iter().zip(&r.records).enumerate() {
+        let f = flattening_force(closure * rec.lambda, len, e, 10.0 * e, 0.01 * radius);
+        println!(
+            "λ = {:.2}: F = {:.3} (oracle {f:.3})",
+            rec.lambda, row.top_force
+        );
+        assert!(
+            (row.top_force / f - 1.0).abs() < 0.02,
+            "step {}: {} vs {f}",
+            row.step,
+            row.top_force
+        );
+        // The curve's forces are the probes' (the CSV keeps 13 significant digits).
+        assert!((row.top_force / top[i] - 1.0).abs() < 1e-11);
+        assert!((row.bottom_force / bottom[i] - 1.0).abs() < 1e-11);
+        // Every centroid z is free: the z-forces on the filament sum to the residual's z
+        // components, |Σ r_z| ≤ √n ‖r‖ (Cauchy–Schwarz), and ‖r‖ met the force tolerance.
+        assert!(
+            (row.top_force + row.bottom_force).abs() <= n_nodes.sqrt() * rec.residual,
+            "planes out of balance: {} + {} (residual {})",
+            row.top_force,
+            row.bottom_force,
+            rec.residual
+        );
+        assert!(
+            row.top_force > previous,
+            "the force must grow with the compression"
+        );
+        previous = row.top_force;
+        assert!((row.gap - (h0 - closure * rec.lambda)).abs() < 1e-12);
+        assert!((row.compaction - closure * rec.lambda / h0).abs() < 1e-12);
+        assert!(
+            (row.pressure - 0.5 * (row.top_force - row.bottom_force) / area).abs()
+                < 1e-9 * row.pressure
+        );
+        let vf = PI * radius * radius * len / (area * row.thickness);
+        assert!((row.fibre_volume_fraction / vf - 1.0).abs() < 1e-12);
+        // The section's extreme heights lie within the planes' penetration of the gap.
+        assert!(
+            row.thickness > row.gap
+                && row.thickness - row.gap < 2.0 * row.max_penetration * radius + 1e-12
+        );
+    }
+    for f in ["compression.svg", "compression.png"] {
+        assert!(dir.join(f).is_file(), "{f} written");
+    }
+    let svg = std::fs::read_to_string(dir.join("compression.svg")).unwrap();
+    assert!(svg.contains("pressure against thickness") && svg.contains("fibre volume fraction"));
+}
+
+fn write_scenario(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The quick start with another load case and its run to start from.
+fn quickstart_with(start: &str, load: &str, topology_from: &str, topology_to: &str) -> String {
+    let text = std::fs::read_to_string(root().join("scenarios/quickstart.ron")).unwrap();
+    assert!(text.contains(topology_from));
+    let i = text.find("load: InitialConfiguration").unwrap();
+    let j = i + text[i..].find('\n').unwrap();
+    let mut s = format!("{}{load}{}", &text[..i], &text[j..]);
+    s = s.replace(topology_from, topology_to);
+    s.replacen(
+        "units: (length: \"mm\", force: \"N\"),",
+        &format!("units: (length: \"mm\", force: \"N\"),\n    start_from: {start},"),
+        1,
+    )
+}
+
+/// A scenario whose start run is missing says which run to make first, as the command to type.
+#[test]
+fn a_missing_start_run_names_the_command_to_type() {
+    let dir = out_dir("compression_missing_start");
+    let qs = root().join("scenarios/quickstart.ron");
+    let start = format!(
+        "(run: \"nowhere/quickstart\", scenario: \"{}\")",
+        qs.display()
+    );
+    let text = quickstart_with(
+        &start,
+        "load: Ramp(increments: 1, name: \"hold\"),",
+        "element_length",
+        "element_length",
+    );
+    let p = write_scenario(&dir, "s.ron", &text);
+    let err = tela::run_file(&p, &dir.join("out"), &RunOptions::default())
+        .err()
+        .expect("refused")
+        .to_string();
+    let want = format!(
+        "no finished run there; run it first: tela run {} --out {}",
+        qs.display(),
+        dir.join("nowhere/quickstart").display()
+    );
+    assert!(err.contains(&want), "{err}");
+    assert!(!dir.join("out/summary.json").exists(), "nothing run");
+}
+
+/// A scenario whose topology is not the start run's is refused, naming the parameter.
+#[test]
+fn a_start_run_of_another_topology_is_refused_naming_what_differs() {
+    let dir = out_dir("compression_other_topology");
+    let qs = root().join("scenarios/quickstart.ron");
+    let start = format!("(run: \"nowhere\", scenario: \"{}\")", qs.display());
+    let text = quickstart_with(
+        &start,
+        "load: Ramp(increments: 1, name: \"hold\"),",
+        "filaments_per_yarn: 1",
+        "filaments_per_yarn: 7",
+    );
+    let p = write_scenario(&dir, "s.ron", &text);
+    let loaded = tela::core::scenario::load(&p).unwrap();
+    let err = match loaded.scenario.prepare() {
+        Err(e) => e.in_scenario(&p, &loaded.text).to_string(),
+        Ok(_) => panic!("accepted another topology"),
+    };
+    assert!(
+        err.contains("topology")
+            && err.contains("filaments_per_yarn")
+            && err.contains("7 here, 1 there"),
+        "{err}"
+    );
+    assert!(err.contains("s.ron:"), "names the file and line: {err}");
+}
+
+/// Starting from the finished quick start with the same conditions and the contact it ends
+/// with, and a load case that adds nothing: the run starts in the quick start's state (its
+/// conditions' history restored, its stages done) and settles near it. The quick start ends
+/// with a stabilisation drag (`final_stabilisation_force`), so its last state is not exactly
+/// at rest and the settling moves it by a fraction of a radius (0.17 r today); from the
+/// reference (superimposed yarns) the same run would have to move the yarns by several radii.
+#[test]
+fn a_run_started_from_the_quick_start_continues_from_its_state() {
+    let dir = out_dir("compression_from_quickstart");
+    let start_dir = dir.join("quickstart");
+    let qs = root().join("scenarios/quickstart.ron");
+    let first = tela::run_file(&qs, &start_dir, &RunOptions::default()).unwrap();
+    assert!(first.converged());
+    let start = format!("(run: \"quickstart\", scenario: \"{}\")", qs.display());
+    let text = quickstart_with(
+        &start,
+        "load: Ramp(increments: 2, name: \"hold\"),",
+        "element_length",
+        "element_length",
+    );
+    // The contact the quick start ends with: standard normals, no gap reduction, its law at
+    // the regularisation width its relaxation narrows to (0.5 × 0.02); and the stabilisation
+    // its relaxation fades to (10⁻⁶), which holds the yarns resting at zero gap.
+    let i = text.find("contact: (").unwrap();
+    let j = i + text[i..].find("\n    ),").unwrap() + "\n    ),".len();
+    let text = format!(
+        "{}contact: (law: PenaltyCoulomb(penalty: Relative(2e-2), regularisation: 0.01)),\n    solver: Newton(stabilisation: 1e-6),{}",
+        &text[..i],
+        &text[j..]
+    );
+    let p = write_scenario(&dir, "hold.ron", &text);
+    let r = tela::run_file(&p, &dir.join("hold"), &RunOptions::default()).unwrap();
+    assert!(r.converged(), "{:?}", r.summary.message);
+    let s = r
+        .summary
+        .started_from
+        .as_ref()
+        .expect("started_from in the summary");
+    assert_eq!(s.conditions_restored, vec![0]);
+    assert_eq!(s.step, first.records.len());
+    assert_eq!(r.records[0].stage_name, "hold");
+    assert_eq!(r.records[0].step, 1);
+    let radius = r.model.filaments[0].section.radius;
+    let moved = (0..r.model.n_filament_nodes())
+        .map(|n| (r.model.position(&r.q, n) - first.model.position(&first.q, n)).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "largest move from the start state: {:.3e} r",
+        moved / radius
+    );
+    let from_reference = (0..r.model.n_filament_nodes())
+        .map(|n| {
+            (r.model.position(&r.model.reference, n) - first.model.position(&first.q, n)).norm()
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "the start state is {:.3} r from the reference",
+        from_reference / radius
+    );
+    assert!(from_reference > 3.0 * radius);
+    assert!(moved < 0.25 * radius, "moved {moved} from the start state");
+}

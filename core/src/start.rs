@@ -387,6 +387,7 @@ pub fn read_start(
         lambda: 0.0,
         increment: (1.0 / stage.increments.max(1) as f64).min(stage.max_increment),
         augmentation: (0, false),
+        stabilisation: None,
         q: s.q.clone(),
         predictor: None,
         conditions,

@@ -292,20 +292,25 @@ impl OutputWriter for EnvelopeWriter {
     }
     fn write(&mut self, frame: &Frame) -> Result<()> {
         let step = frame.record.step;
-        if (step % self.params.every != 0 && !frame.last) || (step == self.last && step != 0) {
+        // The last frame repeats the last converged step, which may already be in the series
+        // (a multiple of `every`): then only the table is written.
+        let in_series = step == self.last && step != 0;
+        if (step % self.params.every != 0 && !frame.last) || (in_series && !frame.last) {
             return Ok(());
         }
         self.last = step;
         let rings = self.rings(frame)?;
-        let mut bytes = Vec::new();
-        surfaces(&rings, self.params.points, step)
-            .write_xml(&mut bytes)
-            .map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
-        let rel = Self::file(step);
-        write_atomic(&self.dir.join(&rel), &bytes)?;
-        self.written
-            .push((frame.record.stage as f64 + frame.record.lambda, rel));
-        write_collection(&self.dir.join("envelopes.pvd"), &self.written)?;
+        if !in_series {
+            let mut bytes = Vec::new();
+            surfaces(&rings, self.params.points, step)
+                .write_xml(&mut bytes)
+                .map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
+            let rel = Self::file(step);
+            write_atomic(&self.dir.join(&rel), &bytes)?;
+            self.written
+                .push((frame.record.stage as f64 + frame.record.lambda, rel));
+            write_collection(&self.dir.join("envelopes.pvd"), &self.written)?;
+        }
         if frame.last {
             let mut t = String::from(
                 "yarn,family,station,area,width,height,fibre_volume_fraction,filaments,components,missing\n",

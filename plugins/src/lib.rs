@@ -48,6 +48,8 @@ pub fn link() -> &'static [&'static str] {
         "WeaveDriven",
         "WeaveDrivenOverlap",
         "PlainWeave",
+        "Weave2D",
+        "BiaxialBraid",
         "AngleInterlock",
         "YarnTwist",
         "RigidBodies",

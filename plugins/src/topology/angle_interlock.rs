@@ -16,6 +16,22 @@
 //! The yarns of a column are stacked by height along their whole length (eq. 9 for pairs of the
 //! same column), the warps of a column by their height over the even weft columns (their order
 //! is the same over the odd ones).
+//!
+//! **Binder paths** (`binder`). The pattern above is `ThroughThickness` (the paper's fabric).
+//! The two other families of 3D interlocks share everything but the yarns' heights: `layers`
+//! weft layers at heights 0, 2, …, 2(layers − 1) in every weft column (no stagger), and
+//! * `LayerToLayer(layers)`: every warp is a binder that links two adjacent weft layers only —
+//!   binder k (k = 0 … layers − 2) passes over the weft of layer k + 1 in one weft column and
+//!   under the weft of layer k in the next (heights 2k + 3 and 2k − 1), the binders of a warp
+//!   column in phase and stacked (binder k below binder k + 1 everywhere), neighbouring warp
+//!   columns in opposite phase;
+//! * `Orthogonal(layers)`: straight stuffer warps between the weft layers (heights 1, 3, …,
+//!   2 layers − 3) in the warp columns j ≡ 0, 2 (mod 4), and in the columns j ≡ 1, 3 one binder
+//!   each that goes straight through the thickness, over the top weft layer in one weft column
+//!   and under the bottom one in the next (heights 2 layers − 1 and −1), the two binders in
+//!   opposite phase, so that every weft column is bound on both faces. A binder has a column of
+//!   its own: where it passes from one face to the other it crosses the stuffers' heights, and
+//!   in the stuffers' column it would have to pass through them.
 
 use super::hex::hexagonal;
 use std::sync::Arc;
@@ -41,8 +57,24 @@ fn d_el() -> f64 {
     0.25
 }
 
-/// The paper's 5-layer angle-interlock unit cell (36 weft + 28 warp yarns, 1600 macro-filaments
-/// by default), all yarns straight in z = 0, with its stacking order.
+/// How the binder warps bind the weft layers (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Binder {
+    /// The paper's angle interlock: 5 and 4 staggered weft layers, each warp moving by one and a
+    /// half layers between neighbouring weft columns.
+    #[default]
+    ThroughThickness,
+    /// Layer-to-layer angle interlock: `layers` weft layers (≥ 2), each binder linking two
+    /// adjacent ones.
+    LayerToLayer { layers: usize },
+    /// Orthogonal interlock: `layers` weft layers (≥ 2), straight stuffers between them, binders
+    /// straight through the thickness from the top layer to the bottom one (warp columns a
+    /// multiple of 4).
+    Orthogonal { layers: usize },
+}
+
+/// A 3D interlock unit cell — by default the paper's 5-layer angle interlock (36 weft + 28 warp
+/// yarns, 1600 macro-filaments) — all yarns straight in z = 0, with its stacking order.
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct AngleInterlock {
@@ -70,6 +102,10 @@ pub struct AngleInterlock {
     /// Target element length [length].
     #[serde(default = "d_el")]
     pub element_length: f64,
+    /// The binder path: `ThroughThickness` (the paper's pattern), `LayerToLayer(layers: n)` or
+    /// `Orthogonal(layers: n)`.
+    #[serde(default)]
+    pub binder: Binder,
 }
 
 impl Default for AngleInterlock {
@@ -83,6 +119,7 @@ impl Default for AngleInterlock {
             weft_spacing: d_spacing(),
             warp_spacing: d_spacing(),
             element_length: d_el(),
+            binder: Binder::default(),
         }
     }
 }
@@ -99,6 +136,27 @@ impl Validate for AngleInterlock {
                     "must be even and positive (the pattern has period 2)",
                 ));
             }
+        }
+        match self.binder {
+            Binder::ThroughThickness => {}
+            Binder::LayerToLayer { layers } | Binder::Orthogonal { layers } if layers < 2 => {
+                return Err(ParamError::new(
+                    "binder.layers",
+                    format!(
+                        "must be at least 2 (a binder binds two weft layers or more), got {layers}"
+                    ),
+                ));
+            }
+            Binder::Orthogonal { .. } if self.warp_columns % 4 != 0 => {
+                return Err(ParamError::new(
+                    "warp_columns",
+                    format!(
+                        "must be a multiple of 4 with an orthogonal binder (stuffer, binder, stuffer, binder in opposite phase), got {}",
+                        self.warp_columns
+                    ),
+                ));
+            }
+            _ => {}
         }
         if self.filaments_per_yarn == 0 {
             return Err(ParamError::new("filaments_per_yarn", "must be at least 1"));
@@ -129,28 +187,46 @@ impl AngleInterlock {
     pub fn yarns(&self) -> Vec<Yarn> {
         let mut v = Vec::new();
         for i in 0..self.weft_columns {
-            let heights: &[i32] = if i % 2 == 0 {
-                &[0, 2, 4, 6, 8]
-            } else {
-                &[1, 3, 5, 7]
-            };
-            v.extend(heights.iter().map(|&z| Yarn::Weft {
+            v.extend(self.weft_heights(i).into_iter().map(|z| Yarn::Weft {
                 column: i,
                 height: z,
             }));
         }
         for j in 0..self.warp_columns {
-            let pairs: &[(i32, i32)] = if j % 2 == 0 {
-                &[(-1, 2), (1, 4), (3, 6), (5, 8)]
-            } else {
-                &[(3, 0), (7, 4), (9, 6)]
-            };
-            v.extend(pairs.iter().map(|&h| Yarn::Warp {
+            v.extend(self.warp_heights(j).into_iter().map(|h| Yarn::Warp {
                 column: j,
                 heights: h,
             }));
         }
         v
+    }
+    /// Heights of the wefts of column `i`, bottom to top.
+    fn weft_heights(&self, i: usize) -> Vec<i32> {
+        match self.binder {
+            Binder::ThroughThickness if i % 2 == 0 => vec![0, 2, 4, 6, 8],
+            Binder::ThroughThickness => vec![1, 3, 5, 7],
+            Binder::LayerToLayer { layers } | Binder::Orthogonal { layers } => {
+                (0..layers as i32).map(|k| 2 * k).collect()
+            }
+        }
+    }
+    /// Heights (over even, over odd weft columns) of the warps of column `j`, bottom to top.
+    fn warp_heights(&self, j: usize) -> Vec<(i32, i32)> {
+        let swap = |(a, b): (i32, i32)| if j % 2 == 0 { (a, b) } else { (b, a) };
+        match self.binder {
+            Binder::ThroughThickness if j % 2 == 0 => vec![(-1, 2), (1, 4), (3, 6), (5, 8)],
+            Binder::ThroughThickness => vec![(3, 0), (7, 4), (9, 6)],
+            Binder::LayerToLayer { layers } => (0..layers as i32 - 1)
+                .map(|k| swap((2 * k + 3, 2 * k - 1)))
+                .collect(),
+            Binder::Orthogonal { layers } => match j % 4 {
+                0 | 2 => (0..layers as i32 - 1)
+                    .map(|k| (2 * k + 1, 2 * k + 1))
+                    .collect(),
+                1 => vec![(2 * layers as i32 - 1, -1)],
+                _ => vec![(-1, 2 * layers as i32 - 1)],
+            },
+        }
     }
     fn x(&self, i: usize) -> f64 {
         (i as f64 + 0.5) * self.weft_spacing
@@ -162,15 +238,17 @@ impl AngleInterlock {
 
 impl Topology for AngleInterlock {
     fn size(&self) -> Option<TopologySize> {
-        // Per pair of columns: 5 + 4 wefts of length ly, 4 + 3 warps of length lx.
         let (lx, ly) = (
             self.weft_columns as f64 * self.weft_spacing,
             self.warp_columns as f64 * self.warp_spacing,
         );
-        let (wefts, warps) = (
-            4.5 * self.weft_columns as f64,
-            3.5 * self.warp_columns as f64,
-        );
+        let wefts: usize = (0..self.weft_columns)
+            .map(|i| self.weft_heights(i).len())
+            .sum();
+        let warps: usize = (0..self.warp_columns)
+            .map(|j| self.warp_heights(j).len())
+            .sum();
+        let (wefts, warps) = (wefts as f64, warps as f64);
         let n = self.filaments_per_yarn as f64;
         let nodes = |len: f64| (len / self.element_length).ceil().max(1.0) + 1.0;
         Some(TopologySize {
@@ -327,10 +405,39 @@ mod tests {
 
     #[test]
     fn every_crossing_has_a_consistent_stacking_order() {
-        let a = AngleInterlock {
+        let paper = AngleInterlock {
             filaments_per_yarn: 1,
             ..Default::default()
         };
+        consistent_stacking(&paper);
+        // Away from a crossing, a weft and a warp have no order; the stacked yarns of a column
+        // keep theirs along the whole length.
+        let s = paper.stacking().unwrap();
+        let off = Vector3::new(paper.x(0), paper.y(0) + 0.75 * paper.warp_spacing, 0.0);
+        assert_eq!(s.order(0, 36, &off), 0);
+        assert_eq!(
+            s.order(1, 0, &off),
+            1,
+            "weft at height 2 above weft at height 0"
+        );
+        for binder in [
+            Binder::LayerToLayer { layers: 2 },
+            Binder::LayerToLayer { layers: 4 },
+            Binder::Orthogonal { layers: 2 },
+            Binder::Orthogonal { layers: 3 },
+        ] {
+            consistent_stacking(&AngleInterlock {
+                binder,
+                warp_columns: 4,
+                ..paper.clone()
+            });
+        }
+    }
+
+    /// At every point (x_i, y_j), the yarns meeting there are totally ordered, without a cycle,
+    /// and each warp sits at one place in the stack of the wefts; the warps of a column keep
+    /// their order from one weft column to the next.
+    fn consistent_stacking(a: &AngleInterlock) {
         let s = a.stacking().unwrap();
         let yarns = a.yarns();
         for i in 0..a.weft_columns {
@@ -393,14 +500,76 @@ mod tests {
                 }
             }
         }
-        // Away from a crossing, a weft and a warp have no order; the stacked yarns of a column
-        // keep theirs along the whole length.
-        let off = Vector3::new(a.x(0), a.y(0) + 0.75 * a.warp_spacing, 0.0);
-        assert_eq!(s.order(0, 36, &off), 0);
-        assert_eq!(
-            s.order(1, 0, &off),
-            1,
-            "weft at height 2 above weft at height 0"
+        for j in 0..a.warp_columns {
+            let h = a.warp_heights(j);
+            for p in h.windows(2) {
+                assert!(p[0].0 < p[1].0 && p[0].1 < p[1].1, "column {j}: {h:?}");
+            }
+        }
+    }
+
+    /// What each binder path binds: a layer-to-layer binder has exactly two weft layers between
+    /// its two heights (adjacent layers), an orthogonal binder all of them (top to bottom), and
+    /// an orthogonal stuffer none (it is straight); every warp stays within a yarn of the
+    /// wefts' stack.
+    #[test]
+    fn binder_paths_bind_what_they_say() {
+        let layers = 4;
+        let enclosed = |a: &AngleInterlock, (h0, h1): (i32, i32)| {
+            let w = a.weft_heights(0);
+            w.iter()
+                .filter(|&&z| z > h0.min(h1) && z < h0.max(h1))
+                .count()
+        };
+        let l2l = AngleInterlock {
+            binder: Binder::LayerToLayer { layers },
+            ..Default::default()
+        };
+        for j in 0..l2l.warp_columns {
+            let h = l2l.warp_heights(j);
+            assert_eq!(h.len(), layers - 1);
+            for &p in &h {
+                assert_eq!(enclosed(&l2l, p), 2, "column {j}: {p:?}");
+            }
+        }
+        // Neighbouring warp columns in opposite phase.
+        assert_eq!(l2l.warp_heights(0)[0], (3, -1));
+        assert_eq!(l2l.warp_heights(1)[0], (-1, 3));
+        let orth = AngleInterlock {
+            binder: Binder::Orthogonal { layers },
+            ..Default::default()
+        };
+        let top = 2 * (layers as i32 - 1);
+        for j in 0..orth.warp_columns {
+            for (h0, h1) in orth.warp_heights(j) {
+                if j % 2 == 0 {
+                    assert_eq!(h0, h1, "a stuffer is straight");
+                    assert!(h0 > 0 && h0 < top);
+                } else {
+                    assert_eq!(enclosed(&orth, (h0, h1)), layers);
+                }
+            }
+        }
+        assert_eq!(orth.warp_heights(1), vec![(top + 1, -1)]);
+        assert_eq!(orth.warp_heights(3), vec![(-1, top + 1)]);
+        let e = AngleInterlock {
+            warp_columns: 6,
+            ..orth.clone()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("`warp_columns`") && e.contains("multiple of 4"),
+            "{e}"
         );
+        let e = AngleInterlock {
+            binder: Binder::LayerToLayer { layers: 1 },
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("`binder.layers`"), "{e}");
     }
 }

@@ -1,12 +1,13 @@
 //! A plain (2D) weave: warp yarns along x and weft yarns along y, all straight in the plane
 //! z = 0 and interpenetrating at the crossings, as the separation procedure of the paper (§3)
 //! starts; the weave pattern is the stacking order: warp i passes over weft j where i + j is
-//! even and under it where it is odd. Several repeats are simply more yarns.
+//! even and under it where it is odd. Several repeats are simply more yarns. The geometry is
+//! `biaxial::Biaxial`'s, as for every 2D weave (`Weave2D` types any other pattern).
 
-use super::hex::hexagonal;
+use super::biaxial::Biaxial;
 use std::sync::Arc;
 use tela_core::prelude::*;
-use tela_core::topology::{CrossingTable, StackingOrder};
+use tela_core::topology::StackingOrder;
 
 fn one() -> f64 {
     1.0
@@ -57,9 +58,23 @@ impl Validate for PlainWeave {
 register_plugin!(tela_core::topology::Topology, PlainWeave);
 
 impl PlainWeave {
-    fn length(&self, n: usize) -> f64 {
-        n as f64 * self.spacing
+    /// The two families and the over/under matrix of the alternating pattern.
+    pub fn biaxial(&self) -> Biaxial {
+        Biaxial {
+            families: ["warp", "weft"],
+            directions: [Vector3::x(), Vector3::y()],
+            counts: [self.warp, self.weft],
+            step: self.spacing,
+            over: (0..self.warp)
+                .map(|i| (0..self.weft).map(|j| (i + j) % 2 == 0).collect())
+                .collect(),
+            filaments_per_yarn: self.filaments_per_yarn,
+            filament_radius: self.filament_radius,
+            bundle: self.bundle,
+            element_length: self.element_length,
+        }
     }
+    #[cfg(test)]
     fn yarn_centre(&self, i: usize) -> f64 {
         (i as f64 + 0.5) * self.spacing
     }
@@ -67,80 +82,13 @@ impl PlainWeave {
 
 impl Topology for PlainWeave {
     fn size(&self) -> Option<TopologySize> {
-        let n = self.filaments_per_yarn as f64;
-        let (lx, ly) = (self.length(self.weft), self.length(self.warp));
-        let nodes = |len: f64| (len / self.element_length).ceil().max(1.0) + 1.0;
-        let (warp, weft) = (self.warp as f64, self.weft as f64);
-        Some(TopologySize {
-            filaments: (warp + weft) * n,
-            nodes: n * (warp * nodes(lx) + weft * nodes(ly)),
-            length: n * (warp * lx + weft * ly),
-            min_radius: self.filament_radius,
-        })
+        Some(self.biaxial().size())
     }
-
     fn filaments(&self) -> Result<Vec<FilamentSpec>> {
-        let r = self.filament_radius;
-        let section = Section {
-            radius: r,
-            bundle: self.bundle,
-        };
-        let offsets = hexagonal(self.filaments_per_yarn, r);
-        let mut out = Vec::new();
-        for (family, count, across) in [
-            ("warp", self.warp, self.weft),
-            ("weft", self.weft, self.warp),
-        ] {
-            let len = self.length(across);
-            let elements = ((len / self.element_length).ceil() as usize).max(1);
-            for i in 0..count {
-                let yarn = if family == "warp" { i } else { self.warp + i };
-                let c = self.yarn_centre(i);
-                for (k, &(u, w)) in offsets.iter().enumerate() {
-                    let (a, b, hint) = if family == "warp" {
-                        (
-                            Vector3::new(0.0, c + u, w),
-                            Vector3::new(len, c + u, w),
-                            Vector3::z(),
-                        )
-                    } else {
-                        (
-                            Vector3::new(c + u, 0.0, w),
-                            Vector3::new(c + u, len, w),
-                            Vector3::z(),
-                        )
-                    };
-                    let mut s = FilamentSpec::straight(
-                        format!("{family}{i}.f{k}"),
-                        a,
-                        b,
-                        elements,
-                        section,
-                        Some(hint),
-                    )?;
-                    // Layer (the family), column, yarn: a 2D weave has one yarn per column.
-                    s.path = vec![
-                        family.to_string(),
-                        format!("column {i}"),
-                        format!("yarn {i}"),
-                    ];
-                    s.yarn = Some(yarn);
-                    out.push(s);
-                }
-            }
-        }
-        Ok(out)
+        self.biaxial().filaments()
     }
-
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
-        let mut t = CrossingTable::new(0.5 * self.spacing);
-        for i in 0..self.warp {
-            for j in 0..self.weft {
-                let at = Vector3::new(self.yarn_centre(j), self.yarn_centre(i), 0.0);
-                t.insert(i, self.warp + j, at, if (i + j) % 2 == 0 { 1 } else { -1 });
-            }
-        }
-        Some(Arc::new(t))
+        Some(Arc::new(self.biaxial().stacking()))
     }
 }
 

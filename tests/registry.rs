@@ -74,6 +74,10 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("gap", "Gradual(max_reduction: 0.01)"),
     ("gap", "Gradual(max_reduction: 0.01, ratchet: true)"),
     ("topology", "AngleInterlock(weft_columns: 4, warp_columns: 2, filaments_per_yarn: 7)"),
+    ("topology", "AngleInterlock(weft_columns: 2, warp_columns: 4, filaments_per_yarn: 1, binder: Orthogonal(layers: 3))"),
+    ("topology", "AngleInterlock(weft_columns: 2, warp_columns: 2, binder: LayerToLayer(layers: 4))"),
+    ("topology", r#"Weave2D(pattern: ["1100", "0110", "0011", "1001"], repeats: (2, 1), spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"#),
+    ("topology", "BiaxialBraid(braid_angle: 30, pattern: Hercules, repeats: 2, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("load", "InitialConfiguration(twist_steps: 5, separation_steps: 20, relaxation_steps: 3)"),
     ("topology", "PlainWeave(warp: 2, weft: 3, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("gap", "NoReduction"),
@@ -163,7 +167,7 @@ fn bundled_scenarios_round_trip() {
     tela::init();
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut files = vec![root.join("quickstart.ron")];
-    for dir in ["verification", "paper"] {
+    for dir in ["verification", "paper", "weaves"] {
         for e in std::fs::read_dir(root.join(dir)).unwrap() {
             files.push(e.unwrap().path());
         }

@@ -413,3 +413,38 @@ fn a_floating_yarn_is_refused_naming_its_row_or_column() {
         }
     }
 }
+
+/// A weave too large for the machine is refused from its parameters alone, at once: the size
+/// estimate of each topology allocates nothing (no matrix of every crossing, no list of yarns).
+#[test]
+fn huge_weaves_are_refused_before_anything_is_allocated() {
+    let dir = out_dir("weave_family_huge");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (base, from, to) in [
+        (
+            "scenarios/weaves/twill_2_2.ron",
+            "spacing: 2.0,",
+            "repeats: (1000000000, 1000000000), spacing: 2.0,",
+        ),
+        (
+            "scenarios/weaves/braid_2_2.ron",
+            "spacing: 2.0,",
+            "repeats: 1000000000000, spacing: 2.0,",
+        ),
+        (
+            "scenarios/weaves/orthogonal.ron",
+            "Orthogonal(layers: 3)",
+            "Orthogonal(layers: 1000000000000)",
+        ),
+    ] {
+        let text = std::fs::read_to_string(path(base)).unwrap();
+        assert!(text.contains(from), "{base}");
+        let f = dir.join("huge.ron");
+        std::fs::write(&f, text.replacen(from, to, 1)).unwrap();
+        let t0 = std::time::Instant::now();
+        let (code, _, err) = tela(&["check", f.to_str().unwrap()]);
+        assert_eq!(code, 1, "{base}: {err}");
+        assert!(err.contains("too large for this machine"), "{base}: {err}");
+        assert!(t0.elapsed().as_secs() < 10, "{base}: {:?}", t0.elapsed());
+    }
+}

@@ -200,6 +200,13 @@ impl AngleInterlock {
         }
         v
     }
+    /// Weft layers of the regular arrangements (`LayerToLayer`, `Orthogonal`); 0 for the paper's.
+    fn layers(&self) -> usize {
+        match self.binder {
+            Binder::ThroughThickness => 0,
+            Binder::LayerToLayer { layers } | Binder::Orthogonal { layers } => layers,
+        }
+    }
     /// Heights of the wefts of column `i`, bottom to top.
     fn weft_heights(&self, i: usize) -> Vec<i32> {
         match self.binder {
@@ -242,13 +249,20 @@ impl Topology for AngleInterlock {
             self.weft_columns as f64 * self.weft_spacing,
             self.warp_columns as f64 * self.warp_spacing,
         );
-        let wefts: usize = (0..self.weft_columns)
-            .map(|i| self.weft_heights(i).len())
-            .sum();
-        let warps: usize = (0..self.warp_columns)
-            .map(|j| self.warp_heights(j).len())
-            .sum();
-        let (wefts, warps) = (wefts as f64, warps as f64);
+        // Yarns per column from the parameters alone (no list of yarns: the size is checked
+        // before anything is allocated), over the patterns' periods along x (2) and y (2, 4).
+        let l = self.layers() as f64;
+        let wefts = self.weft_columns as f64
+            * match self.binder {
+                Binder::ThroughThickness => 4.5,
+                _ => l,
+            };
+        let warps = self.warp_columns as f64
+            * match self.binder {
+                Binder::ThroughThickness => 3.5,
+                Binder::LayerToLayer { .. } => l - 1.0,
+                Binder::Orthogonal { .. } => 0.5 * (l - 1.0) + 0.5,
+            };
         let n = self.filaments_per_yarn as f64;
         let nodes = |len: f64| (len / self.element_length).ceil().max(1.0) + 1.0;
         Some(TopologySize {
@@ -505,6 +519,28 @@ mod tests {
             for p in h.windows(2) {
                 assert!(p[0].0 < p[1].0 && p[0].1 < p[1].1, "column {j}: {h:?}");
             }
+        }
+    }
+
+    /// The size estimate (from the parameters alone) counts the yarns and nodes generated.
+    #[test]
+    fn the_size_estimate_counts_what_is_generated() {
+        for (binder, warp_columns) in [
+            (Binder::ThroughThickness, 4),
+            (Binder::LayerToLayer { layers: 3 }, 2),
+            (Binder::Orthogonal { layers: 4 }, 8),
+        ] {
+            let a = AngleInterlock {
+                binder,
+                warp_columns,
+                weft_columns: 4,
+                filaments_per_yarn: 7,
+                ..Default::default()
+            };
+            let (size, f) = (a.size().unwrap(), a.filaments().unwrap());
+            assert_eq!(size.filaments, f.len() as f64, "{binder:?}");
+            let nodes: usize = f.iter().map(|s| s.nodes.len()).sum();
+            assert_eq!(size.nodes, nodes as f64, "{binder:?}");
         }
     }
 

@@ -18,9 +18,9 @@ use super::hex::hexagonal;
 use tela_core::prelude::*;
 use tela_core::topology::CrossingTable;
 
-/// Two families of straight yarns and their interlacing (see the module doc).
-#[derive(Debug, Clone)]
-pub struct Biaxial {
+/// Two families of straight yarns and their interlacing (see the module doc). Building one
+/// allocates nothing, so that the size estimate of a huge sample costs nothing either.
+pub struct Biaxial<'a> {
     /// Name of each family: the first element of its filaments' `path` and of their names.
     pub families: [&'static str; 2],
     /// Unit direction of each family's yarns, in the plane z = 0.
@@ -30,15 +30,15 @@ pub struct Biaxial {
     /// Distance between neighbouring yarns of a family along the other family's direction
     /// [length].
     pub step: f64,
-    /// `over[a][b]`: yarn a of family 0 passes over yarn b of family 1 at their crossing.
-    pub over: Vec<Vec<bool>>,
+    /// `over(a, b)`: yarn a of family 0 passes over yarn b of family 1 at their crossing.
+    pub over: Box<dyn Fn(usize, usize) -> bool + 'a>,
     pub filaments_per_yarn: usize,
     pub filament_radius: f64,
     pub bundle: f64,
     pub element_length: f64,
 }
 
-impl Biaxial {
+impl Biaxial<'_> {
     /// Length of the yarns of family `f` [length].
     pub fn length(&self, f: usize) -> f64 {
         self.counts[1 - f] as f64 * self.step
@@ -126,7 +126,7 @@ impl Biaxial {
         let mut t = CrossingTable::new(0.5 * self.step);
         for a in 0..self.counts[0] {
             for b in 0..self.counts[1] {
-                let o = if self.over[a][b] { 1 } else { -1 };
+                let o = if (self.over)(a, b) { 1 } else { -1 };
                 t.insert(a, self.yarn(1, b), self.crossing(a, b), o);
             }
         }

@@ -110,17 +110,17 @@ register_plugin!(tela_core::topology::Topology, BiaxialBraid);
 impl BiaxialBraid {
     /// Yarns per family.
     pub fn yarns_per_family(&self) -> usize {
-        2 * self.pattern.float() * self.repeats
+        (2 * self.pattern.float()).saturating_mul(self.repeats)
     }
 
     /// Plus yarn i passes over minus yarn j at their crossing.
     pub fn over(&self, i: usize, j: usize) -> bool {
         let n = self.pattern.float();
-        (j + self.yarns_per_family() - i) % (2 * n) < n
+        (j % (2 * n) + 2 * n - i % (2 * n)) % (2 * n) < n
     }
 
     /// The two families and their interlacing.
-    pub fn biaxial(&self) -> Biaxial {
+    pub fn biaxial(&self) -> Biaxial<'_> {
         let theta = self.braid_angle.to_radians();
         let (c, s) = (theta.cos(), theta.sin());
         let n = self.yarns_per_family();
@@ -129,9 +129,7 @@ impl BiaxialBraid {
             directions: [Vector3::new(c, s, 0.0), Vector3::new(c, -s, 0.0)],
             counts: [n, n],
             step: self.spacing / (2.0 * theta).sin(),
-            over: (0..n)
-                .map(|i| (0..n).map(|j| self.over(i, j)).collect())
-                .collect(),
+            over: Box::new(move |i, j| self.over(i, j)),
             filaments_per_yarn: self.filaments_per_yarn,
             filament_radius: self.filament_radius,
             bundle: self.bundle,

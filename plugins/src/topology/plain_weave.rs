@@ -59,15 +59,13 @@ register_plugin!(tela_core::topology::Topology, PlainWeave);
 
 impl PlainWeave {
     /// The two families and the over/under matrix of the alternating pattern.
-    pub fn biaxial(&self) -> Biaxial {
+    pub fn biaxial(&self) -> Biaxial<'static> {
         Biaxial {
             families: ["warp", "weft"],
             directions: [Vector3::x(), Vector3::y()],
             counts: [self.warp, self.weft],
             step: self.spacing,
-            over: (0..self.warp)
-                .map(|i| (0..self.weft).map(|j| (i + j) % 2 == 0).collect())
-                .collect(),
+            over: Box::new(|i, j| (i + j) % 2 == 0),
             filaments_per_yarn: self.filaments_per_yarn,
             filament_radius: self.filament_radius,
             bundle: self.bundle,

@@ -150,20 +150,21 @@ impl Weave2D {
     }
 
     /// The two families and the interlacing of the repeated pattern.
-    pub fn biaxial(&self) -> Biaxial {
+    pub fn biaxial(&self) -> Biaxial<'static> {
         let m = self
             .matrix()
             .expect("a Weave2D is validated when it is read");
         let (n, w) = (m.len(), m[0].len());
-        let (warps, wefts) = (n * self.repeats.0, w * self.repeats.1);
+        let (warps, wefts) = (
+            n.saturating_mul(self.repeats.0),
+            w.saturating_mul(self.repeats.1),
+        );
         Biaxial {
             families: ["warp", "weft"],
             directions: [Vector3::x(), Vector3::y()],
             counts: [warps, wefts],
             step: self.spacing,
-            over: (0..warps)
-                .map(|i| (0..wefts).map(|j| m[i % n][j % w]).collect())
-                .collect(),
+            over: Box::new(move |i, j| m[i % n][j % w]),
             filaments_per_yarn: self.filaments_per_yarn,
             filament_radius: self.filament_radius,
             bundle: self.bundle,

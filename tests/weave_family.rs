@@ -217,9 +217,9 @@ fn twill_2_2_from_its_weave_matrix() {
         4,
         |i, j| (j + 4 - i) % 4 < 2,
         [
-            ("thickness", 0.4771928229280704),
-            ("total contact force", 25.6389749958014),
-            ("deepest penetration", 0.0009216035205003581),
+            ("thickness", 0.4753932274721975),
+            ("total contact force", 25.61679384785652),
+            ("deepest penetration", 0.0009465476505106374),
         ],
     ));
 }
@@ -232,9 +232,9 @@ fn twill_2_1_from_its_weave_matrix() {
         3,
         |i, j| (j + 3 - i) % 3 < 2,
         [
-            ("thickness", 0.5561073157915143),
-            ("total contact force", 40.65390742633971),
-            ("deepest penetration", 0.0027970549276537526),
+            ("thickness", 0.5611149591753241),
+            ("total contact force", 40.59863043790125),
+            ("deepest penetration", 0.0022568458716176742),
         ],
     ));
 }
@@ -247,9 +247,9 @@ fn satin_5_from_its_weave_matrix() {
         5,
         |i, j| j != (2 * i) % 5,
         [
-            ("thickness", 0.7734247401874127),
-            ("total contact force", 22.865953019293716),
-            ("deepest penetration", 0.0009881827091079431),
+            ("thickness", 0.7736788982185593),
+            ("total contact force", 22.730898318839458),
+            ("deepest penetration", 0.0009520864933823536),
         ],
     ));
 }
@@ -265,9 +265,9 @@ fn braid_2_2_flat_cell_from_its_pattern() {
         // Plus yarn i over minus yarns i and i + 1, under i + 2 and i + 3 (mod 4).
         rule: biaxial_rule("plus", |i, j| (j + 4 - i) % 4 < 2),
         gold: [
-            ("thickness", 0.4756358720003776),
-            ("total contact force", 16.994607407184144),
-            ("deepest penetration", 0.0005491100351012745),
+            ("thickness", 0.476853117890654),
+            ("total contact force", 17.043103936658028),
+            ("deepest penetration", 0.0005476850167618341),
         ],
     });
     // The yarns lie at ±30° to the braid axis, and stay so on average: each yarn's end-to-end
@@ -326,9 +326,9 @@ fn layer_to_layer_interlock_from_its_pattern() {
         radius: 0.1095,
         rule: interlock_rule(),
         gold: [
-            ("thickness", 1.1030070135774404),
-            ("total contact force", 0.25329521010024836),
-            ("deepest penetration", 0.0034092389002314152),
+            ("thickness", 1.116112681187099),
+            ("total contact force", 0.24569836200209316),
+            ("deepest penetration", 0.0033887007194724596),
         ],
     });
 }
@@ -346,9 +346,9 @@ fn orthogonal_interlock_from_its_pattern() {
         radius: 0.1095,
         rule: interlock_rule(),
         gold: [
-            ("thickness", 1.252787494871509),
-            ("total contact force", 0.21898869445610059),
-            ("deepest penetration", 0.002765626103940212),
+            ("thickness", 1.284709951726537),
+            ("total contact force", 0.20468038078177478),
+            ("deepest penetration", 0.0027435241809861638),
         ],
     });
 }

@@ -211,6 +211,7 @@ fn overlap_policy_is_vertical_only_for_overlapping_sections() {
         filament_j: j,
         abscissa_i: si,
         abscissa_j: sj,
+        shift_j: Vector3::zeros(),
     };
     // Superimposed: both give the weave's vertical normal.
     let on = geometry(Vector3::zeros());

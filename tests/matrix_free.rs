@@ -68,7 +68,7 @@ fn check(friction: f64) {
         .elements
         .iter()
         .filter(
-            |e| matches!(e.pair, tela::core::contact::element::Pair::Filaments { a, b } if a != b),
+            |e| matches!(e.pair, tela::core::contact::element::Pair::Filaments { a, b, .. } if a != b),
         )
         .count();
     assert!(crossing > 20, "only {crossing} elements between filaments");

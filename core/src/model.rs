@@ -167,6 +167,8 @@ pub struct Model {
     pub elements: Vec<Box<dyn ElementSet>>,
     /// The weave pattern of the topology, if it has one.
     pub stacking: Option<std::sync::Arc<dyn crate::topology::StackingOrder>>,
+    /// The lattice vectors of a periodic cell (`Topology::periods`; empty for free borders).
+    pub periods: Vec<Vector3<f64>>,
     /// Rigid bodies (auxiliary nodes after the filaments' nodes), in creation order.
     pub bodies: Vec<Body>,
     /// The material's axial modulus, the scale of penalties (contact, constraints).

@@ -191,12 +191,13 @@ fn check_checkpoint(
         ));
     }
     let n_f = model.filaments.len();
+    let n_images = 3usize.pow(model.periods.len() as u32);
     // The scenario's tools and the load case's (`LoadCase::tools`).
     let n_tools = n_tools;
     let bad_pair = |p: &Pair| {
         match *p {
-        Pair::Filaments { a, b } => (a >= n_f || b >= n_f).then(|| {
-            format!("filaments {a} and {b} (the model has {n_f} filaments)")
+        Pair::Filaments { a, b, image } => (a >= n_f || b >= n_f || image as usize >= n_images).then(|| {
+            format!("filaments {a} and {b}, image {image} (the model has {n_f} filaments and {n_images} lattice images)")
         }),
         Pair::Tool { filament, tool } => (filament >= n_f || tool >= n_tools).then(|| {
             format!("filament {filament} and tool {tool} (the model has {n_f} filaments and {n_tools} tools)")
@@ -622,7 +623,7 @@ fn deepest_contact(
         .max_by(|a, b| (-a.gap / a.scale.radius).total_cmp(&(-b.gap / b.scale.radius)))?;
     let name = |f: usize| model.filaments[f].name.as_str();
     let between = match el.pair {
-        Pair::Filaments { a, b } => format!("'{}' and '{}'", name(a), name(b)),
+        Pair::Filaments { a, b, .. } => format!("'{}' and '{}'", name(a), name(b)),
         Pair::Tool { filament, tool } => format!(
             "'{}' and tool {}",
             name(filament),

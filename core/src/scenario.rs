@@ -645,6 +645,7 @@ impl Scenario {
             reference,
             elements,
             stacking: self.topology.stacking(),
+            periods: self.topology.periods(),
             bodies: Vec::new(),
             modulus: self.material.axial_modulus(),
         };

@@ -26,6 +26,9 @@ pub struct CrossingTable {
     everywhere: std::collections::HashMap<(usize, usize), i8>,
     /// Distance from a listed crossing beyond which no order applies.
     pub reach: f64,
+    /// The lattice vectors of a periodic cell ([`Topology::periods`]): a crossing repeats at
+    /// its periodic images, so that distances to it are measured to the nearest image.
+    pub periods: Vec<Vector3<f64>>,
 }
 
 impl CrossingTable {
@@ -34,7 +37,20 @@ impl CrossingTable {
             crossings: Default::default(),
             everywhere: Default::default(),
             reach,
+            periods: Vec::new(),
         }
+    }
+    /// The table of a periodic cell: crossings repeat with the lattice vectors `periods`.
+    pub fn periodic(mut self, periods: Vec<Vector3<f64>>) -> Self {
+        self.periods = periods;
+        self
+    }
+    /// Distance from `a` to the nearest periodic image of `b` (images one period away in each
+    /// lattice direction: the points compared are both in or next to the cell).
+    fn distance(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+        lattice_shifts(&self.periods)
+            .map(|t| (a - b - t).norm())
+            .fold((a - b).norm(), f64::min)
     }
     /// Yarn `i` is `order` yarn `j` along their whole length (yarns stacked in a column).
     pub fn insert_everywhere(&mut self, i: usize, j: usize, order: i8) {
@@ -77,11 +93,33 @@ impl StackingOrder for CrossingTable {
             return 0;
         };
         list.iter()
-            .map(|(x, o)| ((x - at).norm(), *o))
+            .map(|(x, o)| (self.distance(at, x), *o))
             .filter(|(d, _)| *d <= self.reach)
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(0, |(_, o)| o * sign)
     }
+}
+
+/// The nonzero lattice translations n₁T₁ + n₂T₂ (+ n₃T₃), nᵢ ∈ {−1, 0, 1}, of a periodic cell
+/// with lattice vectors `periods`: the images next to the cell (3ᵏ − 1 of them).
+pub fn lattice_shifts(periods: &[Vector3<f64>]) -> impl Iterator<Item = Vector3<f64>> + '_ {
+    lattice_offsets(periods.len()).map(move |n| {
+        n.iter()
+            .zip(periods)
+            .map(|(&k, t)| t * k as f64)
+            .sum::<Vector3<f64>>()
+    })
+}
+
+/// The nonzero integer combinations (n₁ … n_k), nᵢ ∈ {−1, 0, 1}, in a fixed order.
+pub fn lattice_offsets(k: usize) -> impl Iterator<Item = Vec<i8>> {
+    (0..3usize.pow(k as u32))
+        .map(move |c| {
+            (0..k)
+                .map(|i| (c / 3usize.pow(i as u32) % 3) as i8 - 1)
+                .collect::<Vec<i8>>()
+        })
+        .filter(|n| n.iter().any(|&v| v != 0))
 }
 
 pub trait Topology: PluginObject {
@@ -96,6 +134,14 @@ pub trait Topology: PluginObject {
     /// The weave pattern, for topologies that have one.
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         None
+    }
+    /// The lattice vectors of a periodic unit cell (one per periodic direction, in reference
+    /// coordinates): a filament that runs from one side of the cell to the opposite one is
+    /// continued by its image one period further, and contact sees the images of the filaments
+    /// across the cell's borders (`ContactSettings::periodic`). None (the default): a sample
+    /// with free borders.
+    fn periods(&self) -> Vec<Vector3<f64>> {
+        Vec::new()
     }
 }
 
@@ -119,6 +165,12 @@ mod tests {
             "between crossings"
         );
         assert_eq!(t.order(2, 1, &Vector3::zeros()), 0, "unlisted pair");
+        // A periodic table sees the crossing at (0, 0) from one period away.
+        let p = t.clone().periodic(vec![Vector3::new(10.0, 0.0, 0.0)]);
+        assert_eq!(p.order(3, 1, &Vector3::new(9.8, 0.0, 0.0)), 1);
+        assert_eq!(t.order(3, 1, &Vector3::new(9.8, 0.0, 0.0)), 0);
+        assert_eq!(lattice_offsets(2).count(), 8);
+        assert_eq!(lattice_shifts(&[Vector3::x(), Vector3::y()]).count(), 8);
         t.insert_everywhere(4, 2, -1);
         assert_eq!(t.order(4, 2, &Vector3::new(9.0, 9.0, 0.0)), -1);
         assert_eq!(t.order(2, 4, &Vector3::zeros()), 1);

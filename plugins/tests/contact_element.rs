@@ -26,7 +26,11 @@ fn element(start_traction: Vector3<f64>) -> ContactElement {
         vec![(9, 0.6), (12, 0.4)],
         None,
     );
-    let pair = Pair::Filaments { a: 0, b: 1 };
+    let pair = Pair::Filaments {
+        a: 0,
+        b: 1,
+        image: 0,
+    };
     let scale = LawScale::new(1000.0, 0.1);
     let normal = Vector3::new(0.1, -0.2, 1.0).normalize();
     let mut el = ContactElement::new(
@@ -133,7 +137,11 @@ fn crossing(point: ContactPoint, q: &[f64]) -> ContactElement {
     let start = b.position(q) - a.position(q) + Vector3::new(0.002, -0.001, 0.0);
     let scale = LawScale::new(1000.0, r);
     let mut el = ContactElement::new(
-        Pair::Filaments { a: 0, b: 1 },
+        Pair::Filaments {
+            a: 0,
+            b: 1,
+            image: 0,
+        },
         0,
         a,
         b,

@@ -17,6 +17,7 @@
 
 use super::broad::{candidate_pairs, Aabb};
 use super::element::{ContactElement, Pair, Particle, Section, Support};
+use super::periodic::Images;
 use super::{ContactElementGeometry, LawScale, NormalDirectionPolicy};
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -183,11 +184,26 @@ pub(crate) struct BeamDetection<'a> {
     /// Spacing of contact elements along intermediate geometries, × the smaller radius.
     pub spacing: f64,
     pub self_contact: bool,
+    /// The periodic images across the cell's borders, if contact sees them.
+    pub images: Option<&'a Images>,
+}
+
+/// A segment of a filament's centreline, or of its periodic image `image` (0: itself).
+#[derive(Clone, Copy)]
+struct Seg {
+    f: usize,
+    e: usize,
+    a: Vector3<f64>,
+    b: Vector3<f64>,
+    r: f64,
+    image: u8,
 }
 
 struct Hit {
     fa: usize,
     fb: usize,
+    /// The periodic image of `fb` the hit is with (0: fb itself).
+    image: u8,
     sa: f64,
     sb: f64,
     /// Element lengths on both sides and the proximity distance.
@@ -198,65 +214,50 @@ struct Hit {
 
 impl BeamDetection<'_> {
     pub fn detect(&self) -> Vec<ContactElement> {
-        let m = self.model;
-        // Segments and their boxes.
-        let mut segs = Vec::new();
-        for f in 0..m.filaments.len() {
-            let r = m.filaments[f].section.radius;
-            let cl = Centreline {
-                model: m,
-                f,
-                q: self.q,
-            };
-            for e in 0..cl.n_elements() {
-                let (a, b) = (cl.position(e as f64), cl.position(e as f64 + 1.0));
-                segs.push((f, e, a, b, r));
-            }
-        }
+        let segs = self.segments();
         let boxes: Vec<Aabb> = segs
             .iter()
-            .map(|s| Aabb::segment(&s.2, &s.3, s.4 * (1.0 + 0.5 * self.margin)))
+            .map(|s| Aabb::segment(&s.a, &s.b, s.r * (1.0 + 0.5 * self.margin)))
             .collect();
-        let pairs = candidate_pairs(&boxes, |i, j| {
-            let (a, b) = (&segs[i], &segs[j]);
-            if a.0 != b.0 {
-                return true;
-            }
-            if !self.self_contact {
-                return false;
-            }
-            // Self-contact only between parts of a filament further apart than its section.
-            let l = (a.3 - a.2).norm().max(1e-300);
-            let k = (2.0 * (2.0 + self.margin) * a.4 / l).ceil() as usize + 1;
-            a.1.abs_diff(b.1) > k
-        });
+        let pairs = candidate_pairs(&boxes, |i, j| self.candidate(&segs[i], &segs[j]));
         let mut hits: Vec<Hit> = pairs
             .par_iter()
             .filter_map(|&(i, j)| {
-                let (a, b) = (&segs[i], &segs[j]);
-                let (s, t) = closest_points(&a.2, &a.3, &b.2, &b.3);
-                let d = ((a.2 + (a.3 - a.2) * s) - (b.2 + (b.3 - b.2) * t)).norm();
-                let reach = a.4 + b.4 + self.margin * a.4.min(b.4);
+                // The real segment first: the image, if any, is on the second filament.
+                let (a, b) = if segs[i].image == 0 {
+                    (&segs[i], &segs[j])
+                } else {
+                    (&segs[j], &segs[i])
+                };
+                let (s, t) = closest_points(&a.a, &a.b, &b.a, &b.b);
+                let d = ((a.a + (a.b - a.a) * s) - (b.a + (b.b - b.a) * t)).norm();
+                let reach = a.r + b.r + self.margin * a.r.min(b.r);
                 (d < reach).then(|| Hit {
-                    fa: a.0,
-                    fb: b.0,
-                    sa: a.1 as f64 + s,
-                    sb: b.1 as f64 + t,
-                    la: (a.3 - a.2).norm(),
-                    lb: (b.3 - b.2).norm(),
+                    fa: a.f,
+                    fb: b.f,
+                    image: b.image,
+                    sa: a.e as f64 + s,
+                    sb: b.e as f64 + t,
+                    la: (a.b - a.a).norm(),
+                    lb: (b.b - b.a).norm(),
                     reach,
                 })
             })
             .collect();
-        // Group by filament pair, ordered along the first filament.
+        // Group by filament pair, ordered along the first filament (image pairs are already
+        // in the order `Images::keeps` chose).
         for h in &mut hits {
-            if h.fa > h.fb || (h.fa == h.fb && h.sa > h.sb) {
+            if h.image == 0 && (h.fa > h.fb || (h.fa == h.fb && h.sa > h.sb)) {
                 std::mem::swap(&mut h.fa, &mut h.fb);
                 std::mem::swap(&mut h.sa, &mut h.sb);
                 std::mem::swap(&mut h.la, &mut h.lb);
             }
         }
-        hits.sort_by(|x, y| (x.fa, x.fb).cmp(&(y.fa, y.fb)).then(x.sa.total_cmp(&y.sa)));
+        hits.sort_by(|x, y| {
+            (x.fa, x.fb, x.image)
+                .cmp(&(y.fa, y.fb, y.image))
+                .then(x.sa.total_cmp(&y.sa))
+        });
         let mut zones: Vec<&[Hit]> = Vec::new();
         let mut start = 0;
         for i in 1..=hits.len() {
@@ -264,8 +265,8 @@ impl BeamDetection<'_> {
             // (closest points of near-parallel segments are degenerate and wander by an element
             // or so along J). Distances in length, so that short elements behave as long ones.
             let split = i == hits.len() || {
-                let (h, p) = (&hits[i], &hits[i - 1]);
-                (h.fa, h.fb) != (hits[start].fa, hits[start].fb)
+                let (h, p, z) = (&hits[i], &hits[i - 1], &hits[start]);
+                (h.fa, h.fb, h.image) != (z.fa, z.fb, z.image)
                     || (h.sa - p.sa) * h.la > 1.5 * h.la + h.reach
                     || (h.sb - p.sb).abs() * h.lb > 4.0 * h.lb + 2.0 * h.reach
             };
@@ -281,9 +282,95 @@ impl BeamDetection<'_> {
         per_zone.into_iter().flatten().collect()
     }
 
+    /// Every filament's segments, then the images of those that lie within a box's reach of
+    /// the cell (the box of all the segments), by lattice translation.
+    fn segments(&self) -> Vec<Seg> {
+        let m = self.model;
+        let mut segs = Vec::new();
+        for f in 0..m.filaments.len() {
+            let r = m.filaments[f].section.radius;
+            let cl = Centreline {
+                model: m,
+                f,
+                q: self.q,
+            };
+            for e in 0..cl.n_elements() {
+                let (a, b) = (cl.position(e as f64), cl.position(e as f64 + 1.0));
+                segs.push(Seg {
+                    f,
+                    e,
+                    a,
+                    b,
+                    r,
+                    image: 0,
+                });
+            }
+        }
+        let Some(images) = self.images else {
+            return segs;
+        };
+        let pad = |s: &Seg| s.r * (1.0 + 0.5 * self.margin);
+        let cell = segs.iter().fold(
+            Aabb {
+                min: Vector3::repeat(f64::MAX),
+                max: Vector3::repeat(f64::MIN),
+            },
+            |c, s| {
+                let b = Aabb::segment(&s.a, &s.b, pad(s));
+                Aabb {
+                    min: c.min.inf(&b.min),
+                    max: c.max.sup(&b.max),
+                }
+            },
+        );
+        let n = segs.len();
+        for i in 1..images.len() as u8 {
+            let t = images.translation(i);
+            for k in 0..n {
+                let s = &segs[k];
+                let (a, b) = (s.a + t, s.b + t);
+                if Aabb::segment(&a, &b, pad(s)).overlaps(&cell) {
+                    segs.push(Seg {
+                        a,
+                        b,
+                        image: i,
+                        ..*s
+                    });
+                }
+            }
+        }
+        segs
+    }
+
+    /// Whether two segments' boxes that overlap are a candidate pair: of two filaments, of
+    /// far-apart parts of one filament (self-contact), or of a filament and another's image
+    /// as `Images::keeps` chooses.
+    fn candidate(&self, a: &Seg, b: &Seg) -> bool {
+        match (a.image, b.image, self.images) {
+            (0, 0, _) => {}
+            (0, i, Some(im)) => return im.keeps(a.f, b.f, i),
+            (i, 0, Some(im)) => return im.keeps(b.f, a.f, i),
+            _ => return false,
+        }
+        if a.f != b.f {
+            return true;
+        }
+        if !self.self_contact {
+            return false;
+        }
+        // Self-contact only between parts of a filament further apart than its section.
+        let l = (a.b - a.a).norm().max(1e-300);
+        let k = (2.0 * (2.0 + self.margin) * a.r / l).ceil() as usize + 1;
+        a.e.abs_diff(b.e) > k
+    }
+
     fn zone_elements(&self, zone: &[Hit]) -> Vec<ContactElement> {
         let m = self.model;
-        let (fa, fb) = (zone[0].fa, zone[0].fb);
+        let (fa, fb, image) = (zone[0].fa, zone[0].fb, zone[0].image);
+        // Filament b, or its periodic image: b translated by `shift`.
+        let shift = self
+            .images
+            .map_or(Vector3::zeros(), |im| im.translation(image));
         let ca = Centreline {
             model: m,
             f: fa,
@@ -333,7 +420,7 @@ impl BeamDetection<'_> {
                 b1 - z * (b1 - b0)
             }
         };
-        let x_int = |z: f64| (ca.position(sa(z)) + cb.position(sb(z))) * 0.5;
+        let x_int = |z: f64| (ca.position(sa(z)) + cb.position(sb(z)) + shift) * 0.5;
         // Length of the intermediate geometry, and the elements along it.
         let samples = 16;
         let len: f64 = (0..samples)
@@ -358,10 +445,10 @@ impl BeamDetection<'_> {
                 ca.tangent(sa(z))
             };
             let s_a = ca.plane_crossing(&x, &t, a0, a1, sa(z));
-            let s_b = cb.plane_crossing(&x, &t, b0, b1, sb(z));
+            let s_b = cb.plane_crossing(&(x - shift), &t, b0, b1, sb(z));
             let geom = ContactElementGeometry {
                 centre_i: ca.position(s_a),
-                centre_j: cb.position(s_b),
+                centre_j: cb.position(s_b) + shift,
                 tangent: t,
                 tangent_i: ca.tangent(s_a),
                 tangent_j: cb.tangent(s_b),
@@ -369,16 +456,22 @@ impl BeamDetection<'_> {
                 filament_j: fb,
                 abscissa_i: s_a,
                 abscissa_j: s_b,
+                shift_j: shift,
             };
             let normal = self.policy.normal(&geom, m);
             let pa = ca.particle(s_a, &normal);
-            let pb = cb.particle(s_b, &(-normal));
+            let mut pb = cb.particle(s_b, &(-normal));
+            pb.constant += shift;
             let rel = pb.position(self.q) - pa.position(self.q);
             let gap = normal.dot(&rel);
             if gap > self.margin * rmin {
                 continue;
             }
-            let pair = Pair::Filaments { a: fa, b: fb };
+            let pair = Pair::Filaments {
+                a: fa,
+                b: fb,
+                image,
+            };
             let key = (s_a * ca.element_length(s_a) / spacing).round() as i64;
             let scale = LawScale::new(self.modulus, rmin);
             out.push(ContactElement::new(

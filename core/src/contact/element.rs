@@ -191,8 +191,14 @@ pub enum ContactPoint {
 /// What a contact element is between (for outputs, history and weave-driven policies).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum Pair {
-    /// Filament `a` against filament `b` (a ≤ b; equal for self-contact).
-    Filaments { a: usize, b: usize },
+    /// Filament `a` against filament `b` (a ≤ b; equal for self-contact), or against b's
+    /// periodic image `image` (`contact::periodic::Images`; 0: b itself).
+    Filaments {
+        a: usize,
+        b: usize,
+        #[serde(default)]
+        image: u8,
+    },
     /// Filament against rigid tool.
     Tool { filament: usize, tool: usize },
 }

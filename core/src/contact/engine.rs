@@ -3,6 +3,7 @@
 
 use super::beams::{BeamDetection, Centreline};
 use super::element::{ContactElement, ContactPoint, Pair, Particle};
+use super::periodic::Images;
 use super::{
     ContactLaw, FrictionState, GapReduction, LawScale, NoReduction, NormalDirectionPolicy,
     RigidTool, Standard,
@@ -57,6 +58,11 @@ pub struct ContactSettings {
     /// Detection distance beyond touching, × the smaller radius (default 0.5).
     #[serde(default = "d_margin")]
     pub margin: f64,
+    /// Contact across the borders of a periodic cell (default true): the filaments near a
+    /// border touch the images of those near the opposite one, when the topology is periodic
+    /// (`Topology::periods`; `contact::periodic`). False: the cell's borders are free.
+    #[serde(default = "yes")]
+    pub periodic: bool,
     /// Where gaps are measured on the sections: `Extreme` (default; the contour point furthest
     /// along the normal, found at every evaluation) or `Material` (the particles chosen at the
     /// detection, fixed for the increment).
@@ -145,6 +151,9 @@ pub struct ContactReport {
     pub friction_force: f64,
     /// Elements sticking, among the active ones.
     pub sticking: usize,
+    /// Active elements with a filament's periodic image across the cell's border.
+    #[serde(default)]
+    pub periodic: usize,
     /// Detection time of the increment [s].
     pub detection_s: f64,
 }
@@ -206,6 +215,8 @@ pub struct ContactEngine<'s> {
     pub penalty_factor: f64,
     /// Factor on the law's regularisation width for the elements of the next detection.
     pub regularisation_factor: f64,
+    /// The periodic images contact sees (a periodic topology with `periodic: true`).
+    images: Option<Images>,
 }
 
 impl<'s> ContactEngine<'s> {
@@ -245,6 +256,11 @@ impl<'s> ContactEngine<'s> {
             increment_share: 1.0,
             penalty_factor: 1.0,
             regularisation_factor: 1.0,
+            images: if settings.periodic {
+                Images::of(model)
+            } else {
+                None
+            },
         })
     }
 
@@ -361,6 +377,7 @@ impl<'s> ContactEngine<'s> {
                 margin: s.margin,
                 spacing: s.spacing,
                 self_contact: s.self_contact,
+                images: self.images.as_ref(),
             }
             .detect();
         }
@@ -670,6 +687,9 @@ impl<'s> ContactEngine<'s> {
                 rep.friction_force += el.friction_force.norm();
                 if el.sticking {
                     rep.sticking += 1;
+                }
+                if matches!(el.pair, Pair::Filaments { image, .. } if image != 0) {
+                    rep.periodic += 1;
                 }
             }
         }

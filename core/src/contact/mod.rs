@@ -18,6 +18,7 @@ pub mod broad;
 pub mod element;
 pub mod engine;
 pub mod operator;
+pub mod periodic;
 mod standard;
 
 pub use engine::{Augmentation, ContactEngine, ContactReport, ContactSettings, ContactState};
@@ -45,6 +46,9 @@ pub struct ContactElementGeometry {
     /// Abscissae of the two sections along their filaments [reference length].
     pub abscissa_i: f64,
     pub abscissa_j: f64,
+    /// The lattice translation of J when the element is with J's periodic image across the
+    /// cell's border (zero otherwise): `centre_j` includes it, J's reference positions do not.
+    pub shift_j: Vector3<f64>,
 }
 
 /// Chooses the normal N(ζ_k) of a beam–beam contact element.

@@ -59,8 +59,10 @@ impl NormalDirectionPolicy for WeaveDriven {
         if yi == yj {
             return standard_normal(g);
         }
+        // Where the crossing is in the reference cell: J's image is translated with it.
         let at = (model.point_at(&model.reference, g.filament_i, g.abscissa_i)
-            + model.point_at(&model.reference, g.filament_j, g.abscissa_j))
+            + model.point_at(&model.reference, g.filament_j, g.abscissa_j)
+            + g.shift_j)
             * 0.5;
         match s.order(yi, yj, &at) {
             1 => -Vector3::z(),

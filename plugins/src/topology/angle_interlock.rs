@@ -318,9 +318,18 @@ impl Topology for AngleInterlock {
         Ok(out)
     }
 
+    /// The cell repeats along x (the wefts' columns) and y (the warps' columns).
+    fn periods(&self) -> Vec<Vector3<f64>> {
+        vec![
+            Vector3::x() * (self.weft_columns as f64 * self.weft_spacing),
+            Vector3::y() * (self.warp_columns as f64 * self.warp_spacing),
+        ]
+    }
+
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         let yarns = self.yarns();
-        let mut t = CrossingTable::new(0.5 * self.weft_spacing.min(self.warp_spacing));
+        let mut t = CrossingTable::new(0.5 * self.weft_spacing.min(self.warp_spacing))
+            .periodic(self.periods());
         // Height of a yarn over weft column i (wefts are flat).
         let height = |y: &Yarn, i: usize| match *y {
             Yarn::Weft { height, .. } => height,

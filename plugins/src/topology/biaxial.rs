@@ -122,8 +122,15 @@ impl Biaxial<'_> {
     /// The stacking order: at each crossing, +1 for the yarn of family 0 over the one of
     /// family 1 where `over` says so, −1 otherwise; no order beyond half a step from a crossing
     /// (between yarns of one family: none, they never meet).
+    /// The parallelogram's sides: each family's yarns run along one, from side to side.
+    pub fn periods(&self) -> Vec<Vector3<f64>> {
+        (0..2)
+            .map(|f| self.directions[f] * self.length(f))
+            .collect()
+    }
+
     pub fn stacking(&self) -> CrossingTable {
-        let mut t = CrossingTable::new(0.5 * self.step);
+        let mut t = CrossingTable::new(0.5 * self.step).periodic(self.periods());
         for a in 0..self.counts[0] {
             for b in 0..self.counts[1] {
                 let o = if (self.over)(a, b) { 1 } else { -1 };

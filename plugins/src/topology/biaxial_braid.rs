@@ -148,6 +148,9 @@ impl Topology for BiaxialBraid {
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         Some(Arc::new(self.biaxial().stacking()))
     }
+    fn periods(&self) -> Vec<Vector3<f64>> {
+        self.biaxial().periods()
+    }
 }
 
 #[cfg(test)]

@@ -115,12 +115,39 @@ pub struct Explicit {
     /// (filaments per macro-filament, default 1) and `d1: (x, y, z)` (direction of the first
     /// director; for a helix, the inward radial direction by default).
     pub filaments: Vec<Line>,
+    /// Lattice vectors of a periodic cell, `[(Lx, 0, 0), (0, Ly, 0)]` [lengths]: contact then
+    /// sees the filaments' images across the cell's borders (`Topology::periods`). Default
+    /// none: free borders.
+    #[serde(default)]
+    pub periods: Vec<[f64; 3]>,
 }
 
 impl Validate for Explicit {
     fn validate(&self) -> Result<(), ParamError> {
         if self.filaments.is_empty() {
             return Err(ParamError::new("filaments", "needs at least one filament"));
+        }
+        let periods: Vec<Vector3<f64>> = self.periods.iter().map(|&p| p.into()).collect();
+        if periods.len() > 3
+            || periods
+                .iter()
+                .any(|p| !(p.norm() > 0.0 && p.norm().is_finite()))
+        {
+            return Err(ParamError::new(
+                "periods",
+                "at most three nonzero, finite lattice vectors",
+            ));
+        }
+        if periods.len() > 1 {
+            let m = nalgebra::Matrix3xX::from_columns(&periods);
+            if (m.transpose() * &m).determinant().abs()
+                < 1e-12 * periods.iter().map(|p| p.norm_squared()).product::<f64>()
+            {
+                return Err(ParamError::new(
+                    "periods",
+                    "the lattice vectors must be independent",
+                ));
+            }
         }
         for (i, f) in self.filaments.iter().enumerate() {
             let field = |n: &str| format!("filaments[{i}] ('{}').{n}", f.name);
@@ -217,6 +244,10 @@ impl Topology for Explicit {
             };
         }
         Some(size)
+    }
+
+    fn periods(&self) -> Vec<Vector3<f64>> {
+        self.periods.iter().map(|&p| p.into()).collect()
     }
 
     fn filaments(&self) -> Result<Vec<FilamentSpec>> {

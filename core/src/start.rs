@@ -386,6 +386,7 @@ pub fn read_start(
         stage: first,
         lambda: 0.0,
         increment: (1.0 / stage.increments.max(1) as f64).min(stage.max_increment),
+        streak: 0,
         augmentation: (0, false),
         stabilisation: None,
         q: s.q.clone(),

@@ -244,6 +244,9 @@ impl BeamDetection<'_> {
                 })
             })
             .collect();
+        // The superimposed start of a large cell has tens of millions of candidate pairs: freed
+        // before the elements are built (the detection's peak memory).
+        drop((pairs, boxes, segs));
         // Group by filament pair, ordered along the first filament (image pairs are already
         // in the order `Images::keeps` chose).
         for h in &mut hits {
@@ -279,7 +282,15 @@ impl BeamDetection<'_> {
         }
         let per_zone: Vec<Vec<ContactElement>> =
             zones.par_iter().map(|z| self.zone_elements(z)).collect();
-        per_zone.into_iter().flatten().collect()
+        drop(zones);
+        drop(hits);
+        // Moved zone by zone into one vector of the final size, each zone's freed as it goes,
+        // so that the elements are not held twice (a flatten's doubling growth would).
+        let mut out = Vec::with_capacity(per_zone.iter().map(Vec::len).sum());
+        for z in per_zone {
+            out.extend(z);
+        }
+        out
     }
 
     /// Every filament's segments, then the images of those that lie within a box's reach of

@@ -77,6 +77,10 @@ pub struct SolverState {
     pub lambda: f64,
     /// The next increment's size, Δλ (after its growth).
     pub increment: f64,
+    /// Consecutive converged increments without difficulty since the last cut-back or growth
+    /// (`IncrementControl::converged`).
+    #[serde(default)]
+    pub streak: usize,
     /// Augmented-Lagrangian passes done at the end of the stage, and whether another one has
     /// been prepared (the shifts updated) and is to be solved.
     #[serde(default)]
@@ -299,6 +303,9 @@ struct IncrementControl {
     augmenting: bool,
     /// Cut-backs spent on the current increment.
     cut_here: usize,
+    /// Consecutive converged increments that were not hard (at most half of `max_iterations`)
+    /// since the last cut-back or growth.
+    streak: usize,
     /// Factor (≥ 1) on the stage's scheduled stabilisation, following the increments'
     /// difficulty.
     raise: f64,
@@ -316,12 +323,14 @@ impl IncrementControl {
             passes: 0,
             augmenting: false,
             cut_here: 0,
+            streak: 0,
             raise: 1.0,
             settling: None,
         };
         if let Some(r) = resume {
             c.lambda = r.lambda;
             c.dl = r.increment;
+            c.streak = r.streak;
             c.last_step = r.predictor.clone();
             (c.passes, c.augmenting) = r.augmentation;
             if let Some((raise, settling)) = r.stabilisation {
@@ -342,14 +351,26 @@ impl IncrementControl {
             target
         }
     }
-    /// After a converged increment: the increment grows when it was easy; the stabilisation's
+    /// After a converged increment: the increment grows when it was easy (up to the stage's
+    /// largest), or back towards the stage's nominal size after a cut-back once two increments
+    /// in a row have converged without difficulty — the cost of a contact increment (6–20
+    /// iterations for a woven cell, whatever its size: the detection renews the statuses) is
+    /// never "easy", and a stage would otherwise finish at the size of its first cut-back (the
+    /// two-increment rule of Abaqus's automatic incrementation); the stabilisation's
     /// raise follows the increment's difficulty (doubled after a hard one, halved after any
     /// other down to none); at λ = 1 a stage that ends in equilibrium settles while the drag
     /// is above its rest tolerance.
     fn converged(&mut self, conv: &Converged, s: &Newton, stage: &Stage) {
         self.cut_here = 0;
+        let hard = conv.iterations > s.max_iterations / 2;
+        self.streak = if hard { 0 } else { self.streak + 1 };
+        let nominal = (1.0 / stage.increments.max(1) as f64).min(stage.max_increment);
         if conv.iterations <= s.easy_iterations {
             self.dl = (self.dl * s.growth).min(stage.max_increment);
+            self.streak = 0;
+        } else if self.streak >= RECOVER_AFTER && self.dl < nominal {
+            self.dl = (self.dl * s.growth).min(nominal);
+            self.streak = 0;
         }
         if stage.stabilisation.is_none() {
             return;
@@ -393,6 +414,7 @@ impl IncrementControl {
         stage: &Stage,
     ) -> std::result::Result<f64, String> {
         self.cut_here += 1;
+        self.streak = 0;
         if stage.stabilisation.is_some() {
             self.raise = (self.raise * 10.0).min(MAX_RAISE);
         }
@@ -410,6 +432,8 @@ impl IncrementControl {
     }
 }
 
+/// Converged increments in a row, none hard, after which a cut-back increment grows back.
+const RECOVER_AFTER: usize = 2;
 /// Settling increments at λ = 1 a stage may take (its end is then reported as it is).
 const MAX_SETTLING: usize = 3;
 /// Largest raise of a stage's scheduled stabilisation (never above the stage's start value).
@@ -857,6 +881,7 @@ impl Run {
             stage: si,
             lambda: inc.lambda,
             increment: inc.dl,
+            streak: inc.streak,
             augmentation: (inc.passes, inc.augmenting),
             stabilisation: Some((inc.raise, inc.settling)),
             q: o.q.clone(),
@@ -1051,6 +1076,25 @@ mod tests {
         assert!(
             e.starts_with("no convergence; gave up after 3 cut-backs"),
             "{e}"
+        );
+        // After a cut-back, two ordinary increments (neither easy nor hard) in a row grow it
+        // back, up to the stage's nominal size; a hard one restarts the count.
+        let mut c = IncrementControl::start(&stage, None);
+        assert_eq!(c.cut_back("r", &s, &stage), Ok(0.125));
+        let ordinary = converged(s.easy_iterations + 1, 0.0);
+        let hard = converged(s.max_iterations / 2 + 1, 0.0);
+        c.converged(&ordinary, &s, &stage);
+        assert_eq!(c.dl, 0.125, "one ordinary increment");
+        c.converged(&hard, &s, &stage);
+        c.converged(&ordinary, &s, &stage);
+        assert_eq!(c.dl, 0.125, "the hard one restarted the count");
+        c.converged(&ordinary, &s, &stage);
+        assert_eq!(c.dl, 0.25, "two in a row: back to the nominal size");
+        c.converged(&ordinary, &s, &stage);
+        c.converged(&ordinary, &s, &stage);
+        assert_eq!(
+            c.dl, 0.25,
+            "ordinary increments never grow beyond the nominal size"
         );
         // The smallest increment stops it first.
         let mut c = IncrementControl::start(&stage, None);

@@ -328,7 +328,12 @@ impl Topology for AngleInterlock {
 
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         let yarns = self.yarns();
-        let mut t = CrossingTable::new(0.5 * self.weft_spacing.min(self.warp_spacing))
+        // A warp and a weft cross once per period: the order of their crossing reaches one
+        // spacing from it, to the edges of yarns spread as wide as the spacing (the paper's
+        // yarns end the separation 2.6–2.8 mm wide at a spacing of 2.5 mm; with half a spacing
+        // their outer macro-filaments would lose the order and separate along the standard
+        // normal of pairs still inside each other).
+        let mut t = CrossingTable::new(self.weft_spacing.min(self.warp_spacing))
             .periodic(self.periods());
         // Height of a yarn over weft column i (wefts are flat).
         let height = |y: &Yarn, i: usize| match *y {

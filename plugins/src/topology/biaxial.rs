@@ -130,7 +130,9 @@ impl Biaxial<'_> {
     }
 
     pub fn stacking(&self) -> CrossingTable {
-        let mut t = CrossingTable::new(0.5 * self.step).periodic(self.periods());
+        // Two yarns cross once per period: the order reaches one step from the crossing, to the
+        // edges of yarns spread as wide as the spacing.
+        let mut t = CrossingTable::new(self.step).periodic(self.periods());
         for a in 0..self.counts[0] {
             for b in 0..self.counts[1] {
                 let o = if (self.over)(a, b) { 1 } else { -1 };

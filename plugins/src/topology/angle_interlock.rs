@@ -438,11 +438,18 @@ mod tests {
             ..Default::default()
         };
         consistent_stacking(&paper);
-        // Away from a crossing, a weft and a warp have no order; the stacked yarns of a column
-        // keep theirs along the whole length.
+        // Away from a crossing (beyond one spacing), a weft and a warp have no order; within a
+        // spacing of it they have its order, also from across the cell's border (its periodic
+        // image); the stacked yarns of a column keep theirs along the whole length.
         let s = paper.stacking().unwrap();
-        let off = Vector3::new(paper.x(0), paper.y(0) + 0.75 * paper.warp_spacing, 0.0);
+        let off = Vector3::new(paper.x(0), paper.y(0) + 1.25 * paper.warp_spacing, 0.0);
         assert_eq!(s.order(0, 36, &off), 0);
+        let at = Vector3::new(paper.x(0), paper.y(0), 0.0);
+        let edge = at + Vector3::y() * (0.9 * paper.warp_spacing);
+        let image = at - Vector3::y() * (0.9 * paper.warp_spacing) + paper.periods()[1];
+        assert_ne!(s.order(0, 36, &at), 0);
+        assert_eq!(s.order(0, 36, &edge), s.order(0, 36, &at));
+        assert_eq!(s.order(0, 36, &image), s.order(0, 36, &at));
         assert_eq!(
             s.order(1, 0, &off),
             1,

@@ -188,6 +188,9 @@ pub(crate) struct BeamDetection<'a> {
     pub images: Option<&'a Images>,
 }
 
+/// Proximity zones whose elements are built together (in parallel) before they are appended.
+const ZONES_PER_CHUNK: usize = 4096;
+
 /// A segment of a filament's centreline, or of its periodic image `image` (0: itself).
 #[derive(Clone, Copy)]
 struct Seg {
@@ -280,16 +283,19 @@ impl BeamDetection<'_> {
                 start = i;
             }
         }
-        let per_zone: Vec<Vec<ContactElement>> =
-            zones.par_iter().map(|z| self.zone_elements(z)).collect();
-        drop(zones);
-        drop(hits);
-        // Moved zone by zone into one vector of the final size, each zone's freed as it goes,
-        // so that the elements are not held twice (a flatten's doubling growth would).
-        let mut out = Vec::with_capacity(per_zone.iter().map(Vec::len).sum());
-        for z in per_zone {
-            out.extend(z);
+        // Built a few thousand zones at a time and appended: the elements are never held twice
+        // (all zones' vectors and their concatenation would be: the zones' small vectors stay
+        // in the allocator's arenas once freed), and the growing vector is moved, not copied,
+        // by the allocator's remapping.
+        let mut out = Vec::new();
+        for chunk in zones.chunks(ZONES_PER_CHUNK) {
+            let built: Vec<Vec<ContactElement>> =
+                chunk.par_iter().map(|z| self.zone_elements(z)).collect();
+            for z in built {
+                out.extend(z);
+            }
         }
+        out.shrink_to_fit();
         out
     }
 

@@ -333,8 +333,8 @@ impl Topology for AngleInterlock {
         // yarns end the separation 2.6–2.8 mm wide at a spacing of 2.5 mm; with half a spacing
         // their outer macro-filaments would lose the order and separate along the standard
         // normal of pairs still inside each other).
-        let mut t = CrossingTable::new(self.weft_spacing.min(self.warp_spacing))
-            .periodic(self.periods());
+        let mut t =
+            CrossingTable::new(self.weft_spacing.min(self.warp_spacing)).periodic(self.periods());
         // Height of a yarn over weft column i (wefts are flat).
         let height = |y: &Yarn, i: usize| match *y {
             Yarn::Weft { height, .. } => height,

@@ -62,6 +62,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("conditions", r#"YarnTwist(name: "twist", turns_per_length: 0.2, stage: "twist")"#),
     ("conditions", r#"RigidBodies(levels: [Yarn, Column], twist: (turns_per_length: 0.2, stage: "twist"))"#),
     ("conditions", r#"Averaged(name: "sections", level: Yarn, ends: Start, directions: [Transverse, Normal], rotation: true, each: false, penalty: 2.0)"#),
+    ("conditions", r#"CrossingShrinkage(name: "close up", level: Layer, penalty: 100.0)"#),
     ("conditions", r#"Periodic(level: Filament, directions: [Longitudinal], directors: true)"#),
     ("conditions", r#"BodyConditions(name: "tension", level: Yarn, ends: End, fixed: [Transverse], force: (0, 0, 0.01), stage: "separation")"#),
     ("conditions", r#"DistributedLoad(filament: "a", load: (0, 0, -1))"#),

@@ -5,6 +5,7 @@
 pub mod averaged;
 pub mod body;
 pub mod clamp;
+pub mod crossing_shrinkage;
 pub mod displacement;
 pub mod distributed;
 pub mod force;
@@ -18,6 +19,7 @@ pub mod yarn_twist;
 pub use averaged::Averaged;
 pub use body::BodyConditions;
 pub use clamp::Clamp;
+pub use crossing_shrinkage::CrossingShrinkage;
 pub use displacement::Displacement;
 pub use distributed::DistributedLoad;
 pub use force::Force;

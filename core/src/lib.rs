@@ -26,6 +26,7 @@ pub mod model;
 pub mod output;
 pub mod probe;
 pub mod registry;
+pub mod rotation;
 pub mod run;
 pub mod scenario;
 pub mod solver;

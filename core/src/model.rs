@@ -7,17 +7,25 @@
 
 use crate::beam::ElementSet;
 use crate::error::{Error, Result};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// What the DOFs of a node mean, as declared by the beam model.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct DofLayout {
     pub per_node: usize,
     /// Offset of the centroid position (3 components).
     pub position: usize,
     /// Offsets of the directors (3 components each); empty for models without directors.
     pub directors: Vec<usize>,
+    /// Offset of an incremental rotation vector θ (3 unknowns), for models with rigid sections
+    /// and rotational DOFs: the section is R = exp(θ̂) R_c (`crate::rotation`), its directors
+    /// the columns of R.
+    pub rotation: Option<usize>,
+    /// Offset of the stored orientation R_c (a unit quaternion w, x, y, z) that goes with
+    /// `rotation`: part of the configuration, not an unknown (never free; the beam model
+    /// updates it in `ElementSet::update_node`).
+    pub orientation: Option<usize>,
 }
 
 /// What a component of a node's DOFs is.
@@ -27,6 +35,10 @@ pub enum DofKind {
     Position(usize),
     /// Director i, component (0..3).
     Director(usize, usize),
+    /// Component (0..3) of the incremental rotation vector θ.
+    Rotation(usize),
+    /// Component (0..4) of the stored orientation quaternion (not an unknown).
+    Orientation(usize),
     /// Anything else the beam model declares.
     Other,
 }
@@ -37,9 +49,32 @@ impl DofLayout {
         if (self.position..self.position + 3).contains(&k) {
             return DofKind::Position(k - self.position);
         }
+        if let Some(o) = self.rotation.filter(|&o| (o..o + 3).contains(&k)) {
+            return DofKind::Rotation(k - o);
+        }
+        if let Some(o) = self.orientation.filter(|&o| (o..o + 4).contains(&k)) {
+            return DofKind::Orientation(k - o);
+        }
         match self.directors.iter().position(|&o| (o..o + 3).contains(&k)) {
             Some(i) => DofKind::Director(i, k - self.directors[i]),
             None => DofKind::Other,
+        }
+    }
+
+    /// The orientation R = exp(θ̂) R_c of a node's section from its DOFs `node` (the node's
+    /// `per_node` values), for a layout with rotational DOFs; `None` otherwise.
+    pub fn orientation_of(&self, node: &[f64]) -> Option<Matrix3<f64>> {
+        let (r, o) = (self.rotation?, self.orientation?);
+        let theta = Vector3::new(node[r], node[r + 1], node[r + 2]);
+        Some(crate::rotation::orientation(&theta, &node[o..o + 4]))
+    }
+
+    /// What the nodes carry, for messages.
+    pub fn describe(&self) -> &'static str {
+        match (self.directors.len(), self.rotation) {
+            (2.., _) => "a centroid and two directors",
+            (_, Some(_)) => "a centroid and a rotation (rigid sections, no director DOFs)",
+            _ => "a centroid only",
         }
     }
 }
@@ -159,6 +194,8 @@ pub struct Filament {
 }
 
 pub struct Model {
+    /// Name of the beam model (for messages).
+    pub beam: String,
     pub layout: DofLayout,
     pub filaments: Vec<Filament>,
     /// Reference DOF values (the configuration Ω₀), `n_nodes * per_node`.
@@ -209,6 +246,8 @@ impl Model {
                 ["₁", "₂", "₃"][i.min(2)],
                 xyz[c]
             ),
+            DofKind::Rotation(c) => format!("rotation θ {}", xyz[c]),
+            DofKind::Orientation(c) => format!("orientation q{c}"),
             DofKind::Other => format!("component {k}"),
         };
         if let Some(f) = self
@@ -321,11 +360,32 @@ impl Model {
         let o = self.dof(n, self.layout.position);
         Vector3::new(q[o], q[o + 1], q[o + 2])
     }
-    /// Director `i` (0-based) of node `n` in `q`, if the model has directors.
+    /// Director `i` (0-based) of node `n` in `q`, if the model has directors: read from the
+    /// director DOFs, or — for a layout with rotational DOFs — the column i of the section's
+    /// orientation R (`DofLayout::orientation_of`).
     pub fn director(&self, q: &[f64], n: usize, i: usize) -> Option<Vector3<f64>> {
-        let off = *self.layout.directors.get(i)?;
+        let Some(&off) = self.layout.directors.get(i) else {
+            let p = self.layout.per_node;
+            let r = self.layout.orientation_of(&q[n * p..(n + 1) * p])?;
+            return (i < 3).then(|| r.column(i).into_owned());
+        };
         let o = self.dof(n, off);
         Some(Vector3::new(q[o], q[o + 1], q[o + 2]))
+    }
+    /// Whether a node's section has a frame (directors, or an orientation).
+    pub fn has_section_frames(&self) -> bool {
+        self.layout.directors.len() >= 2
+            || (self.layout.rotation.is_some() && self.layout.orientation.is_some())
+    }
+    /// The DOFs that are part of the configuration but never unknowns (the stored orientations
+    /// of a layout with rotational DOFs), for every filament node.
+    pub fn state_dofs(&self) -> Vec<usize> {
+        let Some(o) = self.layout.orientation else {
+            return Vec::new();
+        };
+        (0..self.n_filament_nodes())
+            .flat_map(|n| (0..4).map(move |c| self.dof(n, o + c)))
+            .collect()
     }
     /// The centroid of filament `f` at abscissa `s` ∈ [0, elements] (element index + local
     /// coordinate, linear between the element's end nodes) in the DOF vector `q`.
@@ -348,7 +408,9 @@ impl Model {
     pub fn require_directors(&self, who: &str) -> Result<()> {
         if self.layout.directors.len() < 2 {
             return Err(Error::model(format!(
-                "{who} needs a beam model with two directors per node"
+                "{who} needs a beam model with two directors per node; the nodes of beam model '{}' carry {}",
+                self.beam,
+                self.layout.describe()
             )));
         }
         Ok(())

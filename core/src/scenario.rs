@@ -640,6 +640,7 @@ impl Scenario {
             first_node += s.nodes.len();
         }
         let mut model = Model {
+            beam: self.beam.plugin_name().to_string(),
             layout,
             filaments,
             reference,

@@ -22,6 +22,7 @@ pub mod topology;
 pub fn link() -> &'static [&'static str] {
     &[
         "EnhancedDirectorBeam",
+        "SimoReissnerRod",
         "StVenantKirchhoff",
         "Explicit",
         "Clamp",

@@ -79,6 +79,14 @@ impl Centreline<'_> {
         };
         let (na, nb, xi) = self.locate(s);
         let p = m.layout.per_node;
+        if m.layout.directors.len() < 2 {
+            // A rigid section (rotational DOFs, no director DOFs): the contour point facing n,
+            // x₀ + r (a₁d₁ + a₂d₂), with its offset frozen like n for the increment — linear in
+            // the centroids: the line-to-line contact of rigid circular sections.
+            let o = m.layout.position;
+            let terms = vec![(na * p + o, 1.0 - xi), (nb * p + o, xi)];
+            return Particle::with_terms((d1 * a1 + d2 * a2) * r, terms, None);
+        }
         let (o, o1, o2) = (
             m.layout.position,
             m.layout.directors[0],

@@ -215,10 +215,12 @@ impl<'s> ContactEngine<'s> {
         model: &Model,
         stages: &[String],
     ) -> Result<Self> {
-        if model.layout.directors.len() < 2 {
-            return Err(Error::model(
-                "contact needs a beam model with two directors per node",
-            ));
+        if !model.has_section_frames() {
+            return Err(Error::model(format!(
+                "contact needs sections with a frame (directors or rotations); the nodes of beam model '{}' carry {}",
+                model.beam,
+                model.layout.describe()
+            )));
         }
         if model.elements.iter().any(|s| s.nodes_per_element() != 2) {
             return Err(Error::model("contact needs two-node elements"));

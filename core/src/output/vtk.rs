@@ -272,7 +272,8 @@ fn to_vtk(frame: &Frame) -> Vtk {
     let mut reaction = Vec::with_capacity(3 * nn);
     let mut radius = Vec::with_capacity(nn);
     let mut filament_id = Vec::with_capacity(nn);
-    let mut dirs: Vec<Vec<f64>> = vec![Vec::with_capacity(3 * nn); m.layout.directors.len()];
+    let n_dirs = if m.has_section_frames() { 2 } else { 0 };
+    let mut dirs: Vec<Vec<f64>> = vec![Vec::with_capacity(3 * nn); n_dirs];
     for (fi, f) in m.filaments.iter().enumerate() {
         for n in f.first_node..f.first_node + f.n_nodes {
             let x = m.position(q, n);

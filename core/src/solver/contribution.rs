@@ -305,7 +305,8 @@ pub(crate) fn smallest_radius(model: &Model) -> f64 {
 }
 
 /// The free DOFs of the filaments that move a point of a section's contour, as (DOF, free
-/// index, w): w = 1 for a centroid, r for a director (the point moves by Δx + r Δd).
+/// index, w): w = 1 for a centroid, r for a director or a rotation (the point moves by Δx + r Δd,
+/// or Δx + Δθ × r n).
 pub(crate) fn contour_dofs<'a>(
     model: &'a Model,
     dofs: &'a DofMap,
@@ -320,8 +321,8 @@ pub(crate) fn contour_dofs<'a>(
             }
             match model.layout.kind(d % p) {
                 DofKind::Position(_) => Some((d, fi, 1.0)),
-                DofKind::Director(..) => Some((d, fi, r)),
-                DofKind::Other => None,
+                DofKind::Director(..) | DofKind::Rotation(_) => Some((d, fi, r)),
+                DofKind::Orientation(_) | DofKind::Other => None,
             }
         })
     })

@@ -50,6 +50,13 @@ pub fn prescribed_dofs(
             all.push(d);
         }
     }
+    // The stored orientations of a layout with rotational DOFs are never unknowns; a condition
+    // may prescribe them (a clamp, a rotation), otherwise the beam model updates them.
+    for d in model.state_dofs() {
+        if owner[d] == usize::MAX {
+            all.push(d);
+        }
+    }
     Ok(all)
 }
 

@@ -382,6 +382,7 @@ impl BeamModel for EnhancedDirectorBeam {
             per_node: 9,
             position: 0,
             directors: vec![3, 6],
+            ..Default::default()
         }
     }
 

@@ -404,6 +404,18 @@ impl Model {
         let p = self.layout.per_node;
         fil.first_node * p..(fil.first_node + fil.n_nodes) * p
     }
+    /// Requires a frame for every section — directors, or rotational DOFs — for what only reads
+    /// the sections' orientation (probes, outputs, contact).
+    pub fn require_section_frames(&self, who: &str) -> Result<()> {
+        if !self.has_section_frames() {
+            return Err(Error::model(format!(
+                "{who} needs sections with a frame (directors or rotations); the nodes of beam model '{}' carry {}",
+                self.beam,
+                self.layout.describe()
+            )));
+        }
+        Ok(())
+    }
     /// Requires directors in the layout (for conditions acting on the section).
     pub fn require_directors(&self, who: &str) -> Result<()> {
         if self.layout.directors.len() < 2 {

@@ -1,5 +1,7 @@
 //! Prescribed displacement of a node's position or of one of its directors, component by
-//! component (a component left out is free), ramped with the stage.
+//! component (a component left out is free), ramped with the stage. On a beam model with
+//! rotational DOFs a director can be held (zero displacement): the rotation components that
+//! would move it are held instead (`Displacement::held_rotations`).
 
 use super::{node, resolve};
 use tela_core::bc::BcContext;
@@ -67,19 +69,57 @@ impl Displacement {
     }
 }
 
+impl Displacement {
+    /// A director held on a node with rotational DOFs: the components θ_k (global axes e_k)
+    /// whose rotation moves a held component of the reference director D, (e_k × D)·e_c ≠ 0,
+    /// are held at zero — to first order the same condition; `d₁ z: 0` on a filament along x
+    /// with D₁ = e_y holds the spin θ_x. (Holding two directors of one node completely this
+    /// way would hold a component twice: use `Rotation(angle: 0, …)` or `Clamp` for that.)
+    fn held_rotations(&self, cx: &BcContext, n: usize, out: &mut Vec<(usize, f64)>) {
+        let m = cx.model;
+        let i = if self.of == Of::Director1 { 0 } else { 1 };
+        let d = m.director(&m.reference, n, i).expect("checked: rotational DOFs");
+        let o = m.layout.rotation.expect("checked");
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = 1.0;
+            let moved = e.cross(&d);
+            let held = [self.x, self.y, self.z]
+                .iter()
+                .enumerate()
+                .any(|(c, v)| v.is_some() && moved[c].abs() > 1e-9);
+            if held {
+                out.push((m.dof(n, o + k), 0.0));
+            }
+        }
+    }
+}
+
 impl BoundaryCondition for Displacement {
     fn label(&self) -> Option<&str> {
         self.name.as_deref()
     }
     fn check(&self, cx: &BcContext) -> Result<()> {
         resolve(cx, &self.node, &self.stage)?;
-        if self.offset(cx).is_none() {
-            cx.model.require_directors("Displacement of a director")?;
+        if self.offset(cx).is_some() {
+            return Ok(());
+        }
+        if cx.model.layout.rotation.is_none() {
+            return cx.model.require_directors("Displacement of a director");
+        }
+        if [self.x, self.y, self.z].iter().any(|v| v.is_some_and(|v| v != 0.0)) {
+            return Err(Error::model(format!(
+                "Displacement of a director: beam model '{}' has rotational DOFs, on which a director can only be held (x, y, z: 0); prescribe a turn with Rotation",
+                cx.model.beam
+            )));
         }
         Ok(())
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
         let n = node(cx, &self.node);
+        if self.offset(cx).is_none() {
+            return self.held_rotations(cx, n, out);
+        }
         let a = ls.ramp(self.stage.as_deref(), cx.stages);
         let off = self.offset(cx).expect("checked");
         for (c, v) in [self.x, self.y, self.z].into_iter().enumerate() {

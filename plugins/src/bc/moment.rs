@@ -7,6 +7,9 @@
 //! The forces follow the section, so the load has a stiffness −∂f/∂d, in general
 //! non-symmetric: it is computed by central differences (6 evaluations of a closed form) and
 //! the solver switches to LU.
+//!
+//! A beam model with rotational DOFs (`DofLayout::rotation`) takes the moment on its rotation
+//! θ directly: the force T(θ)ᵀ M conjugate to θ (`tela_core::rotation`).
 
 use super::{node, resolve};
 use tela_core::bc::BcContext;
@@ -48,9 +51,42 @@ pub fn director_forces(d1: Vector3<f64>, d2: Vector3<f64>, m: Vector3<f64>) -> [
     [y.cross(&d1), y.cross(&d2)]
 }
 
+/// A moment on a node with rotational DOFs (`DofLayout::rotation` at DOF `o`): the θ-force
+/// T(θ)ᵀ M ([`tela_core::rotation`]; M itself at θ = 0), its load stiffness by central
+/// differences (non-symmetric: a fixed spatial moment is not conservative in 3D).
+fn rotation_moment(
+    o: usize,
+    m: Vector3<f64>,
+    q: &[f64],
+    f: &mut [f64],
+    tangent: Option<&mut dyn TangentSink>,
+) {
+    let theta = Vector3::new(q[o], q[o + 1], q[o + 2]);
+    let force = |t: &Vector3<f64>| tela_core::rotation::tangent_map(t).transpose() * m;
+    let f0 = force(&theta);
+    for c in 0..3 {
+        f[o + c] += f0[c];
+    }
+    let Some(t) = tangent else { return };
+    for j in 0..3 {
+        let h = 1e-7;
+        let (mut tp, mut tm) = (theta, theta);
+        tp[j] += h;
+        tm[j] -= h;
+        let df = (force(&tp) - force(&tm)) / (2.0 * h);
+        for i in 0..3 {
+            // K += −∂f_ext/∂q
+            t.add(o + i, o + j, -df[i]);
+        }
+    }
+}
+
 impl BoundaryCondition for Moment {
     fn check(&self, cx: &BcContext) -> Result<()> {
         resolve(cx, &self.node, &self.stage)?;
+        if cx.model.layout.rotation.is_some() {
+            return Ok(());
+        }
         cx.model.require_directors("Moment")
     }
     fn symmetric(&self) -> bool {
@@ -71,6 +107,9 @@ impl BoundaryCondition for Moment {
             return;
         }
         let m = Vector3::from(self.moment) * a;
+        if let Some(o) = model.layout.rotation {
+            return rotation_moment(model.dof(n, o), m, q, f, tangent);
+        }
         let dof = |i: usize, c: usize| model.dof(n, model.layout.directors[i] + c);
         let d = |q: &[f64], i: usize| model.director(q, n, i).expect("checked");
         let fd = director_forces(d(q, 0), d(q, 1), m);

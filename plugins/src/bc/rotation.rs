@@ -1,5 +1,7 @@
 //! Prescribed rotation of an end section, applied through its directors: d_α = R(a·θ n) D_α
-//! with R the rotation of angle a·θ about the unit axis n (Rodrigues), a the ramp amplitude.
+//! with R the rotation of angle a·θ about the unit axis n (Rodrigues), a the ramp amplitude —
+//! or, for a beam model with rotational DOFs, through its stored orientation R_c = R R_c⁰
+//! (θ held at 0).
 //! The centroid is held at its reference position unless `free_position` is set.
 
 use super::{node, resolve};
@@ -64,6 +66,9 @@ impl BoundaryCondition for Rotation {
                 "Rotation: `free_position` excludes `centre` and `translation`",
             ));
         }
+        if cx.model.layout.rotation.is_some() && cx.model.layout.orientation.is_some() {
+            return Ok(());
+        }
         cx.model.require_directors("Rotation")
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
@@ -82,6 +87,18 @@ impl BoundaryCondition for Rotation {
             for c in 0..3 {
                 out.push((m.dof(n, m.layout.position + c), x[c]));
             }
+        }
+        if let (Some(t), Some(o)) = (m.layout.rotation, m.layout.orientation) {
+            // Rotational DOFs: θ held at 0, the stored orientation turned, R_c = R R_c⁰.
+            let c0 = &m.reference[m.dof(n, o)..m.dof(n, o) + 4];
+            let c = tela_core::rotation::compose(&(axis * (a * self.angle)), c0);
+            for k in 0..3 {
+                out.push((m.dof(n, t + k), 0.0));
+            }
+            for (k, v) in c.into_iter().enumerate() {
+                out.push((m.dof(n, o + k), v));
+            }
+            return;
         }
         for i in 0..2 {
             let d0 = m.director(&m.reference, n, i).expect("checked");

@@ -133,7 +133,7 @@ pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
 
 impl Probe for NodeRotation {
     fn columns(&self, model: &Model, _: &tela_core::probe::Names) -> Result<Vec<String>> {
-        model.require_directors("NodeRotation")?;
+        model.require_section_frames("NodeRotation")?;
         columns("r", &self.label, &self.node, model, ["x", "y", "z"])
     }
     fn sample(&self, cx: &ProbeContext, out: &mut Vec<f64>) {

@@ -1,6 +1,6 @@
 //! Reaction of a named condition: the sum of the reaction forces on the centroids it holds, and
-//! the moment of all its reactions (centroid forces and director forces) about the centroid of
-//! its first node.
+//! the moment of all its reactions (centroid forces, and director forces or the moments on the
+//! rotational DOFs) about the centroid of its first node.
 
 use tela_core::prelude::*;
 
@@ -57,6 +57,10 @@ impl Probe for Reaction {
             let f = m.position(cx.reactions, n);
             force += f;
             moment += (m.position(cx.q, n) - origin).cross(&f);
+            if let Some(o) = m.layout.rotation {
+                let v = |x: &[f64]| Vector3::new(x[m.dof(n, o)], x[m.dof(n, o) + 1], x[m.dof(n, o) + 2]);
+                moment += tela_core::rotation::moment_of(&v(cx.q), &v(cx.reactions));
+            }
             for i in 0..m.layout.directors.len() {
                 let d = m.director(cx.q, n, i).expect("layout");
                 let fd = m.director(cx.reactions, n, i).expect("layout");

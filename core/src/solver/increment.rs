@@ -606,7 +606,9 @@ impl Run {
         if predictor {
             if let Some((dq, dl_prev)) = &inc.last_step {
                 let f = (target - inc.lambda) / dl_prev;
-                for &d in &self.system.dofs.free {
+                // The free DOFs, and the stored orientations of rotational DOFs (which are
+                // not unknowns but move with the rotations; prescribed ones are reset below).
+                for &d in self.system.dofs.free.iter().chain(&cx.model.state_dofs()) {
                     q[d] += f * dq[d];
                 }
             }

@@ -70,7 +70,7 @@ fn capstan(theta: f64, law: Option<&str>, tag: &str) -> (f64, tela::core::run::R
     let t = [-theta.sin(), 0.0, -theta.cos()];
     let clean = |v: f64| if v.abs() < 1e-12 { 0.0 } else { v };
     let pull = format!(
-        "x: {:e}, y: 0, z: {:e}, stage: \"slide\"",
+        "translation: ({:e}, 0, {:e}), translation_stage: \"slide\"",
         clean(0.3 * t[0]),
         clean(0.3 * t[2])
     );
@@ -79,7 +79,7 @@ fn capstan(theta: f64, law: Option<&str>, tag: &str) -> (f64, tela::core::run::R
     let mut subs: Vec<(&str, &str)> = vec![
         ("elements: 209, radius: 0.1", &elements_s),
         ("angle: 3.141592653589793", &angle_s),
-        ("x: 0, y: 0, z: 0.3, stage: \"slide\"", &pull),
+        ("translation: (0, 0, 0.3), translation_stage: \"slide\"", &pull),
     ];
     if let Some(l) = law {
         subs.push((

@@ -79,7 +79,10 @@ fn capstan(theta: f64, law: Option<&str>, tag: &str) -> (f64, tela::core::run::R
     let mut subs: Vec<(&str, &str)> = vec![
         ("elements: 209, radius: 0.1", &elements_s),
         ("angle: 3.141592653589793", &angle_s),
-        ("translation: (0, 0, 0.3), translation_stage: \"slide\"", &pull),
+        (
+            "translation: (0, 0, 0.3), translation_stage: \"slide\"",
+            &pull,
+        ),
     ];
     if let Some(l) = law {
         subs.push((

@@ -78,7 +78,9 @@ impl Displacement {
     fn held_rotations(&self, cx: &BcContext, n: usize, out: &mut Vec<(usize, f64)>) {
         let m = cx.model;
         let i = if self.of == Of::Director1 { 0 } else { 1 };
-        let d = m.director(&m.reference, n, i).expect("checked: rotational DOFs");
+        let d = m
+            .director(&m.reference, n, i)
+            .expect("checked: rotational DOFs");
         let o = m.layout.rotation.expect("checked");
         for k in 0..3 {
             let mut e = Vector3::zeros();
@@ -107,7 +109,10 @@ impl BoundaryCondition for Displacement {
         if cx.model.layout.rotation.is_none() {
             return cx.model.require_directors("Displacement of a director");
         }
-        if [self.x, self.y, self.z].iter().any(|v| v.is_some_and(|v| v != 0.0)) {
+        if [self.x, self.y, self.z]
+            .iter()
+            .any(|v| v.is_some_and(|v| v != 0.0))
+        {
             return Err(Error::model(format!(
                 "Displacement of a director: beam model '{}' has rotational DOFs, on which a director can only be held (x, y, z: 0); prescribe a turn with Rotation",
                 cx.model.beam

@@ -58,7 +58,9 @@ impl Probe for Reaction {
             force += f;
             moment += (m.position(cx.q, n) - origin).cross(&f);
             if let Some(o) = m.layout.rotation {
-                let v = |x: &[f64]| Vector3::new(x[m.dof(n, o)], x[m.dof(n, o) + 1], x[m.dof(n, o) + 2]);
+                let v = |x: &[f64]| {
+                    Vector3::new(x[m.dof(n, o)], x[m.dof(n, o) + 1], x[m.dof(n, o) + 2])
+                };
                 moment += tela_core::rotation::moment_of(&v(cx.q), &v(cx.reactions));
             }
             for i in 0..m.layout.directors.len() {

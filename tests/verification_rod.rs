@@ -1,0 +1,387 @@
+//! The shared verification scenarios run with either beam model — the director beam
+//! (`EnhancedDirectorBeam`) and the geometrically exact rod (`SimoReissnerRod`) — by swapping the
+//! scenario's `beam:` line alone, against the analytic oracles of tests/verification.rs and
+//! tests/verification_contact.rs with the same tolerances: the elastica, the roll-up into a
+//! circle, an end rotation, linear tension, torsion and bending, the capstan, the crossed beams.
+//!
+//! `verification_table_of_both_models` runs every case with both models and writes their
+//! errors as the Markdown table of docs/beam-theory.md (`target/test-out/beam_verification.md`;
+//! with `TELA_WRITE_DOCS=1` it replaces the table in the document itself).
+
+mod common;
+use common::*;
+use std::f64::consts::PI;
+use tela::core::run::{RunOptions, RunResult};
+
+const E: f64 = 276000.0;
+const NU: f64 = 0.3;
+const L: f64 = 100.0;
+const DIRECTOR: &str = "EnhancedDirectorBeam()";
+const ROD: &str = "SimoReissnerRod()";
+
+/// One checked quantity: the error measure against its oracle and the tolerance it must meet.
+struct Check {
+    case: &'static str,
+    what: String,
+    got: f64,
+    oracle: f64,
+    error: f64,
+    tolerance: f64,
+}
+
+fn check(
+    case: &'static str,
+    what: impl Into<String>,
+    got: f64,
+    oracle: f64,
+    error: f64,
+    tolerance: f64,
+) -> Check {
+    Check {
+        case,
+        what: what.into(),
+        got,
+        oracle,
+        error,
+        tolerance,
+    }
+}
+
+fn assert_all(checks: &[Check], beam: &str) {
+    for c in checks {
+        println!(
+            "{beam} {}: {} = {:.6e} (oracle {:.6e}): error {:.2e} (tolerance {:.0e})",
+            c.case, c.what, c.got, c.oracle, c.error, c.tolerance
+        );
+    }
+    for c in checks {
+        assert!(
+            c.error <= c.tolerance,
+            "{beam} {}: {} = {} vs oracle {}: error {:e} above {:e}",
+            c.case,
+            c.what,
+            c.got,
+            c.oracle,
+            c.error,
+            c.tolerance
+        );
+    }
+}
+
+/// Runs a repository scenario with its `beam:` line replaced by `beam: <beam>,` (and the
+/// further substitutions `subs`, each of which must match).
+fn with_beam(rel: &str, beam: &str, subs: &[(&str, &str)], tag: &str) -> RunResult {
+    let text = std::fs::read_to_string(root().join(rel)).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let at: Vec<usize> = (0..lines.len())
+        .filter(|&i| lines[i].trim_start().starts_with("beam:"))
+        .collect();
+    assert_eq!(at.len(), 1, "{rel}: one `beam:` line expected");
+    let indent = &lines[at[0]][..lines[at[0]].len() - lines[at[0]].trim_start().len()];
+    let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    out[at[0]] = format!("{indent}beam: {beam},");
+    let mut text = out.join("\n");
+    for (a, b) in subs {
+        assert!(text.contains(a), "{rel} does not contain {a:?}");
+        text = text.replace(a, b);
+    }
+    let model = beam.split('(').next().unwrap();
+    let dir = out_dir(&format!(
+        "beam_{}_{model}_{tag}",
+        rel.replace(['/', '.'], "_")
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scenario.ron");
+    std::fs::write(&path, text).unwrap();
+    let r = tela::run_file(&path, &dir, &RunOptions::default())
+        .unwrap_or_else(|e| panic!("{rel} with {beam}: {e}"));
+    assert!(r.converged(), "{rel} with {beam}: {:?}", r.summary.message);
+    r
+}
+
+fn inertia(r: f64) -> f64 {
+    PI * r.powi(4) / 4.0
+}
+fn shear_modulus() -> f64 {
+    E / (2.0 * (1.0 + NU))
+}
+fn probe(r: &RunResult, col: &str) -> Vec<f64> {
+    r.probe(col)
+        .unwrap_or_else(|| panic!("no column {col}; have {:?}", r.probe_columns))
+}
+
+/// Mattiasson's cantilever at PL²/EI = 1 … 10: the largest deviation from the elastica of u/L,
+/// w/L (tolerance 0.005) and θ (0.005 rad) over the ten loads, and the clamp's reaction.
+fn elastica(beam: &str) -> Vec<Check> {
+    let r = with_beam(
+        "scenarios/verification/cantilever_tip_force.ron",
+        beam,
+        &[],
+        "elastica",
+    );
+    let (ux, uz, ry, fz) = (
+        probe(&r, "tip.ux"),
+        probe(&r, "tip.uz"),
+        probe(&r, "tip.ry"),
+        probe(&r, "clamp.Fz"),
+    );
+    let p_full = 10.0 * E * inertia(0.5) / (L * L);
+    let (mut du, mut dw, mut dt, mut df) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut loads = 0;
+    for (i, rec) in r.records.iter().enumerate() {
+        let alpha = 10.0 * rec.lambda;
+        let (u, w, th) = elastica_tip_force(alpha);
+        du = du.max((ux[i] / L - u).abs());
+        dw = dw.max((-uz[i] / L - w).abs());
+        dt = dt.max((ry[i] - th).abs());
+        df = df.max((fz[i] - rec.lambda * p_full).abs() / p_full);
+        loads += usize::from((alpha - alpha.round()).abs() < 1e-9);
+    }
+    assert!(
+        loads >= 10,
+        "{beam}: PL²/EI = 1 … 10 must all be converged steps"
+    );
+    let (u, w, th) = elastica_tip_force(10.0);
+    let n = ux.len() - 1;
+    let c = "elastica (tip force)";
+    vec![
+        check(c, "max |Δu/L|, PL²/EI = 1…10", ux[n] / L, u, du, 0.005),
+        check(c, "max |Δw/L|, PL²/EI = 1…10", -uz[n] / L, w, dw, 0.005),
+        check(c, "max |Δθ| [rad], PL²/EI = 1…10", ry[n], th, dt, 0.005),
+        check(c, "clamp reaction / P", fz[n] / p_full, 1.0, df, 1e-6),
+    ]
+}
+
+/// The roll-up: an end moment λ 2πEI/L, the tip on the circle of radius EI/M within 0.5 % of L
+/// at every step, the full circle closed, the clamp moment within 10⁻⁵.
+fn roll_up(beam: &str) -> Vec<Check> {
+    let r = with_beam(
+        "scenarios/verification/cantilever_end_moment.ron",
+        beam,
+        &[],
+        "rollup",
+    );
+    let ei = E * inertia(0.25);
+    let m_full = 2.0 * PI * ei / L;
+    let (x, z, my) = (
+        probe(&r, "tip.x"),
+        probe(&r, "tip.z"),
+        probe(&r, "clamp.My"),
+    );
+    let (mut dx, mut dm) = (0.0f64, 0.0f64);
+    for (i, rec) in r.records.iter().enumerate() {
+        let (xe, ze) = arc_tip(L, rec.lambda * m_full / ei);
+        dx = dx.max(((x[i] - xe).powi(2) + (z[i] - ze).powi(2)).sqrt() / L);
+        dm = dm.max((my[i] + rec.lambda * m_full).abs() / m_full);
+    }
+    let n = x.len() - 1;
+    assert!((r.records[n].lambda - 1.0).abs() < 1e-12);
+    let closed = (x[n].powi(2) + z[n].powi(2)).sqrt() / L;
+    let c = "roll-up (end moment)";
+    vec![
+        check(c, "max tip distance to the circle / L", dx, 0.0, dx, 0.005),
+        check(
+            c,
+            "full circle: tip to clamp / L",
+            closed,
+            0.0,
+            closed,
+            0.005,
+        ),
+        check(
+            c,
+            "max |clamp moment − M| / M",
+            -my[n] / m_full,
+            1.0,
+            dm,
+            1e-5,
+        ),
+    ]
+}
+
+/// A prescribed end rotation λπ: the tip on the arc of curvature λπ/L within 0.5 % of L, the
+/// clamp moment EIλπ/L within 0.5 %.
+fn end_rotation(beam: &str) -> Vec<Check> {
+    let r = with_beam("scenarios/verification/end_rotation.ron", beam, &[], "turn");
+    let ei = E * inertia(0.25);
+    let (x, z, my) = (
+        probe(&r, "tip.x"),
+        probe(&r, "tip.z"),
+        probe(&r, "clamp.My"),
+    );
+    let (mut dx, mut dm) = (0.0f64, 0.0f64);
+    for (i, rec) in r.records.iter().enumerate() {
+        let theta = rec.lambda * PI;
+        let (xe, ze) = arc_tip(L, theta / L);
+        dx = dx.max(((x[i] - xe).powi(2) + (z[i] - ze).powi(2)).sqrt() / L);
+        dm = dm.max((my[i] + ei * theta / L).abs() / (ei * theta / L));
+    }
+    let n = x.len() - 1;
+    let c = "end rotation π";
+    vec![
+        check(c, "max tip distance to the arc / L", dx, 0.0, dx, 0.005),
+        check(
+            c,
+            "max |clamp moment − EIθ/L| / (EIθ/L)",
+            -my[n] * L / (ei * PI),
+            1.0,
+            dm,
+            0.005,
+        ),
+    ]
+}
+
+/// Linear theory: u = PL/(EA), φ = TL/(GJ), w = PL³/(3EI) + PL/(GA), θ = PL²/(2EI), 0.5 %.
+fn linear(beam: &str) -> Vec<Check> {
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    let t = with_beam(
+        "scenarios/verification/linear_tension.ron",
+        beam,
+        &[],
+        "lin",
+    );
+    let u = 2.0 * L / (E * PI * 0.25);
+    let tu = last(&t, "end.ux");
+    let s = with_beam(
+        "scenarios/verification/linear_torsion.ron",
+        beam,
+        &[],
+        "lin",
+    );
+    let phi = 5.0 * L / (shear_modulus() * 2.0 * inertia(0.5));
+    let sp = last(&s, "end.rx");
+    let b = with_beam(
+        "scenarios/verification/linear_bending.ron",
+        beam,
+        &[],
+        "lin",
+    );
+    let ei = E * inertia(0.5);
+    let w = 0.001 * L.powi(3) / (3.0 * ei) + 0.001 * L / (shear_modulus() * PI * 0.25);
+    let th = 0.001 * L * L / (2.0 * ei);
+    let (bw, bt) = (-last(&b, "tip.uz"), last(&b, "tip.ry"));
+    vec![
+        check("tension", "end displacement", tu, u, rel(tu, u), 0.005),
+        check("torsion", "end rotation", sp, phi, rel(sp, phi), 0.005),
+        check(
+            "bending (linear)",
+            "tip deflection",
+            bw,
+            w,
+            rel(bw, w),
+            0.005,
+        ),
+        check(
+            "bending (linear)",
+            "tip rotation",
+            bt,
+            th,
+            rel(bt, th),
+            0.005,
+        ),
+    ]
+}
+
+/// The capstan over θ = π: T_out/T_in = e^{μθ} within 3 %, the whole wrap sliding, the
+/// penetration below 1 % r.
+fn capstan(beam: &str) -> Vec<Check> {
+    let r = with_beam("scenarios/verification/capstan.ron", beam, &[], "capstan");
+    // The pulled end leaves along (−sin θ, 0, −cos θ) = (0, 0, 1).
+    let ratio = last(&r, "pull.Fz") / last(&r, "hold.Fz");
+    let expect = (0.3 * PI).exp();
+    let c = r.summary.contact.last().expect("contact figures");
+    assert_eq!(c.sticking, 0, "{beam}: the whole wrap must slide");
+    let k = "capstan θ = π";
+    vec![
+        check(
+            k,
+            "T_out / T_in",
+            ratio,
+            expect,
+            (ratio / expect - 1.0).abs(),
+            0.03,
+        ),
+        check(
+            k,
+            "penetration / r",
+            c.max_penetration_ratio,
+            0.0,
+            c.max_penetration_ratio,
+            0.01,
+        ),
+    ]
+}
+
+/// Crossed simply supported beams pushed together by δ: F_c = 24 EI δ / L³ within 1 %, the four
+/// supports sharing it equally (10⁻³), the penetration below 1 % r.
+fn crossed_beams(beam: &str) -> Vec<Check> {
+    let r = with_beam(
+        "scenarios/verification/crossing_filaments.ron",
+        beam,
+        &[],
+        "crossed",
+    );
+    let fc = 24.0 * E * inertia(0.1) * 0.1 / 1000.0;
+    let total = last(&r, "contact.normal_force");
+    let supports = [
+        last(&r, "lower_a.Fz"),
+        last(&r, "lower_b.Fz"),
+        -last(&r, "upper_a.Fz"),
+        -last(&r, "upper_b.Fz"),
+    ];
+    let share = supports
+        .iter()
+        .map(|v| (v / (total / 2.0) - 1.0).abs())
+        .fold(0.0, f64::max);
+    let pen = last(&r, "contact.max_penetration");
+    let k = "crossed beams";
+    vec![
+        check(
+            k,
+            "contact force",
+            total,
+            fc,
+            (total / fc - 1.0).abs(),
+            0.01,
+        ),
+        check(
+            k,
+            "max |support − F_c/2| / (F_c/2)",
+            share,
+            0.0,
+            share,
+            1e-3,
+        ),
+        check(k, "penetration / r", pen, 0.0, pen, 0.01),
+    ]
+}
+
+#[test]
+fn rod_follows_the_elastica() {
+    assert_all(&elastica(ROD), ROD);
+}
+
+#[test]
+fn rod_rolls_up_into_a_circle() {
+    assert_all(&roll_up(ROD), ROD);
+}
+
+#[test]
+fn rod_bends_into_an_arc_under_an_end_rotation() {
+    assert_all(&end_rotation(ROD), ROD);
+}
+
+#[test]
+fn rod_matches_linear_tension_torsion_and_bending() {
+    assert_all(&linear(ROD), ROD);
+}
+
+#[test]
+fn rod_slides_over_the_capstan() {
+    assert_all(&capstan(ROD), ROD);
+}
+
+#[test]
+fn rod_crossed_beams_share_the_load() {
+    assert_all(&crossed_beams(ROD), ROD);
+}

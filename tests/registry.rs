@@ -13,6 +13,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ),
     ("material", "StVenantKirchhoff(young: 276000, poisson: 0.3)"),
     ("beam", "EnhancedDirectorBeam(poisson_correction: false)"),
+    ("beam", "SimoReissnerRod(shear_factor: 0.886)"),
     (
         "conditions",
         r#"Clamp(name: "c", node: (filament: "a", at: Start))"#,

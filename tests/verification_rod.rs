@@ -145,9 +145,30 @@ fn elastica(beam: &str) -> Vec<Check> {
     let n = ux.len() - 1;
     let c = "elastica (tip force)";
     vec![
-        check(c, "max |Δu/L|, PL²/EI = 1…10", ux[n] / L, u, du, 0.005),
-        check(c, "max |Δw/L|, PL²/EI = 1…10", -uz[n] / L, w, dw, 0.005),
-        check(c, "max |Δθ| [rad], PL²/EI = 1…10", ry[n], th, dt, 0.005),
+        check(
+            c,
+            "largest error of u/L, PL²/EI = 1…10",
+            ux[n] / L,
+            u,
+            du,
+            0.005,
+        ),
+        check(
+            c,
+            "largest error of w/L, PL²/EI = 1…10",
+            -uz[n] / L,
+            w,
+            dw,
+            0.005,
+        ),
+        check(
+            c,
+            "largest error of θ [rad], PL²/EI = 1…10",
+            ry[n],
+            th,
+            dt,
+            0.005,
+        ),
         check(c, "clamp reaction / P", fz[n] / p_full, 1.0, df, 1e-6),
     ]
 }
@@ -179,7 +200,14 @@ fn roll_up(beam: &str) -> Vec<Check> {
     let closed = (x[n].powi(2) + z[n].powi(2)).sqrt() / L;
     let c = "roll-up (end moment)";
     vec![
-        check(c, "max tip distance to the circle / L", dx, 0.0, dx, 0.005),
+        check(
+            c,
+            "largest tip distance to the circle / L",
+            dx,
+            0.0,
+            dx,
+            0.005,
+        ),
         check(
             c,
             "full circle: tip to clamp / L",
@@ -190,7 +218,7 @@ fn roll_up(beam: &str) -> Vec<Check> {
         ),
         check(
             c,
-            "max |clamp moment − M| / M",
+            "largest relative error of the clamp moment",
             -my[n] / m_full,
             1.0,
             dm,
@@ -219,10 +247,10 @@ fn end_rotation(beam: &str) -> Vec<Check> {
     let n = x.len() - 1;
     let c = "end rotation π";
     vec![
-        check(c, "max tip distance to the arc / L", dx, 0.0, dx, 0.005),
+        check(c, "largest tip distance to the arc / L", dx, 0.0, dx, 0.005),
         check(
             c,
-            "max |clamp moment − EIθ/L| / (EIθ/L)",
+            "largest relative error of the clamp moment EIθ/L",
             -my[n] * L / (ei * PI),
             1.0,
             dm,
@@ -346,7 +374,7 @@ fn crossed_beams(beam: &str) -> Vec<Check> {
         ),
         check(
             k,
-            "max |support − F_c/2| / (F_c/2)",
+            "largest relative deviation of a support from F_c/2",
             share,
             0.0,
             share,
@@ -384,4 +412,134 @@ fn rod_slides_over_the_capstan() {
 #[test]
 fn rod_crossed_beams_share_the_load() {
     assert_all(&crossed_beams(ROD), ROD);
+}
+
+/// What only a director layout can do is refused for the rod with a message that names the
+/// condition and the beam model: the rigid bodies of the hierarchical conditions (a body is a
+/// node of the director layout) and periodic directors.
+#[test]
+fn conditions_that_need_directors_name_themselves_and_the_rod() {
+    let text = std::fs::read_to_string(path("scenarios/paper/angle_interlock_cell_7.ron")).unwrap();
+    let beam = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("beam:"))
+        .expect("a beam line")
+        .to_string();
+    for (conditions, who) in [
+        ("conditions: [HierarchicalHolding()]", "HierarchicalHolding"),
+        (
+            "conditions: [Periodic(level: Filament, directions: [Transverse], directors: true)]",
+            "Periodic(directors: true)",
+        ),
+    ] {
+        let t = text
+            .replacen(&beam, &format!("    beam: {ROD},"), 1)
+            .replacen("conditions: [HierarchicalHolding()]", conditions, 1);
+        let dir = out_dir(&format!("rod_refused_{}", who.len()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("scenario.ron");
+        std::fs::write(&p, t).unwrap();
+        let err = match tela::run_file(&p, &dir, &RunOptions::default()) {
+            Ok(_) => panic!("{who} ran with the rod"),
+            Err(e) => e.to_string(),
+        };
+        println!("{err}");
+        assert!(
+            err.contains(who) && err.contains("SimoReissnerRod") && err.contains("directors"),
+            "{who}: {err}"
+        );
+    }
+}
+
+/// Time of one element evaluation with its tangent [µs]: the median of 5 batches of 2000, on a
+/// bent, twisted state.
+fn element_cost(beam: &dyn tela::core::beam::BeamModel) -> f64 {
+    use tela::core::beam::ElementOutput;
+    use tela::core::model::{FilamentSpec, Section};
+    use tela::core::prelude::Vector3;
+    let spec = FilamentSpec::straight(
+        "f",
+        Vector3::zeros(),
+        Vector3::new(1.0, 0.0, 0.0),
+        1,
+        Section {
+            radius: 0.1,
+            bundle: 1.0,
+        },
+        None,
+    )
+    .unwrap();
+    let mat = tela::plugins::material::StVenantKirchhoff {
+        young: E,
+        poisson: NU,
+    };
+    let set = beam.discretise(&spec, &mat).unwrap();
+    let mut q = beam.reference_dofs(&spec);
+    let p = q.len() / 2;
+    q[p + 1] += 0.05;
+    q[p + 2] -= 0.03;
+    let mut out = ElementOutput::new(q.len(), true);
+    let mut batches: Vec<f64> = (0..5)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            for _ in 0..2000 {
+                set.evaluate(0, std::hint::black_box(&q), &mut out);
+            }
+            t.elapsed().as_secs_f64() / 2000.0 * 1e6
+        })
+        .collect();
+    batches.sort_by(f64::total_cmp);
+    batches[2]
+}
+
+/// Every case with both models, against the same oracles and tolerances; their errors as the
+/// Markdown table of docs/beam-theory.md (written with `TELA_WRITE_DOCS=1`).
+#[test]
+fn verification_table_of_both_models() {
+    let cases: [fn(&str) -> Vec<Check>; 6] = [
+        elastica,
+        roll_up,
+        end_rotation,
+        linear,
+        capstan,
+        crossed_beams,
+    ];
+    let mut rows = Vec::new();
+    for case in cases {
+        let (d, r) = (case(DIRECTOR), case(ROD));
+        assert_all(&d, DIRECTOR);
+        assert_all(&r, ROD);
+        for (a, b) in d.iter().zip(&r) {
+            assert_eq!(a.what, b.what);
+            rows.push(format!(
+                "| {} | {} | {:.1e} | {:.1e} | {:.0e} |",
+                a.case, a.what, a.error, b.error, a.tolerance
+            ));
+        }
+    }
+    let cost = |b: &dyn tela::core::beam::BeamModel| element_cost(b);
+    let (cd, cr) = (
+        cost(&tela::plugins::beam::EnhancedDirectorBeam::default()),
+        cost(&tela::plugins::beam::SimoReissnerRod::default()),
+    );
+    let table = format!(
+        "| case | quantity | error, `EnhancedDirectorBeam` | error, `SimoReissnerRod` | tolerance |\n|---|---|---|---|---|\n{}\n\nOne element's energy, force and tangent: {cd:.1} µs (director beam, 18 DOFs) and {cr:.1} µs (rod, 12 unknowns) on the machine that generated this table.\n",
+        rows.join("\n")
+    );
+    println!("{table}");
+    std::fs::write(root().join("target/test-out/beam_verification.md"), &table).unwrap();
+    if std::env::var("TELA_WRITE_DOCS").as_deref() == Ok("1") {
+        let doc_path = root().join("docs/beam-theory.md");
+        let doc = std::fs::read_to_string(&doc_path).unwrap();
+        let (begin, end) = (
+            "<!-- verification table: begin -->",
+            "<!-- verification table: end -->",
+        );
+        let (a, b) = (
+            doc.find(begin).expect("begin marker"),
+            doc.find(end).expect("end marker"),
+        );
+        let new = format!("{}{begin}\n{table}{}", &doc[..a], &doc[b..]);
+        std::fs::write(&doc_path, new).unwrap();
+    }
 }

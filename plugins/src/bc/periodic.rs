@@ -75,6 +75,9 @@ impl Periodic {
     }
     fn check_rows(&self, cx: &BcContext) -> Result<()> {
         let m = cx.model;
+        if self.directors {
+            m.require_directors("Periodic(directors: true)")?;
+        }
         let tree = Tree::of(m)?;
         for i in 0..count(m, &tree, self.level) {
             for e in 0..2 {

@@ -65,8 +65,11 @@ impl<const N: usize> Dual2<N> {
         let mut out = Self::cst(f);
         for i in 0..N {
             out.g[i] = d1 * self.g[i];
-            for j in 0..N {
-                out.h[i][j] = d1 * self.h[i][j] + d2 * self.g[i] * self.g[j];
+            let a = d2 * self.g[i];
+            for j in i..N {
+                let v = d1 * self.h[i][j] + a * self.g[j];
+                out.h[i][j] = v;
+                out.h[j][i] = v;
             }
         }
         out
@@ -101,14 +104,17 @@ impl<const N: usize> Neg for Dual2<N> {
 impl<const N: usize> Mul for Dual2<N> {
     type Output = Self;
     fn mul(self, b: Self) -> Self {
+        // The Hessians are symmetric: compute the upper triangle, mirror it.
         let mut out = Self::cst(self.v * b.v);
         for i in 0..N {
             out.g[i] = self.v * b.g[i] + b.v * self.g[i];
-            for j in 0..N {
-                out.h[i][j] = self.v * b.h[i][j]
+            for j in i..N {
+                let v = self.v * b.h[i][j]
                     + b.v * self.h[i][j]
                     + self.g[i] * b.g[j]
                     + b.g[i] * self.g[j];
+                out.h[i][j] = v;
+                out.h[j][i] = v;
             }
         }
         out

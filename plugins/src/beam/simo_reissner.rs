@@ -76,6 +76,16 @@ fn qmul<S: Scalar>(a: &[S; 4], b: &[S; 4]) -> [S; 4] {
     ]
 }
 
+/// a ⊗ b with a constant b (scalar products only: cheap for dual numbers).
+fn qmul_const<S: Scalar>(a: &[S; 4], b: &[f64; 4]) -> [S; 4] {
+    [
+        a[0] * b[0] + a[1] * -b[1] + a[2] * -b[2] + a[3] * -b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] + a[3] * -b[2],
+        a[0] * b[2] + a[1] * -b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] + a[2] * -b[1] + a[3] * b[0],
+    ]
+}
+
 fn conj<S: Scalar>(a: &[S; 4]) -> [S; 4] {
     [a[0], -a[1], -a[2], -a[3]]
 }
@@ -95,7 +105,8 @@ fn exp_quat<S: Scalar>(t: &[S; 3]) -> [S; 4] {
         // cos(φ/2) = Σ (−x)^k/(2k)!, sin(φ/2)/φ = ½ Σ (−x)^k/(2k+1)!, x = φ²/4.
         let x = p2 * 0.25;
         let (mut c, mut s, mut term) = (S::cst(0.0), S::cst(0.0), S::cst(1.0));
-        for k in 0..7 {
+        // Five terms: the first left out is below 10⁻¹⁹.
+        for k in 0..5 {
             let k2 = 2.0 * k as f64;
             c = c + term * (1.0 / factorial(k2));
             s = s + term * (0.5 / factorial(k2 + 1.0));
@@ -122,7 +133,8 @@ fn log_quat<S: Scalar>(a: &[S; 4]) -> [S; 3] {
     let f = if x2.val() < 1e-3 {
         // atan(x)/x = Σ (−x²)^k/(2k+1).
         let (mut f, mut term) = (S::cst(0.0), S::cst(1.0));
-        for k in 0..8 {
+        // Six terms: the first left out is below 10⁻¹⁹.
+        for k in 0..6 {
             f = f + term * (1.0 / (2 * k + 1) as f64);
             term = -(term * x2);
         }
@@ -137,10 +149,7 @@ fn log_quat<S: Scalar>(a: &[S; 4]) -> [S; 3] {
 /// Strains (Γ, K) of an element of reference length `l` from the centroids, the incremental
 /// rotations and the stored quaternions of its nodes.
 fn strains<S: Scalar>(x: [[S; 3]; 2], theta: [[S; 3]; 2], rc: [[f64; 4]; 2], l: f64) -> [S; 6] {
-    let node = |i: usize| {
-        let c = rc[i].map(S::cst);
-        qmul(&exp_quat(&theta[i]), &c)
-    };
+    let node = |i: usize| qmul_const(&exp_quat(&theta[i]), &rc[i]);
     let (qa, qb) = (node(0), node(1));
     let mut rel = qmul(&conj(&qa), &qb);
     if rel[0].val() < 0.0 {

@@ -129,8 +129,12 @@ impl<'a> Stabilisation<'a> {
     pub fn new(model: &Model, dofs: &DofMap, factor: f64, q_start: &'a [f64]) -> Option<Self> {
         (factor > 0.0).then(|| {
             let c = factor * model.modulus * smallest_radius(model);
+            let p = model.layout.per_node;
             Stabilisation {
+                // Not the incremental rotations of rigid sections: the model folds them into
+                // the stored orientation after each correction, so they have no anchor.
                 dofs: contour_dofs(model, dofs)
+                    .filter(|(d, _, _)| !matches!(model.layout.kind(d % p), DofKind::Rotation(_)))
                     .map(|(d, _, w)| (d, c * w * w, 1.0 / w))
                     .collect(),
                 q_start,

@@ -2,7 +2,8 @@
 //! (`EnhancedDirectorBeam`) and the geometrically exact rod (`SimoReissnerRod`) — by swapping the
 //! scenario's `beam:` line alone, against the analytic oracles of tests/verification.rs and
 //! tests/verification_contact.rs with the same tolerances: the elastica, the roll-up into a
-//! circle, an end rotation, linear tension, torsion and bending, the capstan, the crossed beams.
+//! circle, an end rotation, linear tension, torsion and bending, the capstan, the crossed beams,
+//! the self-contact of a coil.
 //!
 //! `verification_table_of_both_models` runs every case with both models and writes their
 //! errors as the Markdown table of docs/beam-theory.md (`target/test-out/beam_verification.md`;
@@ -542,4 +543,50 @@ fn verification_table_of_both_models() {
         let new = format!("{}{begin}\n{table}{}", &doc[..a], &doc[b..]);
         std::fs::write(&doc_path, new).unwrap();
     }
+}
+
+/// Smallest distance between the coil's axis at each node and the axis one turn further, and
+/// how many nodes are within 1 % of touching (as tests/verification_contact.rs measures it).
+fn coil_clearance(r: &RunResult, turn: usize) -> (f64, usize) {
+    let m = &r.model;
+    let f = &m.filaments[0];
+    let x: Vec<_> = (0..f.n_nodes)
+        .map(|i| m.position(&r.q, f.first_node + i))
+        .collect();
+    let (mut closest, mut touching) = (f64::INFINITY, 0);
+    for i in 0..x.len() {
+        let (lo, hi) = (i + turn - turn / 4, (i + turn + turn / 4).min(x.len() - 1));
+        if lo >= hi {
+            continue;
+        }
+        let d = (lo..hi)
+            .map(|j| {
+                let e = x[j + 1] - x[j];
+                let t = ((x[i] - x[j]).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+                (x[i] - (x[j] + e * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        closest = closest.min(d);
+        touching += usize::from(d < 2.0 * f.section.radius * 1.01);
+    }
+    (closest, touching)
+}
+
+/// Self-contact of the rod: the three-turn spring compressed beyond its clearance keeps its
+/// turns touching (axes within 1 % of 2r) without interpenetrating (axes ≥ 2r − 1 % r).
+#[test]
+fn rod_coil_turns_are_held_apart_by_self_contact() {
+    let r = with_beam(
+        "scenarios/verification/coil_self_contact.ron",
+        ROD,
+        &[],
+        "coil",
+    );
+    let (closest, touching) = coil_clearance(&r, 80);
+    println!("rod coil: closest axes {closest:.5}, {touching} nodes touching");
+    assert!(
+        closest > 0.2 * 0.99,
+        "turns interpenetrate: axes {closest} apart"
+    );
+    assert!(touching > 0, "the turns must touch");
 }

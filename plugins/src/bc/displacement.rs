@@ -118,6 +118,14 @@ impl BoundaryCondition for Displacement {
                 cx.model.beam
             )));
         }
+        let mut held = Vec::new();
+        self.held_rotations(cx, node(cx, &self.node), &mut held);
+        if held.is_empty() {
+            return Err(Error::model(format!(
+                "Displacement of a director: on beam model '{}' (rotational DOFs) the held components of this director move with no rotation component about a coordinate axis; hold the section with Rotation(angle: 0, …) or Clamp",
+                cx.model.beam
+            )));
+        }
         Ok(())
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {

@@ -3,7 +3,7 @@
 //! scenario's `beam:` line alone, against the analytic oracles of tests/verification.rs and
 //! tests/verification_contact.rs with the same tolerances: the elastica, the roll-up into a
 //! circle, an end rotation, linear tension, torsion and bending, the capstan, the crossed beams,
-//! the self-contact of a coil.
+//! the self-contact of a coil, the twisted pair.
 //!
 //! `verification_table_of_both_models` runs every case with both models and writes their
 //! errors as the Markdown table of docs/beam-theory.md (`target/test-out/beam_verification.md`;
@@ -589,4 +589,42 @@ fn rod_coil_turns_are_held_apart_by_self_contact() {
         "turns interpenetrate: axes {closest} apart"
     );
     assert!(touching > 0, "the turns must touch");
+}
+
+/// The twisted pair with rods (one full turn of the ends, then a pull): the axes never closer
+/// than 2r − 1 % r and touching (within 1 % of 2r) along at least 80 % of the length, read off
+/// the centrelines; both strands in tension at the end.
+#[test]
+fn rod_twisted_pair_stays_in_contact_without_interpenetration() {
+    let r = with_beam("scenarios/verification/twisted_pair.ron", ROD, &[], "pair");
+    let m = &r.model;
+    let (a, b) = (&m.filaments[0], &m.filaments[1]);
+    let radius = a.section.radius;
+    let nb: Vec<_> = (0..b.n_nodes)
+        .map(|i| m.position(&r.q, b.first_node + i))
+        .collect();
+    let (mut touching, mut closest) = (0, f64::INFINITY);
+    for i in 0..a.n_nodes {
+        let x = m.position(&r.q, a.first_node + i);
+        let d = nb
+            .windows(2)
+            .map(|s| {
+                let e = s[1] - s[0];
+                let t = ((x - s[0]).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+                (x - (s[0] + e * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        closest = closest.min(d);
+        touching += usize::from((d / (2.0 * radius) - 1.0).abs() < 0.01);
+    }
+    println!(
+        "rod twisted pair: closest axes {closest:.6}, touching at {touching} of {}",
+        a.n_nodes
+    );
+    assert!(closest > 2.0 * radius * 0.99, "axes {closest} apart");
+    assert!(
+        touching as f64 >= 0.8 * a.n_nodes as f64,
+        "touching at {touching}"
+    );
+    assert!(last(&r, "end_a.Fx") > 0.0 && last(&r, "end_b.Fx") > 0.0);
 }

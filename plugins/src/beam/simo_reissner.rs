@@ -270,9 +270,9 @@ impl RodElements {
         let t = [[u[3], u[4], u[5]], [u[9], u[10], u[11]]];
         let s = strains(x, t, rc, el.length);
         let mut w = S::cst(0.0);
-        for k in 0..6 {
-            let d = s[k] + (-el.reference[k]);
-            w = w + d * d * (0.5 * el.length * self.stiffness[k]);
+        for ((sk, rk), kk) in s.iter().zip(&el.reference).zip(&self.stiffness) {
+            let d = *sk + (-rk);
+            w = w + d * d * (0.5 * el.length * kk);
         }
         w
     }

@@ -628,3 +628,33 @@ fn rod_twisted_pair_stays_in_contact_without_interpenetration() {
     );
     assert!(last(&r, "end_a.Fx") > 0.0 && last(&r, "end_b.Fx") > 0.0);
 }
+
+/// A rod run stopped after 7 increments and resumed ends in the state of the run that never
+/// stopped, digit for digit: the stored orientations and the predictor's last increment travel
+/// through the checkpoint like any DOF.
+#[test]
+fn rod_run_resumes_digit_for_digit() {
+    let rel = "scenarios/verification/cantilever_end_moment.ron";
+    let full = with_beam(rel, ROD, &[], "resume_full");
+    let text = std::fs::read_to_string(root().join(rel)).unwrap();
+    let beam = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("beam:"))
+        .unwrap();
+    let dir = out_dir("rod_resume_part");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("scenario.ron");
+    std::fs::write(&p, text.replacen(beam, &format!("    beam: {ROD},"), 1)).unwrap();
+    let part = RunOptions {
+        max_steps: Some(7),
+        ..Default::default()
+    };
+    tela::run_file(&p, &dir, &part).unwrap();
+    let resume = RunOptions {
+        resume: true,
+        ..Default::default()
+    };
+    let resumed = tela::run_file(&p, &dir, &resume).unwrap();
+    assert!(resumed.converged() && resumed.summary.steps == full.summary.steps);
+    assert!(resumed.q == full.q, "the resumed state differs");
+}

@@ -28,6 +28,28 @@ pub fn orientation(theta: &Vector3<f64>, quat: &[f64]) -> Matrix3<f64> {
         .into_inner()
 }
 
+/// The turn ω = log(R R₀ᵀ) from the orientation (θ₀, quat₀) to (θ, quat), |ω| ≤ π, by
+/// atan2 on the quaternion (robust at ω = 0, where the matrix formulas lose their digits).
+pub fn turn(
+    theta: &Vector3<f64>,
+    quat: &[f64],
+    theta0: &Vector3<f64>,
+    quat0: &[f64],
+) -> Vector3<f64> {
+    let unit = |t: &Vector3<f64>, q: &[f64]| {
+        let c = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+        UnitQuaternion::from_scaled_axis(*t) * c
+    };
+    let d = unit(theta, quat) * unit(theta0, quat0).inverse();
+    let (w, v) = (d.w, Vector3::new(d.i, d.j, d.k));
+    let (w, v) = if w < 0.0 { (-w, -v) } else { (w, v) };
+    let s = v.norm();
+    if s == 0.0 {
+        return Vector3::zeros();
+    }
+    v * (2.0 * s.atan2(w) / s)
+}
+
 /// The stored quaternion (w, x, y, z) of the rotation matrix `r`.
 pub fn quaternion_of(r: &Matrix3<f64>) -> [f64; 4] {
     let q = UnitQuaternion::from_matrix(r);
@@ -66,6 +88,23 @@ pub fn moment_of(theta: &Vector3<f64>, f: &Vector3<f64>) -> Vector3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn turn_inverts_the_exponential() {
+        let q0 = quaternion_of(&orientation(
+            &Vector3::new(0.3, -0.2, 0.9),
+            &[1.0, 0.0, 0.0, 0.0],
+        ));
+        for w in [
+            Vector3::new(0.4, 1.3, -0.7),
+            Vector3::new(1e-9, 0.0, -2e-9),
+            Vector3::zeros(),
+        ] {
+            let q = compose(&w, &q0);
+            let t = turn(&Vector3::zeros(), &q, &Vector3::zeros(), &q0);
+            assert!((t - w).norm() < 1e-14 * (1.0 + w.norm()), "{t} vs {w}");
+        }
+    }
 
     #[test]
     fn tangent_map_gives_the_spin_of_a_variation() {

@@ -120,27 +120,54 @@ pub(crate) struct Drag {
 pub(crate) struct Stabilisation<'a> {
     /// (DOF, stiffness, 1 or 1/r: the force at the contour a director's term stands for).
     dofs: Vec<(usize, f64, f64)>,
+    /// The free incremental rotations of rigid sections (`DofKind::Rotation`) as (DOF,
+    /// component, c r², 1/r): their value is folded into the stored orientation after each
+    /// correction, so the anchor is the section's turn since the start, ω = log(R Rₙᵀ).
+    rotations: Vec<(usize, usize, f64, f64)>,
+    per_node: usize,
+    layout: &'a crate::model::DofLayout,
     q_start: &'a [f64],
     drag: Drag,
 }
 
 impl<'a> Stabilisation<'a> {
     /// `factor` × E × r_min on the centroids (× r² on the directors); None for 0.
-    pub fn new(model: &Model, dofs: &DofMap, factor: f64, q_start: &'a [f64]) -> Option<Self> {
+    pub fn new(model: &'a Model, dofs: &DofMap, factor: f64, q_start: &'a [f64]) -> Option<Self> {
         (factor > 0.0).then(|| {
             let c = factor * model.modulus * smallest_radius(model);
             let p = model.layout.per_node;
+            let (mut plain, mut rotations) = (Vec::new(), Vec::new());
+            for (d, _, w) in contour_dofs(model, dofs) {
+                match model.layout.kind(d % p) {
+                    DofKind::Rotation(k) => rotations.push((d, k, c * w * w, 1.0 / w)),
+                    _ => plain.push((d, c * w * w, 1.0 / w)),
+                }
+            }
             Stabilisation {
-                // Not the incremental rotations of rigid sections: the model folds them into
-                // the stored orientation after each correction, so they have no anchor.
-                dofs: contour_dofs(model, dofs)
-                    .filter(|(d, _, _)| !matches!(model.layout.kind(d % p), DofKind::Rotation(_)))
-                    .map(|(d, _, w)| (d, c * w * w, 1.0 / w))
-                    .collect(),
+                dofs: plain,
+                rotations,
+                per_node: p,
+                layout: &model.layout,
                 q_start,
                 drag: Drag::default(),
             }
         })
+    }
+
+    /// The turn ω = log(R Rₙᵀ) of the section of the node owning DOF `d` since the start.
+    fn turn(&self, q: &[f64], d: usize) -> nalgebra::Vector3<f64> {
+        let base = d / self.per_node * self.per_node;
+        let (Some(t), Some(o)) = (self.layout.rotation, self.layout.orientation) else {
+            return nalgebra::Vector3::zeros();
+        };
+        let theta =
+            |q: &[f64]| nalgebra::Vector3::new(q[base + t], q[base + t + 1], q[base + t + 2]);
+        crate::rotation::turn(
+            &theta(q),
+            &q[base + o..base + o + 4],
+            &theta(self.q_start),
+            &self.q_start[base + o..base + o + 4],
+        )
     }
 }
 
@@ -155,6 +182,16 @@ impl Contribution for Stabilisation<'_> {
         let mut sink = tangent.then(|| system.sink());
         for &(d, c, to_force) in &self.dofs {
             let v = c * (q[d] - self.q_start[d]);
+            f.r_int[d] += v;
+            largest = largest.max(v.abs() * to_force);
+            squares += v * v;
+            if let Some(s) = sink.as_mut() {
+                s.add(d, d, c);
+            }
+        }
+        // −c r² ω on a rigid section's rotation (its tangent c r² to first order in ω).
+        for &(d, k, c, to_force) in &self.rotations {
+            let v = c * self.turn(q, d)[k];
             f.r_int[d] += v;
             largest = largest.max(v.abs() * to_force);
             squares += v * v;

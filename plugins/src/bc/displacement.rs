@@ -73,8 +73,10 @@ impl Displacement {
     /// A director held on a node with rotational DOFs: the components θ_k (global axes e_k)
     /// whose rotation moves a held component of the reference director D, (e_k × D)·e_c ≠ 0,
     /// are held at zero — to first order the same condition; `d₁ z: 0` on a filament along x
-    /// with D₁ = e_y holds the spin θ_x. (Holding two directors of one node completely this
-    /// way would hold a component twice: use `Rotation(angle: 0, …)` or `Clamp` for that.)
+    /// with D₁ = e_y holds the spin θ_x. A held component that no rotation moves to first order
+    /// (`z: 0` on D₁ = e_z) holds nothing, as on director DOFs it holds no rotation either.
+    /// (Holding two directors of one node completely this way would hold a component twice:
+    /// use `Rotation(angle: 0, …)` or `Clamp` for that.)
     fn held_rotations(&self, cx: &BcContext, n: usize, out: &mut Vec<(usize, f64)>) {
         let m = cx.model;
         let i = if self.of == Of::Director1 { 0 } else { 1 };
@@ -115,14 +117,6 @@ impl BoundaryCondition for Displacement {
         {
             return Err(Error::model(format!(
                 "Displacement of a director: beam model '{}' has rotational DOFs, on which a director can only be held (x, y, z: 0); prescribe a turn with Rotation",
-                cx.model.beam
-            )));
-        }
-        let mut held = Vec::new();
-        self.held_rotations(cx, node(cx, &self.node), &mut held);
-        if held.is_empty() {
-            return Err(Error::model(format!(
-                "Displacement of a director: on beam model '{}' (rotational DOFs) the held components of this director move with no rotation component about a coordinate axis; hold the section with Rotation(angle: 0, …) or Clamp",
                 cx.model.beam
             )));
         }

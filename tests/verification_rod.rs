@@ -3,7 +3,7 @@
 //! scenario's `beam:` line alone, against the analytic oracles of tests/verification.rs and
 //! tests/verification_contact.rs with the same tolerances: the elastica, the roll-up into a
 //! circle, an end rotation, linear tension, torsion and bending, the capstan, the crossed beams,
-//! the self-contact of a coil, the twisted pair.
+//! the weave-driven separation of a plain weave, the self-contact of a coil, the twisted pair.
 //!
 //! `verification_table_of_both_models` runs every case with both models and writes their
 //! errors as the Markdown table of docs/beam-theory.md (`target/test-out/beam_verification.md`;
@@ -385,6 +385,63 @@ fn crossed_beams(beam: &str) -> Vec<Check> {
     ]
 }
 
+/// The weave-driven separation of a 2 × 2 plain weave (tests/verification_weave.rs): every
+/// crossing in its stacking order, the yarns' axes at least 2r apart there (2 % r), the
+/// deepest penetration below 2 % r.
+fn weave_separation(beam: &str) -> Vec<Check> {
+    let r = with_beam(
+        "scenarios/verification/weave_separation.ron",
+        beam,
+        &[],
+        "weave",
+    );
+    let m = &r.model;
+    let stacking = m.stacking.as_ref().expect("a weave has a stacking order");
+    let (spacing, radius, n) = (2.0, 0.1, 2usize);
+    let find = |name: &str| m.filaments.iter().position(|f| f.name == name).unwrap();
+    let (mut wrong, mut closest) = (0usize, f64::INFINITY);
+    for i in 0..n {
+        for j in 0..n {
+            let (x, y) = ((j as f64 + 0.5) * spacing, (i as f64 + 0.5) * spacing);
+            let (wa, we) = (find(&format!("warp{i}.f0")), find(&format!("weft{j}.f0")));
+            let len = n as f64 * spacing;
+            let s_wa = x / len * m.elements[wa].len() as f64;
+            let s_we = y / len * m.elements[we].len() as f64;
+            let dz = m.point_at(&r.q, wa, s_wa).z - m.point_at(&r.q, we, s_we).z;
+            let order = stacking.order(i, n + j, &tela::core::prelude::Vector3::new(x, y, 0.0));
+            wrong += usize::from(dz.signum() as i8 != order);
+            closest = closest.min(dz.abs());
+        }
+    }
+    let pen = r.summary.contact.last().unwrap().max_penetration_ratio;
+    let short = (1.0 - closest / (2.0 * radius)).max(0.0);
+    let k = "weave separation 2 × 2";
+    vec![
+        check(
+            k,
+            "crossings out of their stacking order",
+            wrong as f64,
+            0.0,
+            wrong as f64,
+            0.0,
+        ),
+        check(
+            k,
+            "axes at a crossing closer than 2r, / 2r",
+            closest / (2.0 * radius),
+            1.0,
+            short,
+            0.02,
+        ),
+        check(k, "penetration / r", pen, 0.0, pen, 0.02),
+    ]
+}
+
+#[test]
+fn rod_separates_a_plain_weave_in_its_stacking_order() {
+    assert_all(&weave_separation(ROD), ROD);
+}
+
 #[test]
 fn rod_follows_the_elastica() {
     assert_all(&elastica(ROD), ROD);
@@ -497,13 +554,14 @@ fn element_cost(beam: &dyn tela::core::beam::BeamModel) -> f64 {
 /// Markdown table of docs/beam-theory.md (written with `TELA_WRITE_DOCS=1`).
 #[test]
 fn verification_table_of_both_models() {
-    let cases: [fn(&str) -> Vec<Check>; 6] = [
+    let cases: [fn(&str) -> Vec<Check>; 7] = [
         elastica,
         roll_up,
         end_rotation,
         linear,
         capstan,
         crossed_beams,
+        weave_separation,
     ];
     let mut rows = Vec::new();
     for case in cases {

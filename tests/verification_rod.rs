@@ -716,3 +716,40 @@ fn rod_run_resumes_digit_for_digit() {
     assert!(resumed.converged() && resumed.summary.steps == full.summary.steps);
     assert!(resumed.q == full.q, "the resumed state differs");
 }
+
+/// The plain weave with repeats (4 × 4 yarns) under the hierarchical conditions with rods: the
+/// rigid bodies, averaged and periodic conditions reach the rod through the layout. The yarn
+/// group is the default one without periodic directors (the rod has no director DOFs). Oracles
+/// as tests/verification_weave.rs: all 16 crossings in order, penetration below 2 % r, the
+/// constraints satisfied (10⁻³ r), no thinner than two yarn diameters (2 % r).
+#[test]
+fn rod_plain_weave_reaches_its_stacking_order_under_hierarchical_conditions() {
+    let yarn = "conditions: [HierarchicalHolding(yarn: [
+        Averaged(level: Yarn, directions: [Normal], rotation: true),
+        Averaged(level: Yarn, directions: [Transverse], each: true),
+        Periodic(level: Filament, directions: [Transverse, Normal]),
+        Averaged(level: Yarn, ends: End, directions: [Longitudinal]),
+    ])],";
+    let r = with_beam(
+        "scenarios/paper/plain_weave_initial.ron",
+        ROD,
+        &[("conditions: [HierarchicalHolding()],", yarn)],
+        "holding",
+    );
+    let dir = root()
+        .join("target/test-out")
+        .join("beam_scenarios_paper_plain_weave_initial_ron_SimoReissnerRod_holding");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    println!("{rep}");
+    assert_eq!(rep["crossings_checked"], 16);
+    assert_eq!(rep["crossings_in_order"], 16);
+    let pen = rep["max_penetration_ratio"].as_f64().unwrap();
+    assert!(pen < 0.02, "penetration {pen} r");
+    assert!(!r.summary.constraints.is_empty());
+    for c in &r.summary.constraints {
+        assert!(c.relative_to_radius < 1e-3, "{c:?}");
+    }
+    let t = rep["thickness"].as_f64().unwrap();
+    assert!(t >= 0.4 * (1.0 - 0.02), "thickness {t}");
+}

@@ -277,9 +277,11 @@ impl Model {
             .last()
             .map_or(0, |f| f.first_node + f.n_nodes)
     }
-    /// Appends a rigid body node; its other DOFs (if the layout has more) are zero.
+    /// Appends a rigid body node; its other DOFs (if the layout has more) are zero. Its
+    /// directions go into the director slots, or — for a layout with rotational DOFs — into
+    /// the stored orientation (the quaternion of [D₁ D₂ D₁×D₂], θ = 0).
     pub fn add_body(&mut self, spec: BodySpec) -> Result<usize> {
-        self.require_directors("a rigid body")?;
+        self.require_section_frames("a rigid body")?;
         if self.bodies.iter().any(|b| b.name == spec.name) {
             return Err(Error::model(format!(
                 "two rigid bodies are named '{}'",
@@ -291,9 +293,17 @@ impl Model {
         self.reference.resize((n + 1) * p, 0.0);
         for k in 0..3 {
             self.reference[n * p + self.layout.position + k] = spec.position[k];
-            for i in 0..2 {
-                self.reference[n * p + self.layout.directors[i] + k] = spec.directions[i][k];
+            for (i, &o) in self.layout.directors.iter().enumerate().take(2) {
+                self.reference[n * p + o + k] = spec.directions[i][k];
             }
+        }
+        if let (true, Some(o)) = (self.layout.directors.len() < 2, self.layout.orientation) {
+            let [d1, d2] = spec.directions;
+            let e1 = d1.normalize();
+            let e2 = (d2 - e1 * e1.dot(&d2)).normalize();
+            let r = Matrix3::from_columns(&[e1, e2, e1.cross(&e2)]);
+            let c = crate::rotation::quaternion_of(&r);
+            self.reference[n * p + o..n * p + o + 4].copy_from_slice(&c);
         }
         self.bodies.push(Body {
             name: spec.name,

@@ -17,6 +17,7 @@ use super::resolve_stage;
 use tela_core::bc::BcContext;
 use tela_core::constraint::Row;
 use tela_core::model::BodySpec;
+use tela_core::model::DofKind;
 use tela_core::prelude::*;
 
 /// A level of the hierarchy.
@@ -321,7 +322,7 @@ impl BoundaryCondition for RigidBodies {
         Ok(())
     }
     fn bodies(&self, m: &Model) -> Result<Vec<BodySpec>> {
-        m.require_directors("RigidBodies")?;
+        m.require_section_frames("RigidBodies")?;
         let tree = Tree::of(m)?;
         let mut out = Vec::new();
         for l in self.levels() {
@@ -361,6 +362,24 @@ impl BoundaryCondition for RigidBodies {
                     };
                     let half = if e == 0 { -0.5 } else { 0.5 };
                     let r = nalgebra::Rotation3::from_scaled_axis(d[2] * (half * phi));
+                    if let Some(o) = m
+                        .layout
+                        .orientation
+                        .filter(|_| m.layout.directors.is_empty())
+                    {
+                        // Rotational DOFs: θ held at 0, the stored orientation turned.
+                        let c0 = &m.reference[node * p + o..node * p + o + 4];
+                        let c = tela_core::rotation::compose(&(d[2] * (half * phi)), c0);
+                        for k in 0..p {
+                            let v = match m.layout.kind(k) {
+                                DofKind::Position(_) => continue,
+                                DofKind::Orientation(i) => c[i],
+                                _ => 0.0,
+                            };
+                            out.push((node * p + k, v));
+                        }
+                        continue;
+                    }
                     for k in 0..p {
                         let pos = m.layout.position;
                         if (pos..pos + 3).contains(&k) {

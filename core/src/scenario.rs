@@ -646,6 +646,7 @@ impl Scenario {
             reference,
             elements,
             stacking: self.topology.stacking(),
+            periods: self.topology.periods(),
             bodies: Vec::new(),
             modulus: self.material.axial_modulus(),
         };

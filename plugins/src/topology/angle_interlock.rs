@@ -318,9 +318,23 @@ impl Topology for AngleInterlock {
         Ok(out)
     }
 
+    /// The cell repeats along x (the wefts' columns) and y (the warps' columns).
+    fn periods(&self) -> Vec<Vector3<f64>> {
+        vec![
+            Vector3::x() * (self.weft_columns as f64 * self.weft_spacing),
+            Vector3::y() * (self.warp_columns as f64 * self.warp_spacing),
+        ]
+    }
+
     fn stacking(&self) -> Option<Arc<dyn StackingOrder>> {
         let yarns = self.yarns();
-        let mut t = CrossingTable::new(0.5 * self.weft_spacing.min(self.warp_spacing));
+        // A warp and a weft cross once per period: the order of their crossing reaches one
+        // spacing from it, to the edges of yarns spread as wide as the spacing (the paper's
+        // yarns end the separation 2.6–2.8 mm wide at a spacing of 2.5 mm; with half a spacing
+        // their outer macro-filaments would lose the order and separate along the standard
+        // normal of pairs still inside each other).
+        let mut t =
+            CrossingTable::new(self.weft_spacing.min(self.warp_spacing)).periodic(self.periods());
         // Height of a yarn over weft column i (wefts are flat).
         let height = |y: &Yarn, i: usize| match *y {
             Yarn::Weft { height, .. } => height,
@@ -424,11 +438,18 @@ mod tests {
             ..Default::default()
         };
         consistent_stacking(&paper);
-        // Away from a crossing, a weft and a warp have no order; the stacked yarns of a column
-        // keep theirs along the whole length.
+        // Away from a crossing (beyond one spacing), a weft and a warp have no order; within a
+        // spacing of it they have its order, also from across the cell's border (its periodic
+        // image); the stacked yarns of a column keep theirs along the whole length.
         let s = paper.stacking().unwrap();
-        let off = Vector3::new(paper.x(0), paper.y(0) + 0.75 * paper.warp_spacing, 0.0);
+        let off = Vector3::new(paper.x(0), paper.y(0) + 1.25 * paper.warp_spacing, 0.0);
         assert_eq!(s.order(0, 36, &off), 0);
+        let at = Vector3::new(paper.x(0), paper.y(0), 0.0);
+        let edge = at + Vector3::y() * (0.9 * paper.warp_spacing);
+        let image = at - Vector3::y() * (0.9 * paper.warp_spacing) + paper.periods()[1];
+        assert_ne!(s.order(0, 36, &at), 0);
+        assert_eq!(s.order(0, 36, &edge), s.order(0, 36, &at));
+        assert_eq!(s.order(0, 36, &image), s.order(0, 36, &at));
         assert_eq!(
             s.order(1, 0, &off),
             1,

@@ -753,3 +753,26 @@ fn rod_plain_weave_reaches_its_stacking_order_under_hierarchical_conditions() {
     let t = rep["thickness"].as_f64().unwrap();
     assert!(t >= 0.4 * (1.0 - 0.02), "thickness {t}");
 }
+
+/// An impossible rod parameter is refused where it is written, naming the field.
+#[test]
+fn a_non_positive_shear_factor_is_refused_by_name() {
+    tela::init();
+    for bad in ["0", "-1"] {
+        let text = format!(
+            r#"Scenario(title: "t",
+            topology: Explicit(filaments: [(name: "a", from: (0, 0, 0), to: (1, 0, 0), elements: 2, radius: 0.1)]),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3),
+            beam: SimoReissnerRod(shear_factor: {bad}),
+            load: Ramp())"#
+        );
+        let err = match tela::core::scenario::parse(&text, std::path::Path::new("t.ron")) {
+            Ok(_) => panic!("shear_factor {bad} accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            err.contains("shear_factor") && err.contains("t.ron:4:"),
+            "{err}"
+        );
+    }
+}

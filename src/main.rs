@@ -1,4 +1,4 @@
-//! The `tela` command line: run, check, list plugins, benchmark.
+//! The `tela` command line: run, post-process, check, list plugins, benchmark.
 //!
 //! Exit codes (the README lists them): 0 success; 1 invalid input (a scenario or checkpoint
 //! that cannot be read or does not fit, a model too large for the machine) or a file that
@@ -78,6 +78,25 @@ enum Command {
         overwrite: bool,
         #[command(flatten)]
         libraries: ScenarioLibraries,
+    },
+    /// Draw a run's pictures again from its directory: cross-sections at any cut of any step it
+    /// kept (its last one, or one with a ParaView frame), and its loading curves.
+    Post {
+        /// The run's output directory (`tela run … --out DIR`).
+        dir: PathBuf,
+        /// The step to draw (default: the last converged one).
+        #[arg(long, value_name = "STEP")]
+        at: Option<usize>,
+        /// A cut: `x=0.5` (fraction 0–1 of the sample's extent along x) or `y=1.2mm` (a
+        /// position in the scenario's length unit); repeatable. Default: the scenario's
+        /// CrossSections cuts, or x=0.5 and y=0.5.
+        #[arg(long, value_name = "AXIS=AT")]
+        cut: Vec<String>,
+        /// Where to write the pictures (default: DIR/post).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        libraries: Libraries,
     },
     /// Validate a scenario (parse, plugins, parameters, model) without solving.
     Check {
@@ -208,6 +227,31 @@ fn main() -> ExitCode {
                             ExitCode::from(code::SOLVER)
                         }
                     }
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(error_code(&e))
+                }
+            }
+        }
+        Command::Post {
+            dir,
+            at,
+            cut,
+            out,
+            libraries,
+        } => {
+            if let Err(code) = load_libraries(&libraries) {
+                return code;
+            }
+            let opts = tela::plugins::post::redraw::PostOptions { at, cuts: cut, out };
+            match tela::plugins::post::redraw::post(&dir, &opts) {
+                Ok(p) => {
+                    eprintln!("step {}:", p.step);
+                    for f in &p.files {
+                        println!("{}", f.display());
+                    }
+                    ExitCode::SUCCESS
                 }
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -49,6 +49,7 @@ fn envelope_surfaces_of_straight_hexagonal_yarns() {
         reactions: &reactions,
         contact: &[],
         last: true,
+        units: &sc.units,
     };
     let mut w = sc.outputs[0].open(&dir, &m).unwrap();
     w.write(&frame).unwrap();

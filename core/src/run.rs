@@ -358,6 +358,7 @@ struct RunMonitor<'a> {
     max_steps: Option<usize>,
     /// `history.csv`, open for appending.
     history: Option<std::fs::File>,
+    units: crate::scenario::Units,
 }
 
 impl RunMonitor<'_> {
@@ -529,6 +530,7 @@ impl Monitor for RunMonitor<'_> {
             reactions,
             contact,
             last: false,
+            units: &self.units,
         };
         for w in &mut self.writers {
             w.write(&frame)?;
@@ -736,6 +738,11 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     if let Some(c) = &mut scenario.contact {
         c.tools.extend(load_tools);
     }
+    // The scenario as it was run, for `tela post` (which rebuilds the model from it).
+    write_atomic(
+        &out.join(crate::output::guard::SCENARIO_COPY),
+        text.as_bytes(),
+    )?;
     let mut writers = Vec::new();
     for mut w in scenario.load.writers(&load_cx, out)? {
         if let Some(c) = &checkpoint {
@@ -777,6 +784,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         hash: hash.clone(),
         max_steps: opts.max_steps,
         history: None,
+        units: scenario.units.clone(),
     };
     if let Some(c) = &checkpoint {
         monitor.records = c.state.records.clone();
@@ -820,6 +828,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             reactions: &reactions,
             contact: &contact,
             last: true,
+            units: &scenario.units,
         };
         for w in &mut monitor.writers {
             w.write(&frame)?;
@@ -830,6 +839,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         PathBuf::from("history.csv"),
         PathBuf::from("state.bin"),
         PathBuf::from("checkpoint.json"),
+        PathBuf::from(crate::output::guard::SCENARIO_COPY),
     ];
     for w in &mut monitor.writers {
         w.finish()?;

@@ -58,5 +58,8 @@ pub fn link() -> &'static [&'static str] {
         "BodyConditions",
         "InitialConfiguration",
         "YarnEnvelopes",
+        "FabricReport",
+        "CrossSections",
+        "TransverseCompression",
     ]
 }

@@ -365,7 +365,6 @@ impl<'s> ContactEngine<'s> {
             .detect();
         }
         for (ti, tool) in s.tools.iter().enumerate() {
-            let shift = tool.translation(target, stages) - tool.translation(start, stages);
             for f in 0..model.filaments.len() {
                 let cl = Centreline { model, f, q };
                 let r = model.filaments[f].section.radius;
@@ -394,6 +393,7 @@ impl<'s> ContactEngine<'s> {
                         let key = (sk * n as f64).round() as i64;
                         // The tool point at the start of the increment, for the slip; the gap
                         // is measured against the tool where it will be.
+                        let shift = tool.motion(&p, start, target, stages);
                         let start = (p - shift) - a.position(q);
                         let scale = LawScale::new(self.modulus * self.penalty_factor, r);
                         let mut el = ContactElement::new(

@@ -178,6 +178,21 @@ pub trait RigidTool: PluginObject {
     ) -> Option<(Vector3<f64>, Vector3<f64>)>;
     /// The tool's rigid translation at `ls` (from its reference position).
     fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64>;
+    /// The displacement from load state `from` to `to` of the tool's material point that is
+    /// at `p` (a point of its surface) at `to`: what the tool moves under a filament in an
+    /// increment, which enters the friction slip. Default: the change of
+    /// [`Self::translation`]; a tool whose parts move on their own (`Composite`) adds the
+    /// motion of the part at `p`.
+    fn motion(
+        &self,
+        p: &Vector3<f64>,
+        from: &LoadState,
+        to: &LoadState,
+        stages: &[String],
+    ) -> Vector3<f64> {
+        let _ = p;
+        self.translation(to, stages) - self.translation(from, stages)
+    }
     /// Checks stage names and parameters against the run.
     fn check(&self, _stages: &[String]) -> crate::Result<()> {
         Ok(())

@@ -23,6 +23,9 @@ pub const RUN_FILES: [&str; 4] = [
 
 const LOCK: &str = ".tela.lock";
 
+/// The copy of the scenario a run writes into its directory (what `tela post` redraws from).
+pub const SCENARIO_COPY: &str = "scenario_copy.ron";
+
 /// The lock on an output directory; dropping it removes temporary files and releases it.
 #[derive(Debug)]
 pub struct DirGuard {
@@ -125,7 +128,7 @@ fn remove_temporaries(dir: &Path) {
 /// directories left empty go too. Other files (a scenario kept there) stay.
 fn clear_run(dir: &Path) -> Result<()> {
     let mut files: Vec<PathBuf> = RUN_FILES.iter().map(PathBuf::from).collect();
-    files.extend(["report.txt", "report.json"].map(PathBuf::from));
+    files.extend(["report.txt", "report.json", SCENARIO_COPY].map(PathBuf::from));
     if let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) {
         if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
             for f in v["files"].as_array().into_iter().flatten() {
@@ -168,7 +171,10 @@ fn clear_run(dir: &Path) -> Result<()> {
     }
     if let Ok(entries) = std::fs::read_dir(dir.join("sections")) {
         for e in entries.flatten() {
-            if e.path().extension().is_some_and(|x| x == "svg") {
+            if e.path()
+                .extension()
+                .is_some_and(|x| x == "svg" || x == "png")
+            {
                 let _ = std::fs::remove_file(e.path());
             }
         }

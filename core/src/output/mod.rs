@@ -1,15 +1,12 @@
-//! Outputs: writers attached to a run (the ParaView series, the fabric report and its
-//! cross-section pictures), the guard of the output directory (one run at a time, no silent
+//! Outputs: the trait of the writers attached to a run, the ParaView series (the
+//! post-processing outputs — fabric report, cross-sections, envelopes, plots — are plugins,
+//! `plugins/src/post/`), the guard of the output directory (one run at a time, no silent
 //! merge with another run's files), and the atomic file writing every output uses (write to a
 //! temporary file, then rename), so that an interrupted run never leaves a half-written file.
 
 pub mod guard;
-mod report;
-mod sections;
 mod vtk;
 
-pub use report::FabricReport;
-pub use sections::{CrossSections, CutAxis};
 pub use vtk::{write_collection, ParaView};
 
 use crate::error::{Error, Result};
@@ -29,6 +26,8 @@ pub struct Frame<'a> {
     pub contact: &'a [crate::contact::element::ContactElement],
     /// Whether this is the last frame of the run (writers flush everything).
     pub last: bool,
+    /// The scenario's units (for the labels of pictures and plots).
+    pub units: &'a crate::scenario::Units,
 }
 
 /// A writer bound to an output directory.

@@ -297,6 +297,29 @@ pub fn read_curve(path: &Path) -> Result<Vec<CurveRow>> {
         .collect()
 }
 
+/// Draws the loading curve (`stem.svg`, `stem.png`): pressure against thickness and against
+/// fibre volume fraction, in the scenario's units (length, force).
+pub fn plot_curve(stem: &Path, rows: &[CurveRow], (l, f): &(String, String)) -> Result<()> {
+    let curve = |x: fn(&CurveRow) -> f64| rows.iter().map(|r| (x(r), r.pressure)).collect();
+    write_panels(
+        stem,
+        &[
+            Panel {
+                title: "pressure against thickness".into(),
+                x_label: format!("thickness [{l}]"),
+                y_label: format!("pressure [{f}/{l}²]"),
+                points: curve(|r| r.thickness),
+            },
+            Panel {
+                title: "pressure against fibre volume fraction".into(),
+                x_label: "fibre volume fraction of the cell".into(),
+                y_label: format!("pressure [{f}/{l}²]"),
+                points: curve(|r| r.fibre_volume_fraction),
+            },
+        ],
+    )
+}
+
 struct CurveWriter {
     dir: PathBuf,
     h0: f64,
@@ -382,26 +405,7 @@ impl OutputWriter for CurveWriter {
         if self.rows.is_empty() {
             return Ok(());
         }
-        let (l, f) = &self.units;
-        let curve =
-            |x: fn(&CurveRow) -> f64| self.rows.iter().map(|r| (x(r), r.pressure)).collect();
-        write_panels(
-            &self.dir.join("compression"),
-            &[
-                Panel {
-                    title: "pressure against thickness".into(),
-                    x_label: format!("thickness [{l}]"),
-                    y_label: format!("pressure [{f}/{l}²]"),
-                    points: curve(|r| r.thickness),
-                },
-                Panel {
-                    title: "pressure against fibre volume fraction".into(),
-                    x_label: "fibre volume fraction of the cell".into(),
-                    y_label: format!("pressure [{f}/{l}²]"),
-                    points: curve(|r| r.fibre_volume_fraction),
-                },
-            ],
-        )?;
+        plot_curve(&self.dir.join("compression"), &self.rows, &self.units)?;
         self.written = true;
         Ok(())
     }

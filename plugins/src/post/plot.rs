@@ -10,7 +10,7 @@ use tela_core::output::write_atomic;
 use tela_core::prelude::*;
 
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSansMono.ttf");
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 
 /// One panel: a curve y(x).
 pub struct Panel {
@@ -20,7 +20,7 @@ pub struct Panel {
     pub points: Vec<(f64, f64)>,
 }
 
-fn font() -> Result<()> {
+pub(crate) fn font() -> Result<()> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *ONCE
         .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());

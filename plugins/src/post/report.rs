@@ -18,22 +18,18 @@
 //! * stacking check: for each pair of yarns with a prescribed order at the crossing of their
 //!   reference axes, the sign of the difference of their current mean heights there.
 
-use super::{write_atomic, Frame, Output, OutputWriter};
-use crate::envelope;
-use crate::error::{Error, Result};
-use crate::model::Model;
-use crate::registry::Validate;
-use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use tela_core::envelope;
+use tela_core::output::{write_atomic, Frame, Output, OutputWriter};
+use tela_core::prelude::*;
 
 /// Fabric report at the end of the run (`report.json`, `report.txt`): thickness, crimp per
 /// family, yarn sections, volume fractions, largest penetration, stacking-order check.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, crate::Params)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, Params)]
 pub struct FabricReport;
 impl Validate for FabricReport {}
-crate::register_plugin!(crate::output::Output, FabricReport, unit);
+register_plugin!(tela_core::output::Output, FabricReport, unit);
 
 impl Output for FabricReport {
     fn series(&self) -> Vec<String> {
@@ -157,7 +153,7 @@ fn build(frame: &Frame) -> Result<Report> {
         let list: Vec<_> = axes.iter().collect();
         for (i, (&ya, (a0, a1, fa))) in list.iter().enumerate() {
             for (&yb, (b0, b1, fb)) in list.iter().skip(i + 1) {
-                let (s, t) = crate::contact::beams::closest_points(a0, a1, b0, b1);
+                let (s, t) = tela_core::contact::beams::closest_points(a0, a1, b0, b1);
                 let (pa, pb) = (a0 + (a1 - a0) * s, b0 + (b1 - b0) * t);
                 if (pa - pb).norm() > 1e-6 * (a1 - a0).norm() {
                     continue;

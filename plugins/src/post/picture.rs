@@ -224,6 +224,9 @@ pub fn cut(m: &Model, q: &[f64], plane: Plane, roller: Option<f64>) -> Result<Cu
     })
 }
 
+/// The envelopes' colour (`#141414` in the SVG: near-black, told apart from the axes').
+pub const ENVELOPE: RGBColor = RGBColor(20, 20, 20);
+
 /// Base hues of the families, in order of appearance (blue, red, green, orange, purple, …).
 const HUES: [f64; 6] = [0.58, 0.99, 0.36, 0.09, 0.77, 0.5];
 
@@ -371,7 +374,7 @@ where
         chart
             .draw_series(std::iter::once(PathElement::new(
                 pts,
-                BLACK.stroke_width(1),
+                ENVELOPE.stroke_width(1),
             )))
             .map_err(|e| err(&e))?;
     }
@@ -427,7 +430,7 @@ where
             .draw_series(std::iter::empty::<Circle<(f64, f64), u32>>())
             .map_err(|e| err(&e))?
             .label(format!("yarn envelope ({roller} r_M roller)"))
-            .legend(|(x, y)| Rectangle::new([(x, y - 1), (x + 14, y + 1)], BLACK.filled()));
+            .legend(|(x, y)| Rectangle::new([(x, y - 1), (x + 14, y + 1)], ENVELOPE.filled()));
     }
     chart
         .configure_series_labels()

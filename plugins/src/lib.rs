@@ -61,5 +61,6 @@ pub fn link() -> &'static [&'static str] {
         "FabricReport",
         "CrossSections",
         "TransverseCompression",
+        "Forming",
     ]
 }

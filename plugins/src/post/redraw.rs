@@ -378,6 +378,12 @@ fn curves(run: &Run, out: &Path) -> Result<Vec<PathBuf>> {
         crate::load::transverse_compression::plot_curve(&out.join("compression"), &rows, &units)?;
         files.extend(["svg", "png"].map(|x| out.join(format!("compression.{x}"))));
     }
+    let forming = run.dir.join("forming.csv");
+    if forming.is_file() {
+        let (names, rows) = crate::load::forming::read_history_named(&forming)?;
+        crate::load::forming::plot_history(&out.join("forming"), &names, &rows, &units)?;
+        files.extend(["svg", "png"].map(|x| out.join(format!("forming.{x}"))));
+    }
     Ok(files)
 }
 

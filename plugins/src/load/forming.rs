@@ -1,0 +1,497 @@
+//! Forming by rigid tools (paper §5, Figures 12–13): a punch and a die — any rigid tools, built
+//! from planes and (parts of) cylinders with `Composite` — placed against the cell the run
+//! starts from and moved along prescribed paths, so that the cell is bent and compressed.
+//!
+//! Each tool is written in coordinates whose origin is the start state's `Top` (the middle of
+//! the filaments' extent in x and y, at the highest point of any section, as
+//! `TransverseCompression` places its top plane), its `Bottom` (the lowest point) or the model's
+//! `Origin`. Its `path` lists its displacement at the end of each of the load case's stages:
+//! within a stage it moves linearly from the previous point (the origin before the first) to
+//! the stage's; a path shorter than the stages holds its last point. A tool's own motions
+//! (a `Composite`'s and its parts' `translation`) are added to the path. Contact with the tools
+//! is the scenario's law, friction included: the slip sees the tool's whole motion
+//! (`RigidTool::motion`).
+//!
+//! History (`forming.csv`, a row per converged step, rewritten atomically; at the end
+//! `forming.svg` / `.png`): per tool its displacement along the path (`<tool>.dx`, `.dy`,
+//! `.dz`) and the force of the filaments on it (`<tool>.Fx`, `.Fy`, `.Fz`: normal and friction
+//! forces of its contact elements), and `max_penetration` (largest −g/r of every contact
+//! element). The plot draws each tool's z-force against the travel of the first moving tool.
+
+use std::path::{Path, PathBuf};
+use tela_core::contact::element::Pair;
+use tela_core::contact::RigidTool;
+use tela_core::load::LoadContext;
+use tela_core::output::{write_atomic, Frame, OutputWriter};
+use tela_core::prelude::*;
+
+use super::ramp::{Sequence, StageDef};
+use super::transverse_compression::extreme_heights;
+use crate::post::plot::{write_panels, Panel};
+
+/// Where a tool's coordinates have their origin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Place {
+    /// The middle of the cell's extent in x and y, at its highest section point (default).
+    #[default]
+    Top,
+    /// The middle of the cell's extent in x and y, at its lowest section point.
+    Bottom,
+    /// The model's origin.
+    Origin,
+}
+
+/// One tool of the forming.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormingTool {
+    /// Name (for probes: `ToolReaction(tool: "punch")`, and the history's columns).
+    pub name: String,
+    /// The tool's surfaces, in coordinates whose origin is `place`: `RigidPlane`,
+    /// `RigidCylinder`, or a `Composite` of them.
+    pub tool: Box<dyn RigidTool>,
+    /// Origin of the tool's coordinates: `Top` (default), `Bottom` or `Origin`.
+    #[serde(default)]
+    pub place: Place,
+    /// Displacement at the end of each of the load case's stages [length] (empty: fixed).
+    #[serde(default)]
+    pub path: Vec<[f64; 3]>,
+}
+
+/// Forming between rigid tools (a punch and a die) moved along prescribed paths over the
+/// load case's stages; writes `forming.csv` (each tool's displacement and force per step) and
+/// `forming.svg`/`.png`. Needs `contact: (law: …)`; the tools are named for probes.
+#[derive(Debug, Serialize, Deserialize, Params)]
+#[serde(deny_unknown_fields)]
+pub struct Forming {
+    /// The tools: `[(name: "punch", tool: RigidCylinder(…), place: Top, path: [(0, 0, -0.2)])]`.
+    pub tools: Vec<FormingTool>,
+    /// The stages, as `Sequence`'s: `[(name: "press", increments: 10)]`.
+    pub stages: Vec<StageDef>,
+}
+
+impl Validate for Forming {
+    fn validate(&self) -> Result<(), ParamError> {
+        Sequence {
+            stages: self.stages.clone(),
+        }
+        .validate()?;
+        if self.tools.is_empty() {
+            return Err(ParamError::new("tools", "needs at least one tool"));
+        }
+        for (i, t) in self.tools.iter().enumerate() {
+            if self.tools[..i].iter().any(|o| o.name == t.name) {
+                return Err(ParamError::new(
+                    format!("tools[{i}].name"),
+                    format!("'{}' is used twice", t.name),
+                ));
+            }
+            if t.path.len() > self.stages.len() {
+                return Err(ParamError::new(
+                    format!("tools[{i}].path"),
+                    format!(
+                        "{} points for {} stages (one point per stage)",
+                        t.path.len(),
+                        self.stages.len()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+register_plugin!(tela_core::load::LoadCase, Forming);
+
+/// A tool placed against the cell and moved along its path.
+#[derive(Debug, Serialize)]
+struct PathTool {
+    name: String,
+    inner: Box<dyn RigidTool>,
+    origin: [f64; 3],
+    /// (stage name, displacement at its end).
+    path: Vec<(String, [f64; 3])>,
+}
+
+impl PathTool {
+    /// Displacement along the path at `ls`.
+    fn along(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
+        let mut d = Vector3::zeros();
+        let mut before = Vector3::zeros();
+        for (stage, p) in &self.path {
+            let p = Vector3::from(*p);
+            d += (p - before) * ls.ramp(Some(stage), stages);
+            before = p;
+        }
+        d
+    }
+    fn origin(&self) -> Vector3<f64> {
+        Vector3::from(self.origin)
+    }
+}
+
+impl tela_core::registry::PluginObject for PathTool {
+    fn plugin_name(&self) -> &'static str {
+        "Forming tool"
+    }
+}
+
+impl RigidTool for PathTool {
+    fn label(&self) -> Option<&str> {
+        Some(&self.name)
+    }
+    fn check(&self, stages: &[String]) -> Result<()> {
+        self.inner.check(stages)
+    }
+    fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
+        self.origin() + self.along(ls, stages) + self.inner.translation(ls, stages)
+    }
+    fn nearest(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        ls: &LoadState,
+        stages: &[String],
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let shift = self.origin() + self.along(ls, stages);
+        self.inner
+            .nearest(&(x - shift), reach, ls, stages)
+            .map(|(p, n)| (p + shift, n))
+    }
+    fn motion(
+        &self,
+        p: &Vector3<f64>,
+        from: &LoadState,
+        to: &LoadState,
+        stages: &[String],
+    ) -> Vector3<f64> {
+        let shift = self.origin() + self.along(to, stages);
+        self.along(to, stages) - self.along(from, stages)
+            + self.inner.motion(&(p - shift), from, to, stages)
+    }
+}
+
+/// The start state's `Top` and `Bottom` points.
+fn anchors(model: &Model, q: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for n in 0..model.n_filament_nodes() {
+        let x = model.position(q, n);
+        lo = lo.inf(&x);
+        hi = hi.sup(&x);
+    }
+    let (zlo, zhi) = extreme_heights(model, q);
+    let mid = (lo + hi) * 0.5;
+    (
+        Vector3::new(mid.x, mid.y, zhi),
+        Vector3::new(mid.x, mid.y, zlo),
+    )
+}
+
+impl LoadCase for Forming {
+    fn stages(&self) -> Vec<Stage> {
+        Sequence {
+            stages: self.stages.clone(),
+        }
+        .stages()
+    }
+    fn tools(&self, cx: &LoadContext) -> Result<Vec<Box<dyn RigidTool>>> {
+        let (top, bottom) = anchors(cx.model, cx.q);
+        self.tools
+            .iter()
+            .map(|t| {
+                // The tool, read again from its RON: a load case's tools are moved into the
+                // run's contact settings, and the parameters stay as written.
+                let ron = tela_core::scenario::fragment_to_ron(&t.tool);
+                let inner: Box<dyn RigidTool> = tela_core::scenario::parse_fragment(&ron)
+                    .map_err(|e| Error::model(format!("tools '{}': {e}", t.name)))?;
+                let origin = match t.place {
+                    Place::Top => top,
+                    Place::Bottom => bottom,
+                    Place::Origin => Vector3::zeros(),
+                };
+                let path = self
+                    .stages
+                    .iter()
+                    .zip(
+                        t.path
+                            .iter()
+                            .chain(std::iter::repeat(t.path.last().unwrap_or(&[0.0; 3]))),
+                    )
+                    .map(|(s, p)| (s.name.clone(), *p))
+                    .collect();
+                Ok(Box::new(PathTool {
+                    name: t.name.clone(),
+                    inner,
+                    origin: origin.into(),
+                    path,
+                }) as Box<dyn RigidTool>)
+            })
+            .collect()
+    }
+    fn writers(&self, cx: &LoadContext, dir: &Path) -> Result<Vec<Box<dyn OutputWriter>>> {
+        let tools = self.tools(cx)?;
+        Ok(vec![Box::new(HistoryWriter {
+            dir: dir.to_path_buf(),
+            names: self.tools.iter().map(|t| t.name.clone()).collect(),
+            first_tool: cx.first_tool,
+            tools,
+            stages: cx.stages.to_vec(),
+            units: (cx.units.length.clone(), cx.units.force.clone()),
+            rows: Vec::new(),
+            written: false,
+        })])
+    }
+    fn series(&self) -> Vec<String> {
+        ["forming.csv", "forming.svg", "forming.png"]
+            .map(String::from)
+            .to_vec()
+    }
+}
+
+/// One row of the history: step, λ, then per tool (dx, dy, dz, Fx, Fy, Fz), then the deepest
+/// penetration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FormingRow {
+    pub step: usize,
+    pub stage: String,
+    pub lambda: f64,
+    /// Per tool: displacement along its path and force of the filaments on it.
+    pub tools: Vec<([f64; 3], [f64; 3])>,
+    pub max_penetration: f64,
+}
+
+struct HistoryWriter {
+    dir: PathBuf,
+    names: Vec<String>,
+    /// Index of the first of the load case's tools among the run's.
+    first_tool: usize,
+    tools: Vec<Box<dyn RigidTool>>,
+    stages: Vec<String>,
+    units: (String, String),
+    rows: Vec<FormingRow>,
+    written: bool,
+}
+
+impl HistoryWriter {
+    fn row(&self, frame: &Frame) -> FormingRow {
+        let rec = frame.record;
+        let ls = LoadState {
+            stage: rec.stage,
+            stage_name: &rec.stage_name,
+            lambda: rec.lambda,
+        };
+        let mut forces = vec![Vector3::zeros(); self.tools.len()];
+        let mut pen = 0.0f64;
+        for el in frame.contact {
+            pen = pen.max(-el.gap / el.scale.radius);
+            if let Pair::Tool { tool, .. } = el.pair {
+                if let Some(f) = tool
+                    .checked_sub(self.first_tool)
+                    .and_then(|i| forces.get_mut(i))
+                {
+                    *f += el.normal * el.normal_force + el.friction_force;
+                }
+            }
+        }
+        let tools = self
+            .tools
+            .iter()
+            .zip(&forces)
+            .map(|(t, f)| {
+                let at_start = LoadState {
+                    stage: 0,
+                    stage_name: &self.stages[0],
+                    lambda: 0.0,
+                };
+                let d = t.translation(&ls, &self.stages) - t.translation(&at_start, &self.stages);
+                ([d.x, d.y, d.z], [f.x, f.y, f.z])
+            })
+            .collect();
+        FormingRow {
+            step: rec.step,
+            stage: rec.stage_name.clone(),
+            lambda: rec.lambda,
+            tools,
+            max_penetration: pen,
+        }
+    }
+    fn write_csv(&self) -> Result<()> {
+        let mut fields = vec!["step".to_string(), "stage".into(), "load_factor".into()];
+        for n in &self.names {
+            for c in ["dx", "dy", "dz", "Fx", "Fy", "Fz"] {
+                fields.push(format!("{n}.{c}"));
+            }
+        }
+        fields.push("max_penetration".into());
+        let mut s = tela_core::run::csv_line(&fields);
+        for r in &self.rows {
+            let mut f = vec![
+                r.step.to_string(),
+                r.stage.clone(),
+                format!("{:.12e}", r.lambda),
+            ];
+            for (d, force) in &r.tools {
+                f.extend(d.iter().chain(force).map(|v| format!("{v:.12e}")));
+            }
+            f.push(format!("{:.12e}", r.max_penetration));
+            s.push_str(&tela_core::run::csv_line(&f));
+        }
+        write_atomic(&self.dir.join("forming.csv"), s.as_bytes())
+    }
+}
+
+/// Draws each tool's z-force against the travel of the first moving tool (`stem.svg`, `.png`).
+pub fn plot_history(
+    stem: &Path,
+    names: &[String],
+    rows: &[FormingRow],
+    (l, f): &(String, String),
+) -> Result<()> {
+    let travel = |r: &FormingRow, i: usize| Vector3::from(r.tools[i].0).norm();
+    let moving = (0..names.len())
+        .find(|&i| rows.iter().any(|r| travel(r, i) > 0.0))
+        .unwrap_or(0);
+    let panels: Vec<Panel> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| Panel {
+            title: format!("{n}: z-force of the filaments"),
+            x_label: format!("travel of {} [{l}]", names[moving]),
+            y_label: format!("{n} Fz [{f}]"),
+            points: rows
+                .iter()
+                .map(|r| (travel(r, moving), r.tools[i].1[2]))
+                .collect(),
+        })
+        .collect();
+    write_panels(stem, &panels)
+}
+
+impl OutputWriter for HistoryWriter {
+    fn write(&mut self, frame: &Frame) -> Result<()> {
+        let row = self.row(frame);
+        match self.rows.last_mut() {
+            Some(last) if last.step == row.step => *last = row,
+            _ => self.rows.push(row),
+        }
+        self.write_csv()
+    }
+    fn resume(&mut self, records: &[tela_core::solver::StepRecord]) -> Result<()> {
+        let path = self.dir.join("forming.csv");
+        if path.is_file() {
+            let last = records.last().map_or(0, |r| r.step);
+            self.rows = read_history(&path, self.names.len())?
+                .into_iter()
+                .filter(|r| r.step <= last)
+                .collect();
+        }
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<()> {
+        if self.rows.is_empty() {
+            return Ok(());
+        }
+        plot_history(
+            &self.dir.join("forming"),
+            &self.names,
+            &self.rows,
+            &self.units,
+        )?;
+        self.written = true;
+        Ok(())
+    }
+    fn files(&self) -> Vec<PathBuf> {
+        let mut v = vec![PathBuf::from("forming.csv")];
+        if self.written {
+            v.extend(["forming.svg", "forming.png"].map(PathBuf::from));
+        }
+        v
+    }
+}
+
+/// Reads `forming.csv`: the tools' names (from its header) and the rows.
+pub fn read_history_named(path: &Path) -> Result<(Vec<String>, Vec<FormingRow>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let names: Vec<String> = text
+        .lines()
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .filter_map(|h| h.strip_suffix(".dx"))
+        .map(String::from)
+        .collect();
+    let rows = read_history(path, names.len())?;
+    Ok((names, rows))
+}
+
+/// Reads `forming.csv` (as written for `n` tools).
+pub fn read_history(path: &Path, n: usize) -> Result<Vec<FormingRow>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |i: usize| {
+        Error::Other(format!(
+            "{}:{}: not a row of forming.csv for {n} tools",
+            path.display(),
+            i + 1
+        ))
+    };
+    text.lines()
+        .enumerate()
+        .skip(1)
+        .map(|(i, l)| {
+            let v: Vec<&str> = l.split(',').collect();
+            if v.len() != 4 + 6 * n {
+                return Err(bad(i));
+            }
+            let num = |k: usize| v[k].parse::<f64>().map_err(|_| bad(i));
+            let three = |k: usize| -> Result<[f64; 3]> { Ok([num(k)?, num(k + 1)?, num(k + 2)?]) };
+            let tools = (0..n)
+                .map(|t| Ok((three(3 + 6 * t)?, three(6 + 6 * t)?)))
+                .collect::<Result<Vec<_>>>()?;
+            Ok(FormingRow {
+                step: v[0].parse().map_err(|_| bad(i))?,
+                stage: v[1].to_string(),
+                lambda: num(2)?,
+                tools,
+                max_penetration: num(3 + 6 * n)?,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_path_runs_through_its_points_stage_by_stage() {
+        let t = PathTool {
+            name: "punch".into(),
+            inner: tela_core::scenario::parse_fragment(
+                "RigidPlane(point: (0, 0, 0), normal: (0, 0, -1))",
+            )
+            .unwrap(),
+            origin: [0.0, 0.0, 1.0],
+            path: vec![
+                ("press".into(), [0.0, 0.0, -0.2]),
+                ("slide".into(), [0.5, 0.0, -0.2]),
+            ],
+        };
+        let stages = vec!["press".to_string(), "slide".to_string()];
+        let at = |stage: usize, lambda: f64| LoadState {
+            stage,
+            stage_name: &stages[stage],
+            lambda,
+        };
+        assert!((t.along(&at(0, 0.5), &stages) - Vector3::new(0.0, 0.0, -0.1)).norm() < 1e-15);
+        assert!((t.along(&at(1, 0.5), &stages) - Vector3::new(0.25, 0.0, -0.2)).norm() < 1e-15);
+        let (p, _) = t
+            .nearest(&Vector3::new(0.3, 0.0, 0.85), 1.0, &at(0, 0.5), &stages)
+            .unwrap();
+        assert!((p - Vector3::new(0.3, 0.0, 0.9)).norm() < 1e-15);
+        // The motion of an increment is the path's (the plane has none of its own).
+        let m = t.motion(&p, &at(1, 0.0), &at(1, 1.0), &stages);
+        assert!((m - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+    }
+}

@@ -80,6 +80,7 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("topology", "BiaxialBraid(braid_angle: 30, pattern: Hercules, repeats: 2, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("load", "InitialConfiguration(twist_steps: 5, separation_steps: 20, relaxation_steps: 3)"),
     ("load", "TransverseCompression(final_thickness: 0.6, increments: 10, moving: Top, area: 4.0)"),
+    ("load", r#"Forming(tools: [(name: "punch", tool: Composite(parts: [RigidCylinder(point: (-1, -5, 0.5), axis: (0, 1, 0), radius: 0.5), RigidCylinder(point: (1, -5, 0.5), axis: (0, 1, 0), radius: 0.5)]), place: Top, path: [(0, 0, -0.3), (0.5, 0, -0.3)]), (name: "die", tool: RigidPlane(point: (0, 0, 0), normal: (0, 0, 1)), place: Bottom)], stages: [(name: "press", increments: 10), (name: "slide", increments: 5, max_increment: 0.5)])"#),
     ("topology", "PlainWeave(warp: 2, weft: 3, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("gap", "NoReduction"),
     ("tools", r#"RigidPlane(name: "floor", point: (0, 0, 0), normal: (0, 0, 1), translation: (0, 0, 1), stage: "press")"#),

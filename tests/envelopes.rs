@@ -7,9 +7,9 @@
 mod common;
 use common::*;
 use std::f64::consts::PI;
-use tela::core::envelope::{envelope, Disc};
 use tela::core::output::Frame;
 use tela::core::solver::StepRecord;
+use tela::plugins::post::envelope::{envelope, Disc};
 
 const SCENARIO: &str = r#"Scenario(
     title: "Envelope surfaces of straight hexagonal yarns",

@@ -13,7 +13,6 @@ pub mod bc;
 pub mod beam;
 pub mod constraint;
 pub mod contact;
-pub mod envelope;
 pub mod error;
 pub mod fdcheck;
 pub mod finite;

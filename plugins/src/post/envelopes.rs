@@ -1,5 +1,5 @@
 //! Yarn envelopes for ParaView (§4.3 of the paper, Figures 7–8): each yarn cut at stations
-//! along its mean axis, each cut enveloped by the roughness roller (`tela_core::envelope`),
+//! along its mean axis, each cut enveloped by the roughness roller (`crate::post::envelope`),
 //! the contours joined from cut to cut into one surface per yarn.
 //!
 //! Per written step, `envelopes/envelopes_<step>.vtp` (listed in `envelopes.pvd`): polygons —
@@ -11,8 +11,8 @@
 //! filaments; the figures and the surface are those of the envelope's largest contour, and the
 //! CSV counts the contours (`components`).
 
+use crate::post::envelope::cut::{cut_yarn, section};
 use std::path::{Path, PathBuf};
-use tela_core::envelope::cut::{cut_yarn, section};
 use tela_core::output::{write_atomic, write_collection, Frame, Output, OutputWriter};
 use tela_core::prelude::*;
 use vtkio::model::{
@@ -21,7 +21,7 @@ use vtkio::model::{
 };
 
 fn d_roller() -> f64 {
-    tela_core::envelope::DEFAULT_ROLLER
+    crate::post::envelope::DEFAULT_ROLLER
 }
 fn d_stations() -> usize {
     24

@@ -1,7 +1,8 @@
 //! Post-processing outputs: the fabric report, cross-section pictures, yarn envelope surfaces
-//! for ParaView and plots of curves; and `tela post`, which draws them again from a finished
+//! for ParaView (the roughness roller's geometry: `envelope/`) and plots of curves; and `tela post`, which draws them again from a finished
 //! run's directory (`redraw.rs`).
 
+pub mod envelope;
 pub mod envelopes;
 pub mod picture;
 pub mod plot;

@@ -5,7 +5,7 @@
 //!   x₀ + r (cos t d₁ + sin t d₂) of the director kinematics interpolated where the centreline
 //!   crosses (so flattening shows), filled in its yarn's colour;
 //! * the yarn envelopes of the crossing yarns: the contours the roughness roller
-//!   (`tela_core::envelope`, `roller` × r_M) traces round their filaments' circles;
+//!   (`crate::post::envelope`, `roller` × r_M) traces round their filaments' circles;
 //! * the filaments that run in the plane — a centreline segment within one radius of it at
 //!   less than 30° to it — drawn along their paths with their diameter as stroke width (a cut
 //!   along a binder shows it wrapping round the weft columns), behind the sections;
@@ -15,9 +15,9 @@
 //! binder, …), a shade per yarn within it. Equal scales on both axes. Written as SVG and PNG
 //! (`plotters`, each atomically) by [`write`]; [`cut`] gives the shapes, which tests count.
 
+use crate::post::envelope::{envelope, Disc};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
-use tela_core::envelope::{envelope, Disc};
 use tela_core::output::write_atomic;
 use tela_core::prelude::*;
 

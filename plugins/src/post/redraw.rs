@@ -345,7 +345,7 @@ pub fn post(dir: &Path, opts: &PostOptions) -> Result<Posted> {
     let out = opts.out.clone().unwrap_or_else(|| dir.join("post"));
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let mut files = Vec::new();
-    let roller = Some(tela_core::envelope::DEFAULT_ROLLER);
+    let roller = Some(crate::post::envelope::DEFAULT_ROLLER);
     for (plane, fraction) in cuts {
         let pic = picture::cut(&run.model, &q, plane, roller)?;
         let labels = Labels {

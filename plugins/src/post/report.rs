@@ -18,9 +18,9 @@
 //! * stacking check: for each pair of yarns with a prescribed order at the crossing of their
 //!   reference axes, the sign of the difference of their current mean heights there.
 
+use crate::post::envelope;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use tela_core::envelope;
 use tela_core::output::{write_atomic, Frame, Output, OutputWriter};
 use tela_core::prelude::*;
 

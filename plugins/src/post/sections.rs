@@ -19,7 +19,7 @@ fn d_width() -> f64 {
     800.0
 }
 fn d_roller() -> Option<f64> {
-    Some(tela_core::envelope::DEFAULT_ROLLER)
+    Some(crate::post::envelope::DEFAULT_ROLLER)
 }
 
 /// Pictures (SVG and PNG) of cuts through the sample normal to x or y, at fractions of its

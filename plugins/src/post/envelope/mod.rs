@@ -17,10 +17,10 @@
 //! convex hull of the discs (`hull.rs`). A bundle whose filaments lie more than 2R apart has
 //! several components: all are returned, largest first.
 //!
-//! Why in the core: the fabric report (`output/report.rs`) reads yarn sections through it and
-//! lives in the core; the envelope surfaces written for ParaView are a plugin
-//! (`tela-plugins`, `post/envelopes.rs`) that calls the same functions. `cut.rs` takes the
-//! discs of a yarn out of a model at a plane normal to its axis.
+//! Its users are post-processing plugins: the fabric report (`post/report.rs`), the envelope
+//! surfaces written for ParaView (`post/envelopes.rs`) and the cross-section pictures
+//! (`post/picture.rs`). `cut.rs` takes the discs of a yarn out of a model at a plane normal to
+//! its axis.
 
 mod closing;
 pub mod cut;

@@ -16,8 +16,8 @@
 //!   fibres of radius r_f = r_M/√N_f (eq. 3), so its area π r_M² *is* the fibre area N_f π r_f².
 
 use super::{envelope, Contour, Disc, EnvelopeError, P2};
-use crate::model::Model;
 use nalgebra::Vector3;
+use tela_core::model::Model;
 
 /// The circles of one yarn in one cut.
 #[derive(Debug, Clone)]

@@ -1,11 +1,11 @@
-//! The roughness-roller envelope (`tela_core::envelope`) on constructed bundles whose answers
+//! The roughness-roller envelope (`tela_plugins::post::envelope`) on constructed bundles whose answers
 //! are known: analytic areas (one disc, two discs bridged or pinched by the roller, a row, the
 //! hexagonal bundle of 7, its convex hull), an independent convex hull of sampled circle
 //! points, a C-shaped bundle whose notch a large roller bridges and a small one follows, and
 //! the containment every envelope must satisfy.
 
 use std::f64::consts::{PI, TAU};
-use tela_core::envelope::{envelope, Contour, Disc, Piece, P2};
+use tela_plugins::post::envelope::{envelope, Contour, Disc, Piece, P2};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
@@ -362,7 +362,7 @@ fn the_contour_never_enters_a_filament_and_no_filament_leaves_it() {
 
 #[test]
 fn bad_input_is_refused() {
-    use tela_core::envelope::EnvelopeError;
+    use tela_plugins::post::envelope::EnvelopeError;
     assert_eq!(envelope(&[], 1.0).unwrap_err(), EnvelopeError::NoDiscs);
     let d = [Disc::new(0.0, 0.0, 1.0), Disc::new(1.0, f64::NAN, 1.0)];
     assert_eq!(

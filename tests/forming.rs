@@ -136,6 +136,16 @@ fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
     for f in ["forming.svg", "forming.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    // Its cross-sections at the end, and `tela post` draws the curves again.
+    let last_step = r.records.len();
+    for c in ["y0.250", "x0.500"] {
+        assert!(out.join(format!("sections/{c}_{last_step:06}.png")).is_file());
+    }
+    let (code, stdout, err) = tela(&["post", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("forming.svg") && out.join("post/forming.png").is_file());
+    let svg = std::fs::read_to_string(out.join("post/forming.svg")).unwrap();
+    assert!(svg.contains("punch: z-force") && svg.contains("die: z-force"));
     // The conditions' force at the final state.
     let loaded = tela::core::scenario::load(&path).unwrap();
     let prepared = loaded.scenario.prepare().unwrap();

@@ -76,6 +76,45 @@ struct Report {
     crossings_out_of_order: Vec<(usize, usize)>,
 }
 
+/// The reference axis of each yarn: its first filament's ends, and its filaments.
+type Axes = BTreeMap<usize, (Vector3<f64>, Vector3<f64>, Vec<usize>)>;
+
+/// Stacking order at the crossings of the yarns' reference axes: crossings checked, in order,
+/// and the pairs out of order.
+fn stacking_check(m: &Model, q: &[f64], axes: &Axes) -> (usize, usize, Vec<(usize, usize)>) {
+    let (mut checked, mut good, mut bad) = (0, 0, Vec::new());
+    if let Some(st) = &m.stacking {
+        let list: Vec<_> = axes.iter().collect();
+        for (i, (&ya, (a0, a1, fa))) in list.iter().enumerate() {
+            for (&yb, (b0, b1, fb)) in list.iter().skip(i + 1) {
+                let (s, t) = tela_core::contact::beams::closest_points(a0, a1, b0, b1);
+                let (pa, pb) = (a0 + (a1 - a0) * s, b0 + (b1 - b0) * t);
+                if (pa - pb).norm() > 1e-6 * (a1 - a0).norm() {
+                    continue;
+                }
+                let order = st.order(ya, yb, &((pa + pb) * 0.5));
+                if order == 0 {
+                    continue;
+                }
+                let mean_z = |fils: &Vec<usize>, s: f64| {
+                    fils.iter()
+                        .map(|&f| m.point_at(q, f, s * m.elements[f].len() as f64).z)
+                        .sum::<f64>()
+                        / fils.len() as f64
+                };
+                let dz = mean_z(fa, s) - mean_z(fb, t);
+                checked += 1;
+                if (dz > 0.0) == (order > 0) {
+                    good += 1;
+                } else {
+                    bad.push((ya, yb));
+                }
+            }
+        }
+    }
+    (checked, good, bad)
+}
+
 fn build(frame: &Frame) -> Result<Report> {
     let m = frame.model;
     let q = frame.q;
@@ -147,37 +186,7 @@ fn build(frame: &Frame) -> Result<Report> {
         });
         axes.insert(y, (a, b, fils.clone()));
     }
-    // Stacking order at the crossings of the yarns' reference axes.
-    let (mut checked, mut good, mut bad) = (0, 0, Vec::new());
-    if let Some(st) = &m.stacking {
-        let list: Vec<_> = axes.iter().collect();
-        for (i, (&ya, (a0, a1, fa))) in list.iter().enumerate() {
-            for (&yb, (b0, b1, fb)) in list.iter().skip(i + 1) {
-                let (s, t) = tela_core::contact::beams::closest_points(a0, a1, b0, b1);
-                let (pa, pb) = (a0 + (a1 - a0) * s, b0 + (b1 - b0) * t);
-                if (pa - pb).norm() > 1e-6 * (a1 - a0).norm() {
-                    continue;
-                }
-                let order = st.order(ya, yb, &((pa + pb) * 0.5));
-                if order == 0 {
-                    continue;
-                }
-                let mean_z = |fils: &Vec<usize>, s: f64| {
-                    fils.iter()
-                        .map(|&f| m.point_at(q, f, s * m.elements[f].len() as f64).z)
-                        .sum::<f64>()
-                        / fils.len() as f64
-                };
-                let dz = mean_z(fa, s) - mean_z(fb, t);
-                checked += 1;
-                if (dz > 0.0) == (order > 0) {
-                    good += 1;
-                } else {
-                    bad.push((ya, yb));
-                }
-            }
-        }
-    }
+    let (checked, good, bad) = stacking_check(m, q, &axes);
     let max_penetration_ratio = frame
         .contact
         .iter()

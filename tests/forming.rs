@@ -139,7 +139,9 @@ fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
     // Its cross-sections at the end, and `tela post` draws the curves again.
     let last_step = r.records.len();
     for c in ["y0.250", "x0.500"] {
-        assert!(out.join(format!("sections/{c}_{last_step:06}.png")).is_file());
+        assert!(out
+            .join(format!("sections/{c}_{last_step:06}.png"))
+            .is_file());
     }
     let (code, stdout, err) = tela(&["post", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
@@ -182,7 +184,7 @@ fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
                 .all(|(d, _)| !(m.layout.position..m.layout.position + 3).contains(&(d % p))),
             "a condition prescribes a position DOF: its reaction would be missed"
         );
-        let mut load_at = |s: &[f64]| {
+        let load_at = |s: &[f64]| {
             c.restore(s, &q).unwrap();
             let mut f = vec![0.0; q.len()];
             c.loads(&bcx, &ls, &q, &mut f, None);

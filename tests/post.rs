@@ -178,4 +178,21 @@ fn tela_post_refuses_a_step_not_kept_and_a_missing_directory() {
     let svg = read(&dir.join(format!("post/x0.200_{last:06}.svg")));
     assert_eq!(count(&svg, "polygon"), 1);
     assert_eq!(polylines(&svg).0, 0);
+    // A run that replaces it (`--overwrite`) takes the old run's pictures away with it.
+    let (code, _, err) = tela(&[
+        "run",
+        root()
+            .join("scenarios/verification/cantilever_tip_force.ron")
+            .to_str()
+            .unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--overwrite",
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !dir.join("post").exists(),
+        "tela post's pictures of the old run kept"
+    );
 }

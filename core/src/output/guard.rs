@@ -124,8 +124,8 @@ fn remove_temporaries(dir: &Path) {
 }
 
 /// Removes what a run wrote into `dir`: the files its summary lists, every ParaView series
-/// (`*.pvd` and the files they reference), the reports and section pictures, the run files;
-/// directories left empty go too. Other files (a scenario kept there) stay.
+/// (`*.pvd` and the files they reference), the reports, the section pictures and those
+/// `tela post` drew (`sections/`, `post/`), the run files; directories left empty go too. Other files (a scenario kept there) stay.
 fn clear_run(dir: &Path) -> Result<()> {
     let mut files: Vec<PathBuf> = RUN_FILES.iter().map(PathBuf::from).collect();
     files.extend(["report.txt", "report.json", SCENARIO_COPY].map(PathBuf::from));
@@ -138,7 +138,7 @@ fn clear_run(dir: &Path) -> Result<()> {
             }
         }
     }
-    let mut dirs = vec![PathBuf::from("sections")];
+    let mut dirs = vec![PathBuf::from("sections"), PathBuf::from("post")];
     for e in std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .flatten()
@@ -169,7 +169,10 @@ fn clear_run(dir: &Path) -> Result<()> {
             std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
         }
     }
-    if let Ok(entries) = std::fs::read_dir(dir.join("sections")) {
+    for pictures in ["sections", "post"] {
+        let Ok(entries) = std::fs::read_dir(dir.join(pictures)) else {
+            continue;
+        };
         for e in entries.flatten() {
             if e.path()
                 .extension()

@@ -88,6 +88,16 @@ fn tela_post_redraws_a_kept_step_at_any_cut() {
     let png = std::fs::read(dir.join(format!("sections/x0.500_{last:06}.png"))).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 
+    // A ParaView frame holds the filaments' DOFs exactly: the last one is the final state.
+    let frame = dir.join(format!("filaments/filaments_{last:06}.vtu"));
+    let q = tela::plugins::post::redraw::frame_state(m, &frame, &vec![0.0; m.n_dofs()]).unwrap();
+    let p = m.layout.per_node;
+    assert_eq!(
+        q[..m.n_filament_nodes() * p],
+        r.q[..m.n_filament_nodes() * p],
+        "the frame's positions and directors"
+    );
+
     // A cut along the first warp column (y at a quarter of the extent), at step 30.
     let (code, out, err) = tela(&[
         "post",

@@ -203,7 +203,7 @@ fn load_run(dir: &Path) -> Result<Run> {
 
 /// The DOFs of a ParaView frame: the filament nodes' positions and directors from the file,
 /// the rest from `base`.
-fn frame_state(model: &Model, file: &Path, base: &[f64]) -> Result<Vec<f64>> {
+pub fn frame_state(model: &Model, file: &Path, base: &[f64]) -> Result<Vec<f64>> {
     use vtkio::model::{Attribute, DataSet, Piece};
     let bad = |what: &str| other(format!("{}: {what}", file.display()));
     let vtk = vtkio::Vtk::import(file).map_err(|e| bad(&format!("not readable ({e:?})")))?;

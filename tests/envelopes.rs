@@ -50,6 +50,8 @@ fn envelope_surfaces_of_straight_hexagonal_yarns() {
         contact: &[],
         last: true,
         units: &sc.units,
+        tools: &[],
+        stages: &[],
     };
     let mut w = sc.outputs[0].open(&dir, &m).unwrap();
     w.write(&frame).unwrap();

@@ -136,8 +136,13 @@ fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
     for f in ["forming.svg", "forming.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    // Its cross-sections at the end, and `tela post` draws the curves again.
+    // Its cross-sections at the end, with the tools' traces (`picture::TOOL`, #707070), and
+    // `tela post` draws the curves again.
     let last_step = r.records.len();
+    let svg =
+        std::fs::read_to_string(out.join(format!("sections/y0.250_{last_step:06}.svg"))).unwrap();
+    let traces = svg.matches("stroke=\"#707070\"").count();
+    assert!(traces > 10, "the tools are drawn: {traces} segments");
     for c in ["y0.250", "x0.500"] {
         assert!(out
             .join(format!("sections/{c}_{last_step:06}.png"))

@@ -77,7 +77,7 @@ fn tela_post_redraws_a_kept_step_at_any_cut() {
     let svg = read(&dir.join(format!("sections/x0.500_{last:06}.svg")));
     assert_eq!(count(&svg, "polygon"), crossing, "one section per filament");
     let (envelopes, along) = polylines(&svg);
-    let pic = cut(m, &r.q, plane, Some(15.0)).unwrap();
+    let pic = cut(m, &r.q, plane, Some(15.0), None).unwrap();
     assert_eq!(pic.sections.len(), crossing);
     assert_eq!(envelopes, pic.envelopes.len());
     // One filament per yarn: each crossing yarn's envelope is one contour.
@@ -130,7 +130,7 @@ fn tela_post_redraws_a_kept_step_at_any_cut() {
 
     // The same cut of the last state: the warp yarns run the cell's length and wrap round
     // the weft columns (each rises and falls by more than a diameter).
-    let pic = cut(m, &r.q, plane, Some(15.0)).unwrap();
+    let pic = cut(m, &r.q, plane, Some(15.0), None).unwrap();
     let lx = (0..m.n_filament_nodes())
         .map(|n| m.position(&m.reference, n).x)
         .fold(0.0, f64::max);

@@ -359,6 +359,8 @@ struct RunMonitor<'a> {
     /// `history.csv`, open for appending.
     history: Option<std::fs::File>,
     units: crate::scenario::Units,
+    tools: &'a [Box<dyn crate::contact::RigidTool>],
+    stage_names: Vec<String>,
 }
 
 impl RunMonitor<'_> {
@@ -531,6 +533,8 @@ impl Monitor for RunMonitor<'_> {
             contact,
             last: false,
             units: &self.units,
+            tools: self.tools,
+            stages: &self.stage_names,
         };
         for w in &mut self.writers {
             w.write(&frame)?;
@@ -738,10 +742,16 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     if let Some(c) = &mut scenario.contact {
         c.tools.extend(load_tools);
     }
-    // The scenario as it was run, for `tela post` (which rebuilds the model from it).
+    // The scenario as it was run and its tools as placed, for `tela post` (which rebuilds the
+    // model and the tools from them).
     write_atomic(
         &out.join(crate::output::guard::SCENARIO_COPY),
         text.as_bytes(),
+    )?;
+    let tools = scenario.contact.as_ref().map_or(&[][..], |c| &c.tools[..]);
+    write_atomic(
+        &out.join(crate::output::guard::TOOLS),
+        crate::scenario::fragment_to_ron(tools).as_bytes(),
     )?;
     let mut writers = Vec::new();
     for mut w in scenario.load.writers(&load_cx, out)? {
@@ -785,6 +795,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         max_steps: opts.max_steps,
         history: None,
         units: scenario.units.clone(),
+        tools: scenario.contact.as_ref().map_or(&[], |c| &c.tools[..]),
+        stage_names: names.clone(),
     };
     if let Some(c) = &checkpoint {
         monitor.records = c.state.records.clone();
@@ -829,6 +841,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             contact: &contact,
             last: true,
             units: &scenario.units,
+            tools: monitor.tools,
+            stages: &names,
         };
         for w in &mut monitor.writers {
             w.write(&frame)?;
@@ -840,6 +854,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         PathBuf::from("state.bin"),
         PathBuf::from("checkpoint.json"),
         PathBuf::from(crate::output::guard::SCENARIO_COPY),
+        PathBuf::from(crate::output::guard::TOOLS),
     ];
     for w in &mut monitor.writers {
         w.finish()?;

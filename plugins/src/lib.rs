@@ -42,6 +42,7 @@ pub fn link() -> &'static [&'static str] {
         "RigidPlane",
         "RigidCylinder",
         "Composite",
+        "PathTool",
         "ToolReaction",
         "ContactForces",
         "Gradual",

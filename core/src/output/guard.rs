@@ -26,6 +26,9 @@ const LOCK: &str = ".tela.lock";
 /// The copy of the scenario a run writes into its directory (what `tela post` redraws from).
 pub const SCENARIO_COPY: &str = "scenario_copy.ron";
 
+/// The run's rigid tools as placed (the scenario's and its load case's, RON), for `tela post`.
+pub const TOOLS: &str = "tools.ron";
+
 /// The lock on an output directory; dropping it removes temporary files and releases it.
 #[derive(Debug)]
 pub struct DirGuard {
@@ -128,7 +131,7 @@ fn remove_temporaries(dir: &Path) {
 /// `tela post` drew (`sections/`, `post/`), the run files; directories left empty go too. Other files (a scenario kept there) stay.
 fn clear_run(dir: &Path) -> Result<()> {
     let mut files: Vec<PathBuf> = RUN_FILES.iter().map(PathBuf::from).collect();
-    files.extend(["report.txt", "report.json", SCENARIO_COPY].map(PathBuf::from));
+    files.extend(["report.txt", "report.json", SCENARIO_COPY, TOOLS].map(PathBuf::from));
     if let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) {
         if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
             for f in v["files"].as_array().into_iter().flatten() {

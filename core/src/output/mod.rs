@@ -28,6 +28,10 @@ pub struct Frame<'a> {
     pub last: bool,
     /// The scenario's units (for the labels of pictures and plots).
     pub units: &'a crate::scenario::Units,
+    /// The run's rigid tools (the scenario's and the load case's) and stage names, to draw the
+    /// tools where they are at `record`'s load state.
+    pub tools: &'a [Box<dyn crate::contact::RigidTool>],
+    pub stages: &'a [String],
 }
 
 /// A writer bound to an output directory.

@@ -28,6 +28,7 @@ use tela_core::prelude::*;
 use super::ramp::{Sequence, StageDef};
 use super::transverse_compression::extreme_heights;
 use crate::post::plot::{write_panels, Panel};
+use crate::tool::PathTool;
 
 /// Where a tool's coordinates have their origin.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -102,74 +103,6 @@ impl Validate for Forming {
 }
 register_plugin!(tela_core::load::LoadCase, Forming);
 
-/// A tool placed against the cell and moved along its path.
-#[derive(Debug, Serialize)]
-struct PathTool {
-    name: String,
-    inner: Box<dyn RigidTool>,
-    origin: [f64; 3],
-    /// (stage name, displacement at its end).
-    path: Vec<(String, [f64; 3])>,
-}
-
-impl PathTool {
-    /// Displacement along the path at `ls`.
-    fn along(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
-        let mut d = Vector3::zeros();
-        let mut before = Vector3::zeros();
-        for (stage, p) in &self.path {
-            let p = Vector3::from(*p);
-            d += (p - before) * ls.ramp(Some(stage), stages);
-            before = p;
-        }
-        d
-    }
-    fn origin(&self) -> Vector3<f64> {
-        Vector3::from(self.origin)
-    }
-}
-
-impl tela_core::registry::PluginObject for PathTool {
-    fn plugin_name(&self) -> &'static str {
-        "Forming tool"
-    }
-}
-
-impl RigidTool for PathTool {
-    fn label(&self) -> Option<&str> {
-        Some(&self.name)
-    }
-    fn check(&self, stages: &[String]) -> Result<()> {
-        self.inner.check(stages)
-    }
-    fn translation(&self, ls: &LoadState, stages: &[String]) -> Vector3<f64> {
-        self.origin() + self.along(ls, stages) + self.inner.translation(ls, stages)
-    }
-    fn nearest(
-        &self,
-        x: &Vector3<f64>,
-        reach: f64,
-        ls: &LoadState,
-        stages: &[String],
-    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
-        let shift = self.origin() + self.along(ls, stages);
-        self.inner
-            .nearest(&(x - shift), reach, ls, stages)
-            .map(|(p, n)| (p + shift, n))
-    }
-    fn motion(
-        &self,
-        p: &Vector3<f64>,
-        from: &LoadState,
-        to: &LoadState,
-        stages: &[String],
-    ) -> Vector3<f64> {
-        let shift = self.origin() + self.along(to, stages);
-        self.along(to, stages) - self.along(from, stages)
-            + self.inner.motion(&(p - shift), from, to, stages)
-    }
-}
-
 /// The start state's `Top` and `Bottom` points.
 fn anchors(model: &Model, q: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
     let (mut lo, mut hi) = (
@@ -222,8 +155,8 @@ impl LoadCase for Forming {
                     .map(|(s, p)| (s.name.clone(), *p))
                     .collect();
                 Ok(Box::new(PathTool {
-                    name: t.name.clone(),
-                    inner,
+                    name: Some(t.name.clone()),
+                    tool: inner,
                     origin: origin.into(),
                     path,
                 }) as Box<dyn RigidTool>)
@@ -458,40 +391,4 @@ pub fn read_history(path: &Path, n: usize) -> Result<Vec<FormingRow>> {
             })
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_path_runs_through_its_points_stage_by_stage() {
-        let t = PathTool {
-            name: "punch".into(),
-            inner: tela_core::scenario::parse_fragment(
-                "RigidPlane(point: (0, 0, 0), normal: (0, 0, -1))",
-            )
-            .unwrap(),
-            origin: [0.0, 0.0, 1.0],
-            path: vec![
-                ("press".into(), [0.0, 0.0, -0.2]),
-                ("slide".into(), [0.5, 0.0, -0.2]),
-            ],
-        };
-        let stages = vec!["press".to_string(), "slide".to_string()];
-        let at = |stage: usize, lambda: f64| LoadState {
-            stage,
-            stage_name: &stages[stage],
-            lambda,
-        };
-        assert!((t.along(&at(0, 0.5), &stages) - Vector3::new(0.0, 0.0, -0.1)).norm() < 1e-15);
-        assert!((t.along(&at(1, 0.5), &stages) - Vector3::new(0.25, 0.0, -0.2)).norm() < 1e-15);
-        let (p, _) = t
-            .nearest(&Vector3::new(0.3, 0.0, 0.85), 1.0, &at(0, 0.5), &stages)
-            .unwrap();
-        assert!((p - Vector3::new(0.3, 0.0, 0.9)).norm() < 1e-15);
-        // The motion of an increment is the path's (the plane has none of its own).
-        let m = t.motion(&p, &at(1, 0.0), &at(1, 1.0), &stages);
-        assert!((m - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
-    }
 }

@@ -9,6 +9,7 @@
 //! * the filaments that run in the plane — a centreline segment within one radius of it at
 //!   less than 30° to it — drawn along their paths with their diameter as stroke width (a cut
 //!   along a binder shows it wrapping round the weft columns), behind the sections;
+//! * the rigid tools' traces in the plane (grey), where they reach the region of the filaments;
 //! * axes in the scenario's length unit, a scale bar, and a legend of the yarn families.
 //!
 //! Colours: one hue per family (the first element of the filaments' `path`: weft, warp,
@@ -18,6 +19,7 @@
 use crate::post::envelope::{envelope, Disc};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
+use tela_core::contact::RigidTool;
 use tela_core::output::write_atomic;
 use tela_core::prelude::*;
 
@@ -89,6 +91,21 @@ pub struct EnvelopeShape {
     pub contour: Vec<(f64, f64)>,
 }
 
+/// A rigid tool's trace in the plane: segments of the intersection of its surface with it.
+#[derive(Debug, Clone)]
+pub struct ToolShape {
+    /// Index of the tool among the run's.
+    pub tool: usize,
+    pub segments: Vec<[(f64, f64); 2]>,
+}
+
+/// The run's rigid tools, where they are: at load state `state` of the run's `stages`.
+pub struct Tools<'a> {
+    pub tools: &'a [Box<dyn RigidTool>],
+    pub state: LoadState<'a>,
+    pub stages: &'a [String],
+}
+
 /// The shapes of one cut.
 #[derive(Debug, Clone)]
 pub struct CutPicture {
@@ -96,6 +113,7 @@ pub struct CutPicture {
     pub sections: Vec<SectionShape>,
     pub paths: Vec<PathShape>,
     pub envelopes: Vec<EnvelopeShape>,
+    pub tools: Vec<ToolShape>,
     /// Family names, and each filament's colour (family, shade).
     pub families: Vec<String>,
     colours: Vec<(usize, usize)>,
@@ -132,8 +150,15 @@ fn colours(m: &Model) -> (Vec<String>, Vec<(usize, usize)>) {
 }
 
 /// The shapes of the cut of the model at `q` by `plane`; envelopes by a roller of `roller`
-/// times each yarn's largest radius (None: no envelopes).
-pub fn cut(m: &Model, q: &[f64], plane: Plane, roller: Option<f64>) -> Result<CutPicture> {
+/// times each yarn's largest radius (None: no envelopes); the tools' traces near the
+/// filaments, if given.
+pub fn cut(
+    m: &Model,
+    q: &[f64],
+    plane: Plane,
+    roller: Option<f64>,
+    tools: Option<&Tools>,
+) -> Result<CutPicture> {
     let (k, u, v) = plane.axis.indices();
     let c = plane.position;
     let mut sections = Vec::new();
@@ -214,18 +239,85 @@ pub fn cut(m: &Model, q: &[f64], plane: Plane, roller: Option<f64>) -> Result<Cu
         }
     }
     let (families, colours) = colours(m);
-    Ok(CutPicture {
+    let mut pic = CutPicture {
         plane,
         sections,
         paths,
         envelopes,
+        tools: Vec::new(),
         families,
         colours,
-    })
+    };
+    if let Some(t) = tools {
+        pic.tools = traces(t, plane, extent(&pic));
+    }
+    Ok(pic)
+}
+
+/// The tools' traces in the plane, over the region (u0, u1, v0, v1) widened by a fifth: the
+/// zero level of each tool's signed distance n·(x − p) (p its nearest surface point, n the
+/// outward normal there) on a grid of about 160 cells across, by marching squares.
+fn traces(t: &Tools, plane: Plane, (u0, u1, v0, v1): (f64, f64, f64, f64)) -> Vec<ToolShape> {
+    let (k, u, v) = plane.axis.indices();
+    let pad = 0.2 * (u1 - u0).max(v1 - v0);
+    let (u0, u1, v0, v1) = (u0 - pad, u1 + pad, v0 - pad, v1 + pad);
+    let nu = 160usize;
+    let h = (u1 - u0) / nu as f64;
+    let nv = (((v1 - v0) / h).ceil() as usize).clamp(8, 400);
+    let reach = 2.0 * (u1 - u0).max(v1 - v0);
+    let point = |i: usize, j: usize| {
+        let mut x = Vector3::zeros();
+        x[k] = plane.position;
+        x[u] = u0 + i as f64 * h;
+        x[v] = v0 + j as f64 * h;
+        x
+    };
+    let mut out = Vec::new();
+    for (ti, tool) in t.tools.iter().enumerate() {
+        let sd: Vec<Vec<f64>> = (0..=nu)
+            .map(|i| {
+                (0..=nv)
+                    .map(|j| {
+                        let x = point(i, j);
+                        tool.nearest(&x, reach, &t.state, t.stages)
+                            .map_or(reach, |(p, n)| n.dot(&(x - p)))
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut segments = Vec::new();
+        for i in 0..nu {
+            for j in 0..nv {
+                // Corners counter-clockwise; where the sign changes along each edge.
+                let c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+                let mut at = Vec::with_capacity(4);
+                for e in 0..4 {
+                    let ((ia, ja), (ib, jb)) = (c[e], c[(e + 1) % 4]);
+                    let (a, b) = (sd[ia][ja], sd[ib][jb]);
+                    if (a < 0.0) != (b < 0.0) {
+                        let s = a / (a - b);
+                        let (pa, pb) = (point(ia, ja), point(ib, jb));
+                        let x = pa + (pb - pa) * s;
+                        at.push((x[u], x[v]));
+                    }
+                }
+                for pair in at.chunks_exact(2) {
+                    segments.push([pair[0], pair[1]]);
+                }
+            }
+        }
+        if !segments.is_empty() {
+            out.push(ToolShape { tool: ti, segments });
+        }
+    }
+    out
 }
 
 /// The envelopes' colour (`#141414` in the SVG: near-black, told apart from the axes').
 pub const ENVELOPE: RGBColor = RGBColor(20, 20, 20);
+
+/// The tools' colour (`#707070` in the SVG).
+pub const TOOL: RGBColor = RGBColor(112, 112, 112);
 
 /// Base hues of the families, in order of appearance (blue, red, green, orange, purple, …).
 const HUES: [f64; 6] = [0.58, 0.99, 0.36, 0.09, 0.77, 0.5];
@@ -284,6 +376,10 @@ fn extent(p: &CutPicture) -> (f64, f64, f64, f64) {
     for s in &p.paths {
         s.points.iter().for_each(|&x| add(x, s.width / 2.0));
     }
+    p.tools
+        .iter()
+        .flat_map(|t| t.segments.iter().flatten())
+        .for_each(|&x| add(x, 0.0));
     if u0 > u1 {
         return (0.0, 1.0, 0.0, 1.0);
     }
@@ -302,7 +398,8 @@ fn layout(p: &CutPicture, width: u32) -> ((u32, u32), (f64, f64, f64, f64), f64)
     let (u0, u1, mut v0, mut v1) = extent(p);
     let pw = width.saturating_sub(LEFT + 2 * MARGIN).max(100) as f64;
     let s = pw / (u1 - u0);
-    let entries = p.families.len() + usize::from(!p.envelopes.is_empty());
+    let entries =
+        p.families.len() + usize::from(!p.envelopes.is_empty()) + usize::from(!p.tools.is_empty());
     v1 += (16.0 * entries as f64 + 16.0) / s;
     v0 -= 40.0 / s;
     // At least 160 pixels high: a flat cut is widened about its middle.
@@ -378,6 +475,14 @@ where
             )))
             .map_err(|e| err(&e))?;
     }
+    chart
+        .draw_series(
+            p.tools
+                .iter()
+                .flat_map(|t| &t.segments)
+                .map(|s| PathElement::new(vec![s[0], s[1]], TOOL.stroke_width(2))),
+        )
+        .map_err(|e| err(&e))?;
     legend(&mut chart, p, labels, &err)?;
     // The scale bar, bottom left, 4 pixels thick, its length above it.
     let len = round_length((u1 - u0) / 5.0);
@@ -431,6 +536,13 @@ where
             .map_err(|e| err(&e))?
             .label(format!("yarn envelope ({roller} r_M roller)"))
             .legend(|(x, y)| Rectangle::new([(x, y - 1), (x + 14, y + 1)], ENVELOPE.filled()));
+    }
+    if !p.tools.is_empty() {
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), u32>>())
+            .map_err(|e| err(&e))?
+            .label("rigid tools")
+            .legend(|(x, y)| Rectangle::new([(x, y - 1), (x + 14, y + 1)], TOOL.filled()));
     }
     chart
         .configure_series_labels()

@@ -6,7 +6,8 @@
 //! bodies), `state.bin` (the DOFs of the last converged step, exact), `history.csv` (stage and
 //! λ of every step), the ParaView frames of the steps it wrote (`<name>/<name>_<step>.vtu`:
 //! every filament node's position and directors d₁, d₂, in f64), and the load case's curves
-//! (`compression.csv`, `forming.csv`). A step can be redrawn when it is the last one or has a
+//! (`compression.csv`, `forming.csv`), and `tools.ron` (the rigid tools as placed, drawn where
+//! they are at the step). A step can be redrawn when it is the last one or has a
 //! ParaView frame; the rigid bodies' nodes of a frame's state are the last step's (no picture
 //! draws them).
 //!
@@ -19,6 +20,7 @@
 use super::picture::{self, CutAxis, Labels, Plane};
 use super::sections::{stem, title, CrossSections};
 use std::path::{Path, PathBuf};
+use tela_core::contact::RigidTool;
 use tela_core::prelude::*;
 use tela_core::scenario::Scenario;
 
@@ -52,6 +54,10 @@ struct Run {
     frames: Vec<(usize, PathBuf)>,
     /// (step, stage, λ) of every converged step.
     history: Vec<(usize, String, f64)>,
+    /// The run's rigid tools as placed (`tools.ron`; none for a run without).
+    tools: Vec<Box<dyn RigidTool>>,
+    /// Stage names by index, and the stage index of each step (`checkpoint.json`'s records).
+    stages: (Vec<String>, std::collections::BTreeMap<usize, usize>),
 }
 
 fn other(m: String) -> Error {
@@ -191,14 +197,53 @@ fn load_run(dir: &Path) -> Result<Run> {
     }
     let history = read_history(&dir.join("history.csv"))?;
     let frames = frames(dir, &scenario);
+    let tools_file = dir.join(tela_core::output::guard::TOOLS);
+    let tools = if tools_file.is_file() {
+        let text = std::fs::read_to_string(&tools_file).map_err(|e| Error::io(&tools_file, e))?;
+        tela_core::scenario::parse_fragment(&text)
+            .map_err(|e| other(format!("{}: {e}", tools_file.display())))?
+    } else {
+        Vec::new()
+    };
     Ok(Run {
+        stages: stage_indices(&dir.join("checkpoint.json"))?,
         dir: dir.to_path_buf(),
         scenario,
         model,
         last,
         frames,
         history,
+        tools,
     })
+}
+
+/// Stage names by index and each step's stage index, from the records of `checkpoint.json`
+/// (the stages of a run started from, which have no steps of their own, are left unnamed).
+fn stage_indices(path: &Path) -> Result<(Vec<String>, std::collections::BTreeMap<usize, usize>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+        other(format!(
+            "{}: not a readable checkpoint: {e}",
+            path.display()
+        ))
+    })?;
+    let (mut names, mut of_step) = (Vec::new(), std::collections::BTreeMap::new());
+    for r in v["state"]["records"].as_array().into_iter().flatten() {
+        let (Some(step), Some(stage), Some(name)) = (
+            r["step"].as_u64(),
+            r["stage"].as_u64(),
+            r["stage_name"].as_str(),
+        ) else {
+            continue;
+        };
+        let stage = stage as usize;
+        if names.len() <= stage {
+            names.resize(stage + 1, String::new());
+        }
+        names[stage] = name.to_string();
+        of_step.insert(step as usize, stage);
+    }
+    Ok((names, of_step))
 }
 
 /// The DOFs of a ParaView frame: the filament nodes' positions and directors from the file,
@@ -346,8 +391,24 @@ pub fn post(dir: &Path, opts: &PostOptions) -> Result<Posted> {
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let mut files = Vec::new();
     let roller = Some(crate::post::envelope::DEFAULT_ROLLER);
+    let (names, of_step) = &run.stages;
+    let lambda = run
+        .history
+        .iter()
+        .find(|h| h.0 == step)
+        .map_or(1.0, |h| h.2);
+    let stage = of_step.get(&step).copied().unwrap_or(0);
+    let tools = picture::Tools {
+        tools: &run.tools,
+        state: LoadState {
+            stage,
+            stage_name: names.get(stage).map_or("", String::as_str),
+            lambda,
+        },
+        stages: names,
+    };
     for (plane, fraction) in cuts {
-        let pic = picture::cut(&run.model, &q, plane, roller)?;
+        let pic = picture::cut(&run.model, &q, plane, roller, Some(&tools))?;
         let labels = Labels {
             title: title(&plane, fraction, &unit, &run.describe(step)),
             unit: &unit,

@@ -146,8 +146,23 @@ impl OutputWriter for SectionWriter {
             rec.step, rec.stage_name, rec.lambda
         );
         for (plane, &a) in self.planes.iter().zip(&self.params.at) {
-            let pic = picture::cut(frame.model, frame.q, *plane, self.params.roller)
-                .map_err(|e| Error::Other(format!("CrossSections: {e}")))?;
+            let tools = picture::Tools {
+                tools: frame.tools,
+                state: LoadState {
+                    stage: rec.stage,
+                    stage_name: &rec.stage_name,
+                    lambda: rec.lambda,
+                },
+                stages: frame.stages,
+            };
+            let pic = picture::cut(
+                frame.model,
+                frame.q,
+                *plane,
+                self.params.roller,
+                Some(&tools),
+            )
+            .map_err(|e| Error::Other(format!("CrossSections: {e}")))?;
             let labels = Labels {
                 title: title(plane, Some(a), &frame.units.length, &at),
                 unit: &frame.units.length,

@@ -2,10 +2,12 @@
 
 pub mod composite;
 pub mod cylinder;
+pub mod path;
 pub mod plane;
 
 pub use composite::Composite;
 pub use cylinder::RigidCylinder;
+pub use path::PathTool;
 pub use plane::RigidPlane;
 
 use tela_core::bc::LoadState;

@@ -139,7 +139,9 @@ fn every_plugin_is_registered_and_has_a_round_tripping_example() {
         );
     }
     for (key, list) in &kinds {
-        for n in list {
+        // `runtime_registration_extends_the_scenario_language` registers `RuntimeSvk` in this
+        // process, maybe while this test runs (it used to fail here then, at random).
+        for n in list.iter().filter(|n| **n != "RuntimeSvk") {
             assert!(
                 EXAMPLES.iter().any(|(k, e)| k == key && name_of(e) == *n),
                 "plugin {n} ({key}) has no example in tests/registry.rs"

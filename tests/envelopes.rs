@@ -7,9 +7,9 @@
 mod common;
 use common::*;
 use std::f64::consts::PI;
-use tela::core::envelope::{envelope, Disc};
 use tela::core::output::Frame;
 use tela::core::solver::StepRecord;
+use tela::plugins::post::envelope::{envelope, Disc};
 
 const SCENARIO: &str = r#"Scenario(
     title: "Envelope surfaces of straight hexagonal yarns",
@@ -49,6 +49,9 @@ fn envelope_surfaces_of_straight_hexagonal_yarns() {
         reactions: &reactions,
         contact: &[],
         last: true,
+        units: &sc.units,
+        tools: &[],
+        stages: &[],
     };
     let mut w = sc.outputs[0].open(&dir, &m).unwrap();
     w.write(&frame).unwrap();

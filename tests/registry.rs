@@ -82,10 +82,12 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("topology", "BiaxialBraid(braid_angle: 30, pattern: Hercules, repeats: 2, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("load", "InitialConfiguration(twist_steps: 5, separation_steps: 20, relaxation_steps: 3)"),
     ("load", "TransverseCompression(final_thickness: 0.6, increments: 10, moving: Top, area: 4.0)"),
+    ("load", r#"Forming(tools: [(name: "punch", tool: Composite(parts: [RigidCylinder(point: (-1, -5, 0.5), axis: (0, 1, 0), radius: 0.5), RigidCylinder(point: (1, -5, 0.5), axis: (0, 1, 0), radius: 0.5)]), place: Top, path: [(0, 0, -0.3), (0.5, 0, -0.3)]), (name: "die", tool: RigidPlane(point: (0, 0, 0), normal: (0, 0, 1)), place: Bottom)], stages: [(name: "press", increments: 10), (name: "slide", increments: 5, max_increment: 0.5)])"#),
     ("topology", "PlainWeave(warp: 2, weft: 3, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, bundle: 1920, element_length: 0.2)"),
     ("gap", "NoReduction"),
     ("tools", r#"RigidPlane(name: "floor", point: (0, 0, 0), normal: (0, 0, 1), translation: (0, 0, 1), stage: "press")"#),
     ("tools", r#"RigidCylinder(name: "drum", point: (0, 0, 0), axis: (0, 1, 0), radius: 5, length: 10, inside: true)"#),
+    ("tools", r#"PathTool(name: "punch", tool: RigidCylinder(point: (0, -5, 1), axis: (0, 1, 0), radius: 1), origin: (2.5, 2.5, 1.0), path: [("press", (0, 0, -0.3)), ("slide", (0.5, 0, -0.3))])"#),
     ("tools", r#"Composite(name: "punch", parts: [RigidPlane(point: (0, 0, 1), normal: (0, 0, -1)), RigidCylinder(point: (0, 0, 0), axis: (1, 0, 0), radius: 1)], translation: (0, 0, -1))"#),
 ];
 
@@ -139,7 +141,9 @@ fn every_plugin_is_registered_and_has_a_round_tripping_example() {
         );
     }
     for (key, list) in &kinds {
-        for n in list {
+        // `runtime_registration_extends_the_scenario_language` registers `RuntimeSvk` in this
+        // process, maybe while this test runs (it used to fail here then, at random).
+        for n in list.iter().filter(|n| **n != "RuntimeSvk") {
             assert!(
                 EXAMPLES.iter().any(|(k, e)| k == key && name_of(e) == *n),
                 "plugin {n} ({key}) has no example in tests/registry.rs"

@@ -359,6 +359,9 @@ struct RunMonitor<'a> {
     max_steps: Option<usize>,
     /// `history.csv`, open for appending.
     history: Option<std::fs::File>,
+    units: crate::scenario::Units,
+    tools: &'a [Box<dyn crate::contact::RigidTool>],
+    stage_names: Vec<String>,
 }
 
 impl RunMonitor<'_> {
@@ -530,6 +533,9 @@ impl Monitor for RunMonitor<'_> {
             reactions,
             contact,
             last: false,
+            units: &self.units,
+            tools: self.tools,
+            stages: &self.stage_names,
         };
         for w in &mut self.writers {
             w.write(&frame)?;
@@ -737,6 +743,17 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     if let Some(c) = &mut scenario.contact {
         c.tools.extend(load_tools);
     }
+    // The scenario as it was run and its tools as placed, for `tela post` (which rebuilds the
+    // model and the tools from them).
+    write_atomic(
+        &out.join(crate::output::guard::SCENARIO_COPY),
+        text.as_bytes(),
+    )?;
+    let tools = scenario.contact.as_ref().map_or(&[][..], |c| &c.tools[..]);
+    write_atomic(
+        &out.join(crate::output::guard::TOOLS),
+        crate::scenario::fragment_to_ron(tools).as_bytes(),
+    )?;
     let mut writers = Vec::new();
     for mut w in scenario.load.writers(&load_cx, out)? {
         if let Some(c) = &checkpoint {
@@ -778,6 +795,9 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         hash: hash.clone(),
         max_steps: opts.max_steps,
         history: None,
+        units: scenario.units.clone(),
+        tools: scenario.contact.as_ref().map_or(&[], |c| &c.tools[..]),
+        stage_names: names.clone(),
     };
     if let Some(c) = &checkpoint {
         monitor.records = c.state.records.clone();
@@ -821,6 +841,9 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             reactions: &reactions,
             contact: &contact,
             last: true,
+            units: &scenario.units,
+            tools: monitor.tools,
+            stages: &names,
         };
         for w in &mut monitor.writers {
             w.write(&frame)?;
@@ -831,6 +854,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         PathBuf::from("history.csv"),
         PathBuf::from("state.bin"),
         PathBuf::from("checkpoint.json"),
+        PathBuf::from(crate::output::guard::SCENARIO_COPY),
+        PathBuf::from(crate::output::guard::TOOLS),
     ];
     for w in &mut monitor.writers {
         w.finish()?;

@@ -43,6 +43,7 @@ pub fn link() -> &'static [&'static str] {
         "RigidPlane",
         "RigidCylinder",
         "Composite",
+        "PathTool",
         "ToolReaction",
         "ContactForces",
         "Gradual",
@@ -59,5 +60,9 @@ pub fn link() -> &'static [&'static str] {
         "BodyConditions",
         "InitialConfiguration",
         "YarnEnvelopes",
+        "FabricReport",
+        "CrossSections",
+        "TransverseCompression",
+        "Forming",
     ]
 }

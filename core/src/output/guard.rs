@@ -23,6 +23,12 @@ pub const RUN_FILES: [&str; 4] = [
 
 const LOCK: &str = ".tela.lock";
 
+/// The copy of the scenario a run writes into its directory (what `tela post` redraws from).
+pub const SCENARIO_COPY: &str = "scenario_copy.ron";
+
+/// The run's rigid tools as placed (the scenario's and its load case's, RON), for `tela post`.
+pub const TOOLS: &str = "tools.ron";
+
 /// The lock on an output directory; dropping it removes temporary files and releases it.
 #[derive(Debug)]
 pub struct DirGuard {
@@ -121,11 +127,11 @@ fn remove_temporaries(dir: &Path) {
 }
 
 /// Removes what a run wrote into `dir`: the files its summary lists, every ParaView series
-/// (`*.pvd` and the files they reference), the reports and section pictures, the run files;
-/// directories left empty go too. Other files (a scenario kept there) stay.
+/// (`*.pvd` and the files they reference), the reports, the section pictures and those
+/// `tela post` drew (`sections/`, `post/`), the run files; directories left empty go too. Other files (a scenario kept there) stay.
 fn clear_run(dir: &Path) -> Result<()> {
     let mut files: Vec<PathBuf> = RUN_FILES.iter().map(PathBuf::from).collect();
-    files.extend(["report.txt", "report.json"].map(PathBuf::from));
+    files.extend(["report.txt", "report.json", SCENARIO_COPY, TOOLS].map(PathBuf::from));
     if let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) {
         if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
             for f in v["files"].as_array().into_iter().flatten() {
@@ -135,7 +141,7 @@ fn clear_run(dir: &Path) -> Result<()> {
             }
         }
     }
-    let mut dirs = vec![PathBuf::from("sections")];
+    let mut dirs = vec![PathBuf::from("sections"), PathBuf::from("post")];
     for e in std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .flatten()
@@ -166,9 +172,15 @@ fn clear_run(dir: &Path) -> Result<()> {
             std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
         }
     }
-    if let Ok(entries) = std::fs::read_dir(dir.join("sections")) {
+    for pictures in ["sections", "post"] {
+        let Ok(entries) = std::fs::read_dir(dir.join(pictures)) else {
+            continue;
+        };
         for e in entries.flatten() {
-            if e.path().extension().is_some_and(|x| x == "svg") {
+            if e.path()
+                .extension()
+                .is_some_and(|x| x == "svg" || x == "png")
+            {
                 let _ = std::fs::remove_file(e.path());
             }
         }

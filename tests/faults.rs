@@ -231,7 +231,7 @@ fn a_contact_history_of_another_model_is_refused() {
     let (code, _, err) = tela(&["run", QUICK, "-o", out.to_str().unwrap(), "-q", "--resume"]);
     assert_eq!(code, INPUT, "{err}");
     assert!(
-        err.contains("contact history names filaments 0 and 99 (the model has 16 filaments)"),
+        err.contains("contact history names filaments 0 and 99 (the model has 16 filaments and 9 lattice images)"),
         "{err}"
     );
     assert!(snapshot(&out) == before);

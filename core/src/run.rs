@@ -197,7 +197,9 @@ fn check_checkpoint(
     let bad_pair = |p: &Pair| {
         match *p {
         Pair::Filaments { a, b, image } => (a >= n_f || b >= n_f || image as usize >= n_images).then(|| {
-            format!("filaments {a} and {b}, image {image} (the model has {n_f} filaments and {n_images} lattice images)")
+            let images = if n_images > 1 { format!(" and {n_images} lattice images") } else { String::new() };
+            let what = if image == 0 { format!("filaments {a} and {b}") } else { format!("filament {a} and image {image} of filament {b}") };
+            format!("{what} (the model has {n_f} filaments{images})")
         }),
         Pair::Tool { filament, tool } => (filament >= n_f || tool >= n_tools).then(|| {
             format!("filament {filament} and tool {tool} (the model has {n_f} filaments and {n_tools} tools)")

@@ -99,12 +99,6 @@ impl Images {
         self.shifts[i as usize].1
     }
 
-    /// The image with the opposite offset: (a, b + T) is (b, a − T).
-    pub fn opposite(&self, i: u8) -> u8 {
-        let n: Vec<i8> = self.shifts[i as usize].0.iter().map(|v| -v).collect();
-        self.shifts.iter().position(|s| s.0 == n).expect("lattice") as u8
-    }
-
     /// Whether the pair (real `a`, image `b` + T_i) is the representative of its physical pair
     /// and a contact at all: not a filament joined to a continuation (see the module doc).
     pub fn keeps(&self, a: usize, b: usize, i: u8) -> bool {

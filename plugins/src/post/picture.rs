@@ -20,7 +20,6 @@ use crate::post::envelope::{envelope, Disc};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use tela_core::contact::RigidTool;
-use tela_core::output::write_atomic;
 use tela_core::prelude::*;
 
 /// The axis normal to a cut plane.
@@ -554,30 +553,25 @@ where
         .map_err(|e| err(&e))
 }
 
+struct Cut<'a>(&'a CutPicture, &'a Labels<'a>);
+
+impl super::plot::Drawable for Cut<'_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        area: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(area, self.0, self.1)
+    }
+}
+
 /// Writes `stem.svg` and `stem.png` (each atomically; `stem` may hold dots, `x0.125_000010`).
 pub fn write(stem: &Path, p: &CutPicture, labels: &Labels) -> Result<()> {
     let with = |x: &str| PathBuf::from(format!("{}.{x}", stem.display()));
-    super::plot::font()?;
     let (size, _, _) = layout(p, labels.width);
-    let mut svg = String::new();
-    draw(
-        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
-        p,
-        labels,
-    )?;
-    write_atomic(&with("svg"), svg.as_bytes())?;
-    let png = with("png");
-    let tmp = with("png.tmp.png");
-    let drawn = draw(
-        BitMapBackend::new(&tmp, size).into_drawing_area(),
-        p,
-        labels,
-    );
-    if let Err(e) = drawn {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, &png).map_err(|e| Error::io(&png, e))
+    super::plot::write_svg_png(&with("svg"), &with("png"), size, &Cut(p, labels))
 }
 
 #[cfg(test)]

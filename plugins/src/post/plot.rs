@@ -91,25 +91,59 @@ where
     Ok(())
 }
 
-/// Writes `stem.svg` and `stem.png` (each atomically) with the panels side by side.
-pub fn write_panels(stem: &Path, panels: &[Panel]) -> Result<()> {
+/// A picture plotters can draw on any backend (the SVG and the PNG of one figure).
+pub(crate) trait Drawable {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        area: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Writes the figure `d` of `size` pixels as `svg` and `png`, each atomically (the bitmap
+/// backend writes its file itself: into a temporary name, then renamed).
+pub(crate) fn write_svg_png(
+    svg_path: &Path,
+    png: &Path,
+    size: (u32, u32),
+    d: &impl Drawable,
+) -> Result<()> {
     font()?;
-    let size = (560 * panels.len().max(1) as u32, 460);
     let mut svg = String::new();
-    draw(
-        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
-        panels,
-    )?;
-    write_atomic(&stem.with_extension("svg"), svg.as_bytes())?;
-    // The bitmap backend writes its file itself: into a temporary name, then renamed.
-    let png = stem.with_extension("png");
-    let tmp = stem.with_extension("png.tmp.png");
-    let drawn = draw(BitMapBackend::new(&tmp, size).into_drawing_area(), panels);
-    if let Err(e) = drawn {
+    d.draw_on(SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
+    write_atomic(svg_path, svg.as_bytes())?;
+    let tmp = std::path::PathBuf::from(format!("{}.tmp.png", png.display()));
+    if let Err(e) = d.draw_on(BitMapBackend::new(&tmp, size).into_drawing_area()) {
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, &png).map_err(|e| Error::io(&png, e))
+    std::fs::rename(&tmp, png).map_err(|e| Error::io(png, e))
+}
+
+struct Panels<'a>(&'a [Panel]);
+
+impl Drawable for Panels<'_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        area: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(area, self.0)
+    }
+}
+
+/// Writes `stem.svg` and `stem.png` (each atomically) with the panels side by side.
+pub fn write_panels(stem: &Path, panels: &[Panel]) -> Result<()> {
+    let size = (560 * panels.len().max(1) as u32, 460);
+    write_svg_png(
+        &stem.with_extension("svg"),
+        &stem.with_extension("png"),
+        size,
+        &Panels(panels),
+    )
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@ use crate::contact::element::ContactElement;
 use crate::contact::ContactEngine;
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::output::{write_atomic, Frame, OutputWriter};
+use crate::output::{write_atomic, write_atomic_with, Frame, OutputWriter};
 use crate::probe::ProbeContext;
 use crate::scenario::{load_allowing, Loaded};
 use crate::solver::{self, IterationInfoRef, Monitor, StepRecord};
@@ -53,6 +53,19 @@ pub(crate) struct Checkpoint {
     /// checkpoints of earlier versions).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) filament_nodes: Option<Vec<usize>>,
+}
+
+/// What [`Checkpoint`] reads, borrowed from the run as it is written (the solver's state of the
+/// paper's cell is hundreds of MB: neither it nor its JSON is copied whole).
+#[derive(Serialize)]
+struct CheckpointRef<'a> {
+    format: u32,
+    tela_version: &'a str,
+    scenario_sha256: &'a str,
+    state: &'a solver::SolverState,
+    probe_rows: &'a [Vec<f64>],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    filament_nodes: Option<Vec<usize>>,
 }
 
 const CHECKPOINT_FORMAT: u32 = 1;
@@ -567,16 +580,17 @@ impl Monitor for RunMonitor<'_> {
         true
     }
     fn checkpoint(&mut self, state: &solver::SolverState) -> Result<()> {
-        let c = Checkpoint {
+        let c = CheckpointRef {
             format: CHECKPOINT_FORMAT,
-            tela_version: crate::VERSION.to_string(),
-            scenario_sha256: self.hash.clone(),
-            state: state.clone(),
-            probe_rows: self.rows.clone(),
+            tela_version: crate::VERSION,
+            scenario_sha256: &self.hash,
+            state,
+            probe_rows: &self.rows,
             filament_nodes: Some(self.model.filaments.iter().map(|f| f.n_nodes).collect()),
         };
-        let json = serde_json::to_vec(&c).map_err(|e| Error::Other(e.to_string()))?;
-        write_atomic(&self.out.join("checkpoint.json"), &json)
+        write_atomic_with(&self.out.join("checkpoint.json"), |w| {
+            serde_json::to_writer(w, &c).map_err(std::io::Error::from)
+        })
     }
 }
 

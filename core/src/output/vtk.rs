@@ -5,7 +5,7 @@
 //! In ParaView: open the `.pvd`, then *Tube* (vary radius by the `radius` array, "absolute")
 //! shows the filaments at their real size.
 
-use super::{write_atomic, Frame, Output, OutputWriter};
+use super::{write_atomic, write_atomic_with, Frame, Output, OutputWriter};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::registry::{ParamError, Validate};
@@ -117,21 +117,13 @@ impl OutputWriter for PvdWriter {
         }
         self.last_step = step;
         let rel = self.frame_file(step);
-        let vtk = to_vtk(frame);
-        let mut bytes = Vec::new();
-        vtk.write_xml(&mut bytes)
-            .map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
-        write_atomic(&self.dir.join(&rel), &bytes)?;
+        write_vtk(&self.dir.join(&rel), to_vtk(frame))?;
         // "time" of the series: cumulative load (stage index + λ), monotone across stages.
         let time = frame.record.stage as f64 + frame.record.lambda;
         self.written.push((time, rel));
         if !frame.contact.is_empty() {
             let crel = self.contacts_file(step);
-            let mut bytes = Vec::new();
-            contacts_vtk(frame)
-                .write_xml(&mut bytes)
-                .map_err(|e| Error::Other(format!("VTK: {e:?}")))?;
-            write_atomic(&self.dir.join(&crel), &bytes)?;
+            write_vtk(&self.dir.join(&crel), contacts_vtk(frame))?;
             self.contacts.push((time, crel));
         }
         self.write_pvd()
@@ -182,6 +174,14 @@ pub fn write_collection(path: &Path, files: &[(f64, PathBuf)]) -> Result<()> {
         s.push_str("  </Collection>\n</VTKFile>\n");
         write_atomic(path, s.as_bytes())
     }
+}
+
+/// Streams a VTK XML file to `path` atomically (no copy of the encoded file in memory).
+fn write_vtk(path: &Path, vtk: Vtk) -> Result<()> {
+    write_atomic_with(path, |w| {
+        vtk.write_xml(w)
+            .map_err(|e| std::io::Error::other(format!("VTK: {e:?}")))
+    })
 }
 
 /// Contact elements as vertices at the midpoint of their two particles, with the gap, the

@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::registry::{ParamError, Validate};
 use serde::{Deserialize, Serialize};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::*;
 
@@ -123,7 +124,7 @@ impl OutputWriter for PvdWriter {
         self.written.push((time, rel));
         if !frame.contact.is_empty() {
             let crel = self.contacts_file(step);
-            write_vtk(&self.dir.join(&crel), contacts_vtk(frame))?;
+            write_atomic_with(&self.dir.join(&crel), |w| write_contacts_vtu(w, frame))?;
             self.contacts.push((time, crel));
         }
         self.write_pvd()
@@ -185,61 +186,147 @@ fn write_vtk(path: &Path, vtk: Vtk) -> Result<()> {
 }
 
 /// Contact elements as vertices at the midpoint of their two particles, with the gap, the
-/// normal and friction forces, the normal, and stick (1) / slip (0).
-fn contacts_vtk(frame: &Frame) -> Vtk {
-    let n = frame.contact.len();
-    let mut pts = Vec::with_capacity(3 * n);
-    let (mut gap, mut fnorm, mut ffric, mut normal, mut stick, mut tool) = (
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-    );
-    for el in frame.contact {
-        let x = (el.a.position(frame.q) + el.b.position(frame.q)) * 0.5;
-        pts.extend_from_slice(x.as_slice());
-        gap.push(el.gap);
-        fnorm.push(el.normal_force);
-        ffric.extend_from_slice(el.friction_force.as_slice());
-        normal.extend_from_slice(el.normal.as_slice());
-        stick.push(if el.normal_force > 0.0 && el.sticking {
+/// normal and friction forces, the normal, stick (1) / slip (0) and whether the other side is
+/// a tool — streamed array by array, each value computed as it is encoded: the paper's cell
+/// has 5.1 M elements at its superimposed start, whose arrays and their encoding through
+/// vtkio took 4.4 GB (docs/PERFORMANCE.md). The same file as vtkio writes: inline binary
+/// arrays, base64 of a UInt64 byte count followed by the values.
+fn write_contacts_vtu(w: &mut dyn Write, frame: &Frame) -> std::io::Result<()> {
+    use crate::contact::element::Pair;
+    let els = frame.contact;
+    let n = els.len();
+    write!(
+        w,
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" \
+         byte_order=\"LittleEndian\" header_type=\"UInt64\"><UnstructuredGrid>\
+         <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">\
+         <PointData Scalars=\"gap\" Vectors=\"friction_force\">"
+    )?;
+    let f64s = |w: &mut dyn Write, name: &str, c: usize, v: &dyn Fn(usize, &mut [f64])| {
+        let mut x = [0.0; 3];
+        binary_array(w, "Float64", name, c, 8 * c * n, &mut |out| {
+            for i in 0..n {
+                v(i, &mut x[..c]);
+                for y in &x[..c] {
+                    out.extend_from_slice(&y.to_le_bytes());
+                }
+            }
+        })
+    };
+    f64s(w, "gap", 1, &|i, x| x[0] = els[i].gap)?;
+    f64s(w, "normal_force", 1, &|i, x| x[0] = els[i].normal_force)?;
+    f64s(w, "friction_force", 3, &|i, x| {
+        x.copy_from_slice(els[i].friction_force.as_slice())
+    })?;
+    f64s(w, "normal", 3, &|i, x| {
+        x.copy_from_slice(els[i].normal.as_slice())
+    })?;
+    f64s(w, "sticking", 1, &|i, x| {
+        let e = &els[i];
+        x[0] = if e.normal_force > 0.0 && e.sticking {
             1.0
         } else {
             0.0
-        });
-        tool.push(match el.pair {
-            crate::contact::element::Pair::Filaments { .. } => 0.0,
-            crate::contact::element::Pair::Tool { .. } => 1.0,
-        });
+        }
+    })?;
+    f64s(w, "with_tool", 1, &|i, x| {
+        x[0] = match els[i].pair {
+            Pair::Filaments { .. } => 0.0,
+            Pair::Tool { .. } => 1.0,
+        }
+    })?;
+    write!(w, "</PointData><Points>")?;
+    f64s(w, "", 3, &|i, x| {
+        let e = &els[i];
+        let p = (e.a.position(frame.q) + e.b.position(frame.q)) * 0.5;
+        x.copy_from_slice(p.as_slice())
+    })?;
+    write!(w, "</Points><Cells>")?;
+    let ints = |w: &mut dyn Write, name: &str, first: u64| {
+        binary_array(w, "UInt64", name, 1, 8 * n, &mut |out| {
+            for i in 0..n as u64 {
+                out.extend_from_slice(&(first + i).to_le_bytes());
+            }
+        })
+    };
+    ints(w, "connectivity", 0)?;
+    ints(w, "offsets", 1)?;
+    binary_array(w, "UInt8", "types", 1, n, &mut |out| {
+        for _ in 0..n {
+            out.extend_from_slice(&[1u8]); // VTK_VERTEX
+        }
+    })?;
+    write!(w, "</Cells></Piece></UnstructuredGrid></VTKFile>")
+}
+
+/// One inline binary `DataArray` of `bytes` bytes, whose values `fill` appends to a buffer
+/// that is encoded as it grows (never more than a few MB held at once).
+fn binary_array(
+    w: &mut dyn Write,
+    ty: &str,
+    name: &str,
+    components: usize,
+    bytes: usize,
+    fill: &mut dyn FnMut(&mut dyn Sink),
+) -> std::io::Result<()> {
+    let name = if name.is_empty() {
+        String::new()
+    } else {
+        format!(" Name=\"{name}\"")
+    };
+    write!(
+        w,
+        "<DataArray type=\"{ty}\"{name} format=\"binary\" NumberOfComponents=\"{components}\">"
+    )?;
+    let mut enc = base64::write::EncoderWriter::new(&mut *w, base64::STANDARD);
+    let mut out = Chunked {
+        buf: Vec::with_capacity(CHUNK + 64),
+        enc: &mut enc,
+        err: None,
+    };
+    out.extend_from_slice(&(bytes as u64).to_le_bytes());
+    fill(&mut out);
+    out.flush();
+    if let Some(e) = out.err {
+        return Err(e);
     }
-    Vtk {
-        version: Version::new((1, 0)),
-        title: format!("tela contacts, step {}", frame.record.step),
-        byte_order: ByteOrder::LittleEndian,
-        file_path: None,
-        data: DataSet::inline(UnstructuredGridPiece {
-            points: IOBuffer::F64(pts),
-            cells: Cells {
-                cell_verts: VertexNumbers::XML {
-                    connectivity: (0..n as u64).collect(),
-                    offsets: (1..=n as u64).collect(),
-                },
-                types: vec![CellType::Vertex; n],
-            },
-            data: Attributes {
-                point: vec![
-                    scalars("gap", gap),
-                    scalars("normal_force", fnorm),
-                    vectors("friction_force", ffric),
-                    vectors("normal", normal),
-                    scalars("sticking", stick),
-                    scalars("with_tool", tool),
-                ],
-                cell: vec![],
-            },
-        }),
+    enc.finish()?;
+    drop(enc);
+    write!(w, "</DataArray>")
+}
+
+const CHUNK: usize = 1 << 16;
+
+/// A byte buffer that hands itself to the encoder every `CHUNK` bytes (the first write error
+/// is kept and ends the writing).
+struct Chunked<'a, W: Write> {
+    buf: Vec<u8>,
+    enc: &'a mut base64::write::EncoderWriter<W>,
+    err: Option<std::io::Error>,
+}
+
+/// Where an array's values go.
+trait Sink {
+    fn extend_from_slice(&mut self, b: &[u8]);
+}
+
+impl<W: Write> Sink for Chunked<'_, W> {
+    fn extend_from_slice(&mut self, b: &[u8]) {
+        self.buf.extend_from_slice(b);
+        if self.buf.len() >= CHUNK {
+            self.flush();
+        }
+    }
+}
+
+impl<W: Write> Chunked<'_, W> {
+    fn flush(&mut self) {
+        if self.err.is_none() {
+            if let Err(e) = self.enc.write_all(&self.buf) {
+                self.err = Some(e);
+            }
+        }
+        self.buf.clear();
     }
 }
 

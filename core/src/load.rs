@@ -28,6 +28,12 @@ pub struct Stage {
     /// smooth zone keeps Newton's tangent continuous; the final state wants a narrow one: in a
     /// quadratic zone of width g₀ the penetration is √(2 g₀ f/ε), not f/ε.
     pub regularisation: (f64, f64),
+    /// Whether the contact law's friction acts in this stage (true but in a stage whose gaps
+    /// and normals are constructed, not physical: the separation of the initial
+    /// configuration, where the forgiven penetrations and the weave's normals push yarns
+    /// along paths no friction would resist, and a Coulomb cone on those forces would anchor
+    /// the yarns where the construction put them).
+    pub friction: bool,
     /// Numerical stabilisation of this stage (× E r_min, as the solver's `stabilisation`) at
     /// its start and at its end, interpolated geometrically in λ (linearly when one of them is
     /// 0), instead of the solver's; None: the solver's. A drag −c (x − xₙ) on what moves in an
@@ -85,6 +91,7 @@ impl Stage {
             contact,
             penalty: (1.0, 1.0),
             regularisation: (1.0, 1.0),
+            friction: true,
             stabilisation: None,
             ends_in_equilibrium: true,
         }

@@ -215,6 +215,8 @@ pub struct ContactEngine<'s> {
     pub penalty_factor: f64,
     /// Factor on the law's regularisation width for the elements of the next detection.
     pub regularisation_factor: f64,
+    /// Factor on the law's friction for the elements of the next detection (`Stage::friction`).
+    pub friction_factor: f64,
     /// The periodic images contact sees (a periodic topology with `periodic: true`).
     images: Option<Images>,
 }
@@ -258,6 +260,7 @@ impl<'s> ContactEngine<'s> {
             increment_share: 1.0,
             penalty_factor: 1.0,
             regularisation_factor: 1.0,
+            friction_factor: 1.0,
             images: if settings.periodic {
                 Images::of(model)
             } else {
@@ -437,6 +440,7 @@ impl<'s> ContactEngine<'s> {
         for el in &mut elements {
             el.point = s.point;
             el.scale.regularisation = self.regularisation_factor;
+            el.scale.friction = self.friction_factor;
             el.shift = self.shift_of(el.key);
             if let Some(h) = self.history.get(&el.key) {
                 let t = h.traction - el.normal * el.normal.dot(&h.traction);

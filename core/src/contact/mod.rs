@@ -88,6 +88,9 @@ pub struct LawScale {
     pub radius: f64,
     /// Factor on the law's regularisation width (laws without one ignore it).
     pub regularisation: f64,
+    /// Factor on the law's friction (1, or 0 in a stage without friction:
+    /// `Stage::friction`); laws without friction ignore it.
+    pub friction: f64,
 }
 
 impl LawScale {
@@ -97,6 +100,7 @@ impl LawScale {
             modulus,
             radius,
             regularisation: 1.0,
+            friction: 1.0,
         }
     }
 }

@@ -76,7 +76,10 @@ impl ContactLaw for PowerLaw {
     }
 
     fn friction(&self, s: Vector3<f64>, f_n: f64, _: &FrictionState, scale: &LawScale) -> Friction {
-        let (mu, delta) = (self.friction, self.slip_length * scale.radius);
+        let (mu, delta) = (
+            self.friction * scale.friction,
+            self.slip_length * scale.radius,
+        );
         if mu == 0.0 || f_n <= 0.0 {
             return Friction::none();
         }

@@ -193,7 +193,7 @@ impl ContactLaw for PenaltyCoulomb {
         scale: &LawScale,
     ) -> Friction {
         coulomb(
-            self.friction,
+            self.friction * scale.friction,
             self.slip_length * scale.radius,
             slip,
             f_n,
@@ -257,6 +257,32 @@ mod tests {
                 "g = {g}"
             );
         }
+    }
+
+    /// A stage without friction (`LawScale::friction` 0) has none, whatever the slip; with it
+    /// the law slides at μ f_N.
+    #[test]
+    fn stage_friction_factor_switches_friction() {
+        let law = PenaltyCoulomb {
+            penalty: Penalty::Relative(2e-2),
+            regularisation: 0.5,
+            zone: Zone::Penetration,
+            friction: 0.3,
+            slip_length: 0.1,
+        };
+        let mut scale = LawScale::new(276000.0, 0.1);
+        let slip = Vector3::new(0.05, 0.0, 0.0);
+        let start = FrictionState::default();
+        let on = law.friction(slip, 2.0, &start, &scale);
+        assert!(
+            (on.traction.norm() - 0.3 * 2.0).abs() < 1e-12,
+            "{:?}",
+            on.traction
+        );
+        scale.friction = 0.0;
+        let off = law.friction(slip, 2.0, &start, &scale);
+        assert_eq!(off.traction, Vector3::zeros());
+        assert_eq!(off.d_slip, Matrix3::zeros());
     }
 
     /// A stage's factor on the regularisation width acts as the law's own width times it: the

@@ -184,14 +184,19 @@ impl LoadCase for InitialConfiguration {
                 (soft, soft),
             ));
         }
-        v.push(with(
+        let mut separation = with(
             Stage::fixed(
                 "separation",
                 self.separation_steps,
                 StageContact::AsConfigured,
             ),
             (soft, separated),
-        ));
+        );
+        // Its gaps are forgiven and its normals the weave's: friction on those forces would
+        // anchor the yarns where the construction puts them. Friction acts from the
+        // stiffening on, when the gaps are whole.
+        separation.friction = false;
+        v.push(separation);
         let mut from = separated;
         if self.stiffening_steps > 0 {
             v.push(with(
@@ -272,6 +277,9 @@ mod tests {
         assert_eq!(plain[2].stabilisation, Some((1e-4, 1e-6)));
         let ends: Vec<bool> = plain.iter().map(|s| s.ends_in_equilibrium).collect();
         assert_eq!(ends, [false, false, true]);
+        // Friction from the stiffening on: the separation's gaps are forgiven.
+        let friction: Vec<bool> = plain.iter().map(|s| s.friction).collect();
+        assert_eq!(friction, [false, true, true]);
         for (bad, field) in [
             (
                 "(relaxation_regularisation: 0.0)",

@@ -62,6 +62,7 @@ impl LoadCase for Ramp {
             contact: Default::default(),
             penalty: (1.0, 1.0),
             regularisation: (1.0, 1.0),
+            friction: true,
             stabilisation: None,
             ends_in_equilibrium: true,
         }]
@@ -132,6 +133,7 @@ impl LoadCase for Sequence {
                 contact: Default::default(),
                 penalty: (1.0, 1.0),
                 regularisation: (1.0, 1.0),
+                friction: true,
                 stabilisation: None,
                 ends_in_equilibrium: true,
             })

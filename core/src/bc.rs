@@ -124,11 +124,12 @@ pub trait BoundaryCondition: PluginObject {
     fn violation(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64]) -> Option<f64> {
         None
     }
-    /// Whether this condition ties the directors of different sections linearly through a
-    /// stiff penalty (periodic directors). The beam model's finite-rotation update of two tied
-    /// directors differs at second order from the linear correction that satisfies the tie,
-    /// and the penalty turns that difference into large forces: with such a condition the
-    /// solver applies its corrections additively ([`crate::solver::Update::Auto`]).
+    /// Whether this condition ties the frames of different sections through a stiff penalty
+    /// (periodic directors, `crate::frames::Model::frame_tie`). On director DOFs the tie is
+    /// linear and the beam model's finite-rotation update of two tied directors differs at
+    /// second order from the linear correction that satisfies it; the penalty turns that
+    /// difference into large forces, so with such a condition and such a layout the solver
+    /// applies its corrections additively ([`crate::solver::Update::Auto`]).
     fn ties_directors(&self) -> bool {
         false
     }

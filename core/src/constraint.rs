@@ -22,11 +22,15 @@ use crate::model::Model;
 use nalgebra::Vector3;
 use std::sync::Mutex;
 
-/// One constraint: c(q) and ∂c/∂q.
+/// One constraint: c(q), ∂c/∂q and, for a row that is not linear in the free DOFs (a tie of
+/// two rotating sections, `crate::frames`), its curvature ∂²c/∂qᵢ∂qⱼ.
 #[derive(Debug, Clone, Default)]
 pub struct Row {
     pub terms: Vec<(usize, f64)>,
     pub value: f64,
+    /// (i, j, ∂²c/∂qᵢ∂qⱼ), both (i, j) and (j, i) listed, between DOFs of `terms` only (so
+    /// that the couplings the terms declare cover them); empty for a linear row.
+    pub curvature: Vec<(usize, usize, f64)>,
 }
 
 /// Builds a row linear in q: c = Σ aᵢ qᵢ + constant.
@@ -98,7 +102,8 @@ impl Constraints {
         factor * model.modulus * r
     }
 
-    /// Adds the forces −∂(½kc² + μc)/∂q to `f_ext` and k ∇c ∇cᵀ to the tangent.
+    /// Adds the forces −∂(½kc² + μc)/∂q to `f_ext` and its Hessian k ∇c ∇cᵀ + (kc + μ) ∇²c to
+    /// the tangent (the second term for rows with a curvature only).
     pub fn loads(
         &self,
         k: f64,
@@ -114,11 +119,15 @@ impl Constraints {
             }
         }
         if let Some(t) = tangent {
-            for r in rows {
+            for (n, r) in rows.iter().enumerate() {
                 for &(i, a) in &r.terms {
                     for &(j, b) in &r.terms {
                         t.add(i, j, k * a * b);
                     }
+                }
+                let s = k * r.value + mu.get(n).copied().unwrap_or(0.0);
+                for &(i, j, h) in &r.curvature {
+                    t.add(i, j, s * h);
                 }
             }
         }

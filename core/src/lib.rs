@@ -16,6 +16,7 @@ pub mod contact;
 pub mod error;
 pub mod fdcheck;
 pub mod finite;
+pub mod frames;
 pub mod library;
 pub mod limits;
 pub mod linear;

@@ -216,7 +216,9 @@ impl<'a> Ctx<'a> {
             stage_names: stages.iter().map(|s| s.name.clone()).collect(),
             settings,
             rotational: match settings.update {
-                Update::Auto => !conditions.iter().any(|c| c.ties_directors()),
+                Update::Auto => {
+                    !(model.layout.linear_frames() && conditions.iter().any(|c| c.ties_directors()))
+                }
                 Update::Rotational => true,
                 Update::Additive => false,
             },

@@ -229,12 +229,14 @@ pub enum Damping {
 pub enum Update {
     /// Through the beam model's node update (for the director beam: the rotational part of
     /// the director increments applied as a finite rotation), unless a condition ties
-    /// directors linearly (`Periodic(directors: true)`,
-    /// [`crate::bc::BoundaryCondition::ties_directors`]): the finite rotation of two tied
+    /// section frames (`Periodic(directors: true)`,
+    /// [`crate::bc::BoundaryCondition::ties_directors`]) on director DOFs
+    /// ([`crate::model::DofLayout::linear_frames`]): the finite rotation of two tied
     /// directors differs at second order from the linear correction that satisfies their tie,
     /// and the condition's penalty (100 E r) turns that into forces of 10²–10³ N (the
     /// 7-macro-filament cell's relaxation failed on them at every increment size); then
-    /// additively. Default.
+    /// additively. A tie of rotational DOFs is written in the update's own parametrisation
+    /// (`crate::frames`) and keeps the node update. Default.
     #[default]
     Auto,
     /// Always through the beam model's node update.

@@ -17,7 +17,6 @@ use super::resolve_stage;
 use tela_core::bc::BcContext;
 use tela_core::constraint::Row;
 use tela_core::model::BodySpec;
-use tela_core::model::DofKind;
 use tela_core::prelude::*;
 
 /// A level of the hierarchy.
@@ -342,7 +341,6 @@ impl BoundaryCondition for RigidBodies {
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
         let m = cx.model;
         let tree = Tree::of(m).expect("checked");
-        let p = m.layout.per_node;
         let a = self
             .twist
             .as_ref()
@@ -361,41 +359,7 @@ impl BoundaryCondition for RigidBodies {
                         _ => 0.0,
                     };
                     let half = if e == 0 { -0.5 } else { 0.5 };
-                    let r = nalgebra::Rotation3::from_scaled_axis(d[2] * (half * phi));
-                    if let Some(o) = m
-                        .layout
-                        .orientation
-                        .filter(|_| m.layout.directors.is_empty())
-                    {
-                        // Rotational DOFs: θ held at 0, the stored orientation turned.
-                        let c0 = &m.reference[node * p + o..node * p + o + 4];
-                        let c = tela_core::rotation::compose(&(d[2] * (half * phi)), c0);
-                        for k in 0..p {
-                            let v = match m.layout.kind(k) {
-                                DofKind::Position(_) => continue,
-                                DofKind::Orientation(i) => c[i],
-                                _ => 0.0,
-                            };
-                            out.push((node * p + k, v));
-                        }
-                        continue;
-                    }
-                    for k in 0..p {
-                        let pos = m.layout.position;
-                        if (pos..pos + 3).contains(&k) {
-                            continue;
-                        }
-                        let v = match m
-                            .layout
-                            .directors
-                            .iter()
-                            .position(|&o| (o..o + 3).contains(&k))
-                        {
-                            Some(i) => (r * d[i])[k - m.layout.directors[i]],
-                            None => 0.0,
-                        };
-                        out.push((node * p + k, v));
-                    }
+                    m.turned_section(node, &(d[2] * (half * phi)), out);
                 }
             }
         }

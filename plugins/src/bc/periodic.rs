@@ -1,14 +1,17 @@
 //! Periodic conditions (paper §2.4.4): the displacements at one end of a component equal those
 //! at the opposite end — measured in the frames of the parent's end bodies, so that the
 //! condition holds in the moving frames (a twisted yarn's filaments are periodic in the turned
-//! frames) — and, for macro-filaments, so do the directors: the end sections turn alike.
+//! frames) — and, for macro-filaments, so do the section frames: the end sections turn alike.
 //!
 //! Per component and chosen direction Dᵢ (of the parent's bodies):
 //! (x_e − M_e)·Dᵢᵉ − (x_s − M_s)·Dᵢˢ = its reference value. For macro-filaments with
-//! `directors`, the six components of the two directors in the body frames are equal at both
-//! ends, r·[(dⱼᵉ·Dᵢᵉ) − (dⱼˢ·Dᵢˢ)] = reference; and since a filament free to turn at both ends
-//! alike could spin rigidly about its axis (a zero-energy mode), the spin of its start section
-//! is held to the body's: r·(d₁ˢ·g) = 0 with g = D₃ × d₁⁰ carried in the body frame.
+//! `directors`, the end sections' frames, each seen in its body's frame, are tied
+//! (`Model::frame_tie`, `tela_core::frames`): on director DOFs the six components of the two
+//! directors are equal at both ends, r·[(dⱼᵉ·Dᵢᵉ) − (dⱼˢ·Dᵢˢ)] = reference; on rotational DOFs
+//! the sections' turns from the reference are equal, r·axial(Qₑ Qₛᵀ) = 0 (three rows, exact at
+//! convergence). Since a filament free to turn at both ends alike could spin rigidly about its
+//! axis (a zero-energy mode), the spin of its start section is held to the body's:
+//! r·(d₁ˢ·g) = 0 with g = D₃ × d₁⁰ carried in the body frame (`Model::director_row`).
 //! Layers (no parent) are periodic in their own fixed reference frame.
 
 use super::hierarchy::{
@@ -18,6 +21,7 @@ use super::hierarchy::{
 use std::sync::OnceLock;
 use tela_core::bc::BcContext;
 use tela_core::constraint::{Constraints, Row, RowBuilder};
+use tela_core::frames::FramedSection;
 use tela_core::prelude::*;
 
 fn d_dirs() -> Vec<Direction> {
@@ -25,7 +29,7 @@ fn d_dirs() -> Vec<Direction> {
 }
 
 /// Opposite ends of every component of `level` move alike in the chosen directions of the
-/// parent's body frames; macro-filaments can also have periodic directors.
+/// parent's body frames; macro-filaments can also have periodic section frames.
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct Periodic {
@@ -37,7 +41,8 @@ pub struct Periodic {
     /// Directions of the parent's frames.
     #[serde(default = "d_dirs")]
     pub directions: Vec<Direction>,
-    /// Macro-filaments only: periodic directors (and the spin of the start section held).
+    /// Macro-filaments only: periodic section frames — the directors, or the rotations of a
+    /// model with rotational DOFs — and the spin of the start section held to the body's.
     #[serde(default)]
     pub directors: bool,
     /// Penalty factor of the augmented Lagrangian (× E r_min): large enough that the lag of the
@@ -76,7 +81,7 @@ impl Periodic {
     fn check_rows(&self, cx: &BcContext) -> Result<()> {
         let m = cx.model;
         if self.directors {
-            m.require_directors("Periodic(directors: true)")?;
+            m.require_section_frames("Periodic(directors: true)")?;
         }
         let tree = Tree::of(m)?;
         for i in 0..count(m, &tree, self.level) {
@@ -141,30 +146,21 @@ impl ConstraintRows for Periodic {
                 rows.push(rb.finish());
             }
             if self.directors {
+                // The end sections' frames, each in its parent's body frame (the model writes
+                // the tie for its DOFs: director components, or rotations).
                 let r = m.filaments[i].section.radius;
-                let dof = |n: usize, j: usize| m.dof(n, m.layout.directors[j]);
-                for j in 0..2 {
-                    for k in 0..3 {
-                        let mut rb = RowBuilder::new(q);
-                        rb.add_vec(dof(x[1], j), &(pf[1].1[k] * r));
-                        rb.add_vec(dof(x[0], j), &(-pf[0].1[k] * r));
-                        let d0 = |e: usize| {
-                            m.director(r0, x[e], j)
-                                .expect("directors")
-                                .dot(&pf0[e].1[k])
-                        };
-                        rb.constant(-r * (d0(1) - d0(0)));
-                        rows.push(rb.finish());
-                    }
-                }
+                let at = |e: usize| FramedSection {
+                    node: x[e],
+                    frame: Matrix3::from_columns(&pf[e].1),
+                    frame0: Matrix3::from_columns(&pf0[e].1),
+                };
+                rows.extend(m.frame_tie(q, &at(0), &at(1), r));
                 // The spin of the start section follows the body frame.
-                let d10 = m.director(r0, x[0], 0).expect("directors");
+                let d10 = m.director(r0, x[0], 0).expect("section frames");
                 let carried: Vector3<f64> =
                     (0..3).map(|k| pf[0].1[k] * d10.dot(&pf0[0].1[k])).sum();
                 let g = pf[0].1[2].cross(&carried);
-                let mut rb = RowBuilder::new(q);
-                rb.add_vec(dof(x[0], 0), &(g * r));
-                rows.push(rb.finish());
+                rows.push(m.director_row(q, x[0], 0, &g, r));
             }
         }
         rows

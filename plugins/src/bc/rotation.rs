@@ -1,7 +1,7 @@
-//! Prescribed rotation of an end section, applied through its directors: d_α = R(a·θ n) D_α
-//! with R the rotation of angle a·θ about the unit axis n (Rodrigues), a the ramp amplitude —
-//! or, for a beam model with rotational DOFs, through its stored orientation R_c = R R_c⁰
-//! (θ held at 0).
+//! Prescribed rotation of an end section by R(a·θ n), the rotation of angle a·θ about the unit
+//! axis n (Rodrigues), a the ramp amplitude, applied to its frame (`Model::turned_section`):
+//! its directors d_α = R D_α, or, for a beam model with rotational DOFs, its stored
+//! orientation R_c = R R_c⁰ (θ held at 0).
 //! The centroid is held at its reference position unless `free_position` is set.
 
 use super::{node, resolve};
@@ -66,10 +66,7 @@ impl BoundaryCondition for Rotation {
                 "Rotation: `free_position` excludes `centre` and `translation`",
             ));
         }
-        if cx.model.layout.rotation.is_some() && cx.model.layout.orientation.is_some() {
-            return Ok(());
-        }
-        cx.model.require_directors("Rotation")
+        cx.model.require_section_frames("Rotation")
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
         let m = cx.model;
@@ -88,24 +85,6 @@ impl BoundaryCondition for Rotation {
                 out.push((m.dof(n, m.layout.position + c), x[c]));
             }
         }
-        if let (Some(t), Some(o)) = (m.layout.rotation, m.layout.orientation) {
-            // Rotational DOFs: θ held at 0, the stored orientation turned, R_c = R R_c⁰.
-            let c0 = &m.reference[m.dof(n, o)..m.dof(n, o) + 4];
-            let c = tela_core::rotation::compose(&(axis * (a * self.angle)), c0);
-            for k in 0..3 {
-                out.push((m.dof(n, t + k), 0.0));
-            }
-            for (k, v) in c.into_iter().enumerate() {
-                out.push((m.dof(n, o + k), v));
-            }
-            return;
-        }
-        for i in 0..2 {
-            let d0 = m.director(&m.reference, n, i).expect("checked");
-            let d = r * d0;
-            for c in 0..3 {
-                out.push((m.dof(n, m.layout.directors[i] + c), d[c]));
-            }
-        }
+        m.turned_section(n, &(axis * (a * self.angle)), out);
     }
 }

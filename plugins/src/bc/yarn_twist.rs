@@ -1,7 +1,8 @@
 //! The initial twist of the yarns (paper §4.2: about 200 turns per metre "applied at both ends
 //! of each yarn"): the end sections of every filament of a yarn are rotated rigidly about the
 //! yarn's axis — the start by −φ/2, the other end by +φ/2, φ = 2π · turns_per_length · L with L
-//! the yarn's length — positions and directors alike, and otherwise held. Filaments without a
+//! the yarn's length — positions and section frames alike (`Model::turned_section`: the
+//! directors, or the stored orientations of rotational DOFs), and otherwise held. Filaments without a
 //! yarn are left alone. This holds the yarn ends where they are (as a pinned weave wants);
 //! under hierarchical conditions the twist is `RigidBodies(twist: …)`, which turns the yarns'
 //! end bodies and leaves the sections free to rearrange about them.
@@ -56,7 +57,7 @@ impl BoundaryCondition for YarnTwist {
     }
     fn check(&self, cx: &BcContext) -> Result<()> {
         resolve_stage(cx, &self.stage)?;
-        cx.model.require_directors("YarnTwist")?;
+        cx.model.require_section_frames("YarnTwist")?;
         if yarn_ends(cx.model).is_empty() {
             return Err(Error::model("YarnTwist: the topology defines no yarns"));
         }
@@ -80,19 +81,15 @@ impl BoundaryCondition for YarnTwist {
             }
             let phi = a * std::f64::consts::TAU * self.turns_per_length * len;
             for (c, half, pick) in [(cs, -0.5, 0usize), (ce, 0.5, 1)] {
-                let r = nalgebra::Rotation3::from_scaled_axis(axis / len * (half * phi));
+                let turn = axis / len * (half * phi);
+                let r = nalgebra::Rotation3::from_scaled_axis(turn);
                 for e in ends {
                     let n = if pick == 0 { e.0 } else { e.1 };
                     let x = c + r * (m.position(&m.reference, n) - c);
                     for k in 0..3 {
                         out.push((m.dof(n, m.layout.position + k), x[k]));
                     }
-                    for i in 0..2 {
-                        let d = r * m.director(&m.reference, n, i).expect("checked");
-                        for k in 0..3 {
-                            out.push((m.dof(n, m.layout.directors[i] + k), d[k]));
-                        }
-                    }
+                    m.turned_section(n, &turn, out);
                 }
             }
         }

@@ -472,41 +472,31 @@ fn rod_crossed_beams_share_the_load() {
     assert_all(&crossed_beams(ROD), ROD);
 }
 
-/// What only a director layout can do is refused for the rod with a message that names the
-/// condition and the beam model: the rigid bodies of the hierarchical conditions (a body is a
-/// node of the director layout) and periodic directors.
+/// What only director DOFs can do is refused for the rod with a message that names the
+/// condition and the beam model: a non-zero displacement of a director (a rigid section's
+/// directors only turn; `Rotation` prescribes a turn).
 #[test]
-fn conditions_that_need_directors_name_themselves_and_the_rod() {
-    let text = std::fs::read_to_string(path("scenarios/paper/angle_interlock_cell_7.ron")).unwrap();
-    let beam = text
-        .lines()
-        .find(|l| l.trim_start().starts_with("beam:"))
-        .expect("a beam line")
-        .to_string();
-    for (conditions, who) in [
-        ("conditions: [HierarchicalHolding()]", "HierarchicalHolding"),
-        (
-            "conditions: [Periodic(level: Filament, directions: [Transverse], directors: true)]",
-            "Periodic(directors: true)",
-        ),
-    ] {
-        let t = text
-            .replacen(&beam, &format!("    beam: {ROD},"), 1)
-            .replacen("conditions: [HierarchicalHolding()]", conditions, 1);
-        let dir = out_dir(&format!("rod_refused_{}", who.len()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("scenario.ron");
-        std::fs::write(&p, t).unwrap();
-        let err = match tela::run_file(&p, &dir, &RunOptions::default()) {
-            Ok(_) => panic!("{who} ran with the rod"),
-            Err(e) => e.to_string(),
-        };
-        println!("{err}");
-        assert!(
-            err.contains(who) && err.contains("SimoReissnerRod") && err.contains("directors"),
-            "{who}: {err}"
-        );
-    }
+fn a_director_displacement_names_itself_and_the_rod() {
+    let text = r#"Scenario(title: "t",
+        topology: Explicit(filaments: [(name: "a", from: (0, 0, 0), to: (1, 0, 0), elements: 2, radius: 0.1)]),
+        material: StVenantKirchhoff(young: 1000, poisson: 0.3),
+        beam: SimoReissnerRod(),
+        conditions: [Clamp(node: (filament: "a", at: Start)),
+            Displacement(node: (filament: "a", at: End), of: Director1, z: 0.1)],
+        load: Ramp())"#;
+    let dir = out_dir("rod_refused_director_displacement");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("scenario.ron");
+    std::fs::write(&p, text).unwrap();
+    let err = match tela::run_file(&p, &dir, &RunOptions::default()) {
+        Ok(_) => panic!("a director displacement ran with the rod"),
+        Err(e) => e.to_string(),
+    };
+    println!("{err}");
+    assert!(
+        err.contains("Displacement of a director") && err.contains("SimoReissnerRod"),
+        "{err}"
+    );
 }
 
 /// Time of one element evaluation with its tangent [µs]: the median of 5 batches of 2000, on a
@@ -717,23 +707,51 @@ fn rod_run_resumes_digit_for_digit() {
     assert!(resumed.q == full.q, "the resumed state differs");
 }
 
-/// The plain weave with repeats (4 × 4 yarns) under the hierarchical conditions with rods: the
-/// rigid bodies, averaged and periodic conditions reach the rod through the layout. The yarn
-/// group is the default one without periodic directors (the rod has no director DOFs). Oracles
-/// as tests/verification_weave.rs: all 16 crossings in order, penetration below 2 % r, the
-/// constraints satisfied (10⁻³ r), no thinner than two yarn diameters (2 % r).
+/// The largest turn [rad] between the two end sections of a macro-filament, each seen from its
+/// reference in the frame of its yarn's end body: the angle of Qₑ Qₛᵀ, Q = Pᵀ R (P₀ᵀ R₀)ᵀ, read
+/// off the sections' and bodies' directors (`Model::director`) — independently of the rows
+/// that tie them — as atan2(|axial Z|, (tr Z − 1)/2), which keeps its digits near zero.
+fn periodic_frame_violation(r: &RunResult) -> f64 {
+    use tela::core::prelude::Matrix3;
+    let m = &r.model;
+    let frame = |q: &[f64], n: usize| {
+        let (d1, d2) = (m.director(q, n, 0).unwrap(), m.director(q, n, 1).unwrap());
+        Matrix3::from_columns(&[d1, d2, d1.cross(&d2)])
+    };
+    let mut worst = 0.0f64;
+    for f in &m.filaments {
+        let key = f.path[..3].join("/");
+        let ends = [f.first_node, f.first_node + f.n_nodes - 1];
+        let turn = |e: usize| {
+            let b = m.body(&format!("{key}@{}", ["start", "end"][e])).unwrap();
+            frame(&r.q, b).transpose()
+                * frame(&r.q, ends[e])
+                * frame(&m.reference, ends[e]).transpose()
+                * frame(&m.reference, b)
+        };
+        let z = turn(1) * turn(0).transpose();
+        let axial = tela::core::prelude::Vector3::new(
+            z[(2, 1)] - z[(1, 2)],
+            z[(0, 2)] - z[(2, 0)],
+            z[(1, 0)] - z[(0, 1)],
+        ) * 0.5;
+        worst = worst.max(axial.norm().atan2((z.trace() - 1.0) / 2.0));
+    }
+    worst
+}
+
+/// Issue 13: the weave scenarios' default `HierarchicalHolding()` — periodic section frames
+/// included — runs with the rod by swapping the `beam:` line alone. The plain weave with repeats
+/// (4 × 4 yarns), oracles as tests/verification_weave.rs: all 16 crossings in order,
+/// penetration below 2 % r, the constraints satisfied (10⁻³ r), at rest (drag ≤ 10⁻³ of the
+/// reactions), no thinner than two yarn diameters (2 % r) and no thicker than 10 % above (the
+/// director beams' 0.427); the end sections' frames periodic within 10⁻⁶ rad.
 #[test]
 fn rod_plain_weave_reaches_its_stacking_order_under_hierarchical_conditions() {
-    let yarn = "conditions: [HierarchicalHolding(yarn: [
-        Averaged(level: Yarn, directions: [Normal], rotation: true),
-        Averaged(level: Yarn, directions: [Transverse], each: true),
-        Periodic(level: Filament, directions: [Transverse, Normal]),
-        Averaged(level: Yarn, ends: End, directions: [Longitudinal]),
-    ])],";
     let r = with_beam(
         "scenarios/paper/plain_weave_initial.ron",
         ROD,
-        &[("conditions: [HierarchicalHolding()],", yarn)],
+        &[],
         "holding",
     );
     let dir = root()
@@ -750,8 +768,113 @@ fn rod_plain_weave_reaches_its_stacking_order_under_hierarchical_conditions() {
     for c in &r.summary.constraints {
         assert!(c.relative_to_radius < 1e-3, "{c:?}");
     }
+    let drag = r.summary.final_drag_ratio.unwrap();
+    assert!(drag <= 1e-3, "drag {drag:e} of the reactions");
     let t = rep["thickness"].as_f64().unwrap();
-    assert!(t >= 0.4 * (1.0 - 0.02), "thickness {t}");
+    assert!(
+        t >= 0.4 * (1.0 - 0.02) && t <= 0.44,
+        "thickness {t} (4r = 0.4)"
+    );
+    let v = periodic_frame_violation(&r);
+    println!("thickness {t}, drag {drag:.2e}, periodic frames within {v:.2e} rad");
+    assert!(v < 1e-6, "periodic frames violated by {v:e} rad");
+    gold("rod plain weave: thickness", t, 0.4211001639279966, 0.01);
+}
+
+/// Issue 13: the quick start's angle-interlock cell with rods, its scenario's `beam:` line alone
+/// changed: the interlock cells' oracles (every crossing and stacked pair in order, penetration,
+/// constraints, thickness bounds, at rest) with the rod's kept values, and the end sections'
+/// frames periodic within 10⁻⁶ rad.
+#[test]
+fn rod_quickstart_cell_reaches_equilibrium_with_periodic_frames() {
+    let text = std::fs::read_to_string(root().join("scenarios/quickstart.ron")).unwrap();
+    assert!(text.contains("beam: EnhancedDirectorBeam(),"));
+    let dir = out_dir("rod_quickstart_scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("quickstart.ron");
+    std::fs::write(
+        &p,
+        text.replacen("beam: EnhancedDirectorBeam(),", &format!("beam: {ROD},"), 1),
+    )
+    .unwrap();
+    let r = common::interlock::interlock_cell_reaches_equilibrium(
+        p.to_str().unwrap(),
+        2,
+        1,
+        "rod_quickstart",
+        common::interlock::Gold {
+            thickness: 2.050340783916524,
+            crimp_warp: 0.010584417136592623,
+            crimp_weft: 0.007268208896192075,
+            contact_force: 0.23929307644659265,
+            penetration: 0.0030418694888591966,
+            drag_ratio: 2.1785973416706736e-5,
+        },
+    );
+    let v = periodic_frame_violation(&r);
+    println!("periodic frames within {v:.2e} rad");
+    assert!(v < 1e-6, "periodic frames violated by {v:e} rad");
+}
+
+/// The periodic-frame rows alone, with either model: a straight filament whose start section is
+/// turned by 1.2 rad about an oblique axis (`Rotation`, centroid held) and whose end section is
+/// tied to it (`Periodic(level: Filament, directions: [], directors: true)`, the yarn's bodies
+/// fixed) can only turn rigidly about its start — its only zero-energy state under the tie. The
+/// end section must be R R₀ and the end centroid x₀ˢ + R (x₀ᵉ − x₀ˢ), exactly (10⁻⁹), after two
+/// increments at the full turn that let the multipliers settle.
+#[test]
+fn periodic_frames_make_the_end_section_follow_a_turned_start() {
+    for beam in [ROD, DIRECTOR] {
+        let text = format!(
+            r#"Scenario(title: "periodic frames",
+            topology: PlainWeave(warp: 1, weft: 1, spacing: 2.0, filaments_per_yarn: 1, filament_radius: 0.1, element_length: 0.25),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3),
+            beam: {beam},
+            conditions: [
+                RigidBodies(levels: [Yarn]),
+                BodyConditions(level: Yarn, fixed: [Transverse, Normal, Longitudinal]),
+                Periodic(level: Filament, directions: [], directors: true),
+                Rotation(node: (filament: "warp0.f0", at: Start), axis: (0.3, 0.5, 0.8), angle: 1.2, stage: "turn"),
+                Clamp(node: (filament: "weft0.f0", at: Start)),
+            ],
+            load: Sequence(stages: [(name: "turn", increments: 10), (name: "hold", increments: 2)]),
+        )"#
+        );
+        let model = beam.split('(').next().unwrap();
+        let dir = out_dir(&format!("periodic_frames_{model}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("scenario.ron");
+        std::fs::write(&p, text).unwrap();
+        let r = tela::run_file(&p, &dir, &RunOptions::default()).unwrap();
+        assert!(r.converged(), "{beam}: {:?}", r.summary.message);
+        let m = &r.model;
+        let (_, f) = m.filament("warp0.f0").unwrap();
+        let (s, e) = (f.first_node, f.first_node + f.n_nodes - 1);
+        let axis = tela::core::prelude::Vector3::new(0.3, 0.5, 0.8).normalize();
+        let rot = nalgebra::Rotation3::from_scaled_axis(axis * 1.2);
+        let x = |q: &[f64], n: usize| m.position(q, n);
+        let want = x(&m.reference, s) + rot * (x(&m.reference, e) - x(&m.reference, s));
+        let dx = (x(&r.q, e) - want).norm();
+        let dd = (0..2)
+            .map(|i| {
+                (m.director(&r.q, e, i).unwrap() - rot * m.director(&m.reference, e, i).unwrap())
+                    .norm()
+            })
+            .fold(0.0f64, f64::max);
+        println!("{beam}: end centroid off by {dx:.2e}, end directors by {dd:.2e}");
+        assert!(dx < 1e-9 && dd < 1e-9, "{beam}: {dx:e}, {dd:e}");
+        // The weft, clamped at its start, keeps its end section in place.
+        let (_, w) = m.filament("weft0.f0").unwrap();
+        let we = w.first_node + w.n_nodes - 1;
+        for i in 0..2 {
+            let d = m.director(&r.q, we, i).unwrap() - m.director(&m.reference, we, i).unwrap();
+            assert!(
+                d.norm() < 1e-9,
+                "{beam}: weft end director {i} moved by {}",
+                d.norm()
+            );
+        }
+    }
 }
 
 /// An impossible rod parameter is refused where it is written, naming the field.

@@ -24,12 +24,6 @@ pub fn tallest_stack(a: &tela_plugins::topology::AngleInterlock) -> usize {
     best
 }
 
-/// A 2 × 2-column angle-interlock cell run to the end of its relaxation: the counts of yarns and
-/// of stacked pairs from the topology, every crossing and stacked pair in its order,
-/// penetrations below 2 % r_M, every hierarchical constraint satisfied, and the thickness
-/// between the bounds of a stack without interpenetration: at least the tallest stack of yarns
-/// each one macro-filament thick (2 r_M), at most each its hexagonal bundle unflattened; and the
-/// cross-section pictures of the last step.
 /// The key figures of an interlock cell's final state, kept as gold values.
 ///
 /// Tolerances, relative: thickness 1 %, crimp per family 5 %, total contact force 5 %, deepest
@@ -49,13 +43,20 @@ pub struct Gold {
     pub drag_ratio: f64,
 }
 
+/// A 2 × 2-column angle-interlock cell run to the end of its relaxation: the counts of yarns and
+/// of stacked pairs from the topology, every crossing and stacked pair in its order,
+/// penetrations below 2 % r_M, every hierarchical constraint satisfied, and the thickness
+/// between the bounds of a stack without interpenetration: at least the tallest stack of yarns
+/// each one macro-filament thick (2 r_M), at most each its hexagonal bundle unflattened; and the
+/// cross-section pictures of the last step. Returns the run. (`scenario` is a path in the
+/// repository, or an absolute path.)
 pub fn interlock_cell_reaches_equilibrium(
     scenario: &str,
     columns: usize,
     filaments_per_yarn: usize,
     dir: &str,
     kept: Gold,
-) {
+) -> tela::core::run::RunResult {
     let dir = out_dir(dir);
     let r = tela::run_file(&path(scenario), &dir, &Default::default()).unwrap();
     assert!(r.converged(), "{:?}", r.summary.message);
@@ -177,4 +178,5 @@ pub fn interlock_cell_reaches_equilibrium(
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(svgs.iter().any(|f| f.starts_with('x')) && svgs.iter().any(|f| f.starts_with('y')));
+    r
 }

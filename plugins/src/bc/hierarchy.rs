@@ -501,6 +501,7 @@ mod tests {
 #[cfg(test)]
 mod consistency {
     use super::*;
+    use tela_core::model::DofKind;
 
     struct Dense(usize, Vec<f64>);
     impl TangentSink for Dense {
@@ -510,19 +511,28 @@ mod consistency {
     }
 
     /// The stiffness each constraint condition adds is −∂f/∂q (central differences on the free
-    /// DOFs: the bodies' directions are prescribed), at a perturbed state.
+    /// DOFs: the bodies' directions are prescribed), at a perturbed state — for the director
+    /// beam, and for the rod, whose periodic section frames are rows with a curvature (exact at
+    /// θ = 0, where the rod's update keeps its nodes: the state is perturbed through the stored
+    /// orientations, which are not unknowns).
     #[test]
     fn constraint_tangents_match_finite_differences() {
+        for beam in ["EnhancedDirectorBeam()", "SimoReissnerRod()"] {
+            constraint_tangents_match(beam);
+        }
+    }
+
+    fn constraint_tangents_match(beam: &str) {
         crate::link();
-        let text = "Scenario(title: \"t\", topology: AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 3, element_length: 2.5),
-            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(), load: Ramp(),
+        let text = format!("Scenario(title: \"t\", topology: AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 3, element_length: 2.5),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: {beam}, load: Ramp(),
             conditions: [RigidBodies(twist: (turns_per_length: 0.05)),
                 Averaged(level: Yarn, directions: [Transverse, Normal], rotation: true),
                 Averaged(level: Column, directions: [Normal, Transverse], each: true),
                 Periodic(level: Filament, directions: [Transverse, Normal, Longitudinal], directors: true),
                 Periodic(level: Yarn), Periodic(level: Layer),
-                BodyConditions(level: Yarn, ends: End, fixed: [Longitudinal], force: (0.1, 0.2, 0.3))])";
-        let sc = tela_core::scenario::parse(text, std::path::Path::new("t")).unwrap();
+                BodyConditions(level: Yarn, ends: End, fixed: [Longitudinal], force: (0.1, 0.2, 0.3))])");
+        let sc = tela_core::scenario::parse(&text, std::path::Path::new("t")).unwrap();
         let m = sc.build().unwrap();
         let stages = vec!["load".to_string()];
         let cx = BcContext {
@@ -540,12 +550,25 @@ mod consistency {
             c.check(&cx).unwrap();
             c.prescribed(&cx, &ls, &mut pres);
         }
-        let fixed: std::collections::HashSet<usize> = pres.iter().map(|p| p.0).collect();
+        let mut fixed: std::collections::HashSet<usize> = pres.iter().map(|p| p.0).collect();
+        fixed.extend(m.state_dofs());
         for (d, v) in &pres {
             q[*d] = *v;
         }
+        if let (Some(t), Some(o)) = (m.layout.rotation, m.layout.orientation) {
+            for n in 0..m.n_filament_nodes() {
+                let w = Vector3::from_fn(|k, _| {
+                    0.05 * (((n * 3 + k) * 7919 % 101) as f64 / 101.0 - 0.5)
+                });
+                let (b, p) = (m.dof(n, o), m.layout.per_node);
+                let c = tela_core::rotation::compose(&w, &q[b..b + 4]);
+                q[b..b + 4].copy_from_slice(&c);
+                assert_eq!(q[n * p + t], 0.0);
+            }
+        }
+        let theta = |i: usize| matches!(m.layout.kind(i % m.layout.per_node), DofKind::Rotation(_));
         for (i, v) in q.iter_mut().enumerate() {
-            if !fixed.contains(&i) {
+            if !fixed.contains(&i) && !theta(i) {
                 *v += 0.01 * ((i * 7919 % 101) as f64 / 101.0 - 0.5);
             }
         }
@@ -572,7 +595,7 @@ mod consistency {
             }
             assert!(
                 worst < 1e-6,
-                "{}: tangent error {worst:.2e}",
+                "{beam} {}: tangent error {worst:.2e}",
                 c.plugin_name()
             );
         }

@@ -100,12 +100,20 @@ impl BoundaryCondition for YarnTwist {
 mod tests {
     use super::*;
 
+    /// Either beam model: the end sections' positions and frames (directors, or the stored
+    /// orientations of rotational DOFs) turn by ∓φ/2 about the yarn's axis.
     #[test]
     fn ends_turn_rigidly_about_the_yarn_axis() {
         crate::link();
-        let text = "Scenario(title: \"t\", topology: PlainWeave(warp: 1, weft: 1, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, element_length: 0.5),
-            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(), load: Ramp())";
-        let model = tela_core::scenario::parse(text, std::path::Path::new("t"))
+        for beam in ["EnhancedDirectorBeam()", "SimoReissnerRod()"] {
+            ends_turn_rigidly(beam);
+        }
+    }
+
+    fn ends_turn_rigidly(beam: &str) {
+        let text = format!("Scenario(title: \"t\", topology: PlainWeave(warp: 1, weft: 1, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, element_length: 0.5),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: {beam}, load: Ramp())");
+        let model = tela_core::scenario::parse(&text, std::path::Path::new("t"))
             .unwrap()
             .build()
             .unwrap();
@@ -146,17 +154,19 @@ mod tests {
             let angle = r0.cross(&r).x.atan2(r0.dot(&r));
             assert!(
                 (angle - sign * std::f64::consts::FRAC_PI_4).abs() < 1e-12,
-                "{angle}"
+                "{beam}: {angle}"
             );
-            let (d0, d) = (
-                model.director(&model.reference, n, 0).unwrap(),
-                model.director(&q, n, 0).unwrap(),
-            );
-            let da = d0.cross(&d).x.atan2(d0.dot(&d));
-            assert!(
-                (da - sign * std::f64::consts::FRAC_PI_4).abs() < 1e-12,
-                "director {da}"
-            );
+            for i in 0..2 {
+                let (d0, d) = (
+                    model.director(&model.reference, n, i).unwrap(),
+                    model.director(&q, n, i).unwrap(),
+                );
+                let da = d0.cross(&d).x.atan2(d0.dot(&d));
+                assert!(
+                    (da - sign * std::f64::consts::FRAC_PI_4).abs() < 1e-12 && d.x.abs() < 1e-12,
+                    "{beam}: director {i} turned by {da}"
+                );
+            }
         }
     }
 }

@@ -73,6 +73,12 @@ pub enum StageContact {
     /// of λ: the contact force is continuous from one increment to the next, and a cut-back
     /// makes the increment's work smaller.
     Closing,
+    /// Standard contact between the macro-filaments of one yarn only: the twist of the
+    /// initial configuration, where every yarn of a column interpenetrates the others but a
+    /// yarn's own macro-filaments, touching in their bundle, must stay apart for the twist to
+    /// wind them into helices (without contact they go straight between the turned ends,
+    /// through the yarn's axis).
+    WithinYarns,
     /// No contact at all in the stage (the twist of the initial configuration: every yarn
     /// of a column interpenetrates the others anyway, and a twist, a rotation of the bundle's
     /// section growing along the yarn, makes helices of its macro-filaments that do not cross).

@@ -194,6 +194,9 @@ pub(crate) struct BeamDetection<'a> {
     pub self_contact: bool,
     /// The periodic images across the cell's borders, if contact sees them.
     pub images: Option<&'a Images>,
+    /// Only pairs of filaments of one yarn (`StageContact::WithinYarns`): neither another
+    /// yarn's filaments nor images.
+    pub within_yarns: bool,
 }
 
 /// Proximity zones whose elements are built together (in parallel) before they are appended.
@@ -371,6 +374,12 @@ impl BeamDetection<'_> {
     /// far-apart parts of one filament (self-contact), or of a filament and another's image
     /// as `Images::keeps` chooses.
     fn candidate(&self, a: &Seg, b: &Seg) -> bool {
+        if self.within_yarns {
+            let yarn = |f: usize| self.model.filaments[f].yarn;
+            if a.image != 0 || b.image != 0 || yarn(a.f).is_none() || yarn(a.f) != yarn(b.f) {
+                return false;
+            }
+        }
         match (a.image, b.image, self.images) {
             (0, 0, _) => {}
             (0, i, Some(im)) => return im.keeps(a.f, b.f, i),

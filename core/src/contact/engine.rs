@@ -208,6 +208,8 @@ pub struct ContactEngine<'s> {
     touching: Vec<Vec<(u32, u8)>>,
     /// The stage has no contact (`StageContact::Off`): detection finds nothing.
     off: bool,
+    /// Only pairs of macro-filaments of one yarn (`StageContact::WithinYarns`).
+    within_yarns: bool,
     detection_s: f64,
     /// Size of the current increment relative to its stage's nominal increment.
     pub increment_share: f64,
@@ -256,6 +258,7 @@ impl<'s> ContactEngine<'s> {
             pending: Vec::new(),
             touching: Vec::new(),
             off: false,
+            within_yarns: false,
             detection_s: 0.0,
             increment_share: 1.0,
             penalty_factor: 1.0,
@@ -275,7 +278,8 @@ impl<'s> ContactEngine<'s> {
         use crate::load::StageContact::*;
         self.off = contact == Off;
         self.standard = contact != AsConfigured;
-        self.standard_gap = contact == Standard;
+        self.standard_gap = matches!(contact, Standard | WithinYarns);
+        self.within_yarns = contact == WithinYarns;
         match (contact, &self.closing) {
             (Closing, None) => self.closing = Some(HashMap::new()),
             (Closing, Some(_)) => {}
@@ -383,6 +387,7 @@ impl<'s> ContactEngine<'s> {
                 spacing: s.spacing,
                 self_contact: s.self_contact,
                 images: self.images.as_ref(),
+                within_yarns: self.within_yarns,
             }
             .detect();
         }

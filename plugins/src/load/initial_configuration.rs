@@ -41,10 +41,12 @@ fn d_narrow() -> f64 {
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct InitialConfiguration {
-    /// Increments of the twist stage "twist" (0: no twist stage), which runs without contact
-    /// (every yarn of a column interpenetrates the others at that point, and the twist makes
-    /// helices of a yarn's macro-filaments that do not cross); conditions that twist the
-    /// yarns name it in their `stage` field.
+    /// Increments of the twist stage "twist" (0: no twist stage), which runs with standard
+    /// contact between the macro-filaments of each yarn only (every yarn of a column
+    /// interpenetrates the others at that point; without contact in the bundle the turned
+    /// ends draw its macro-filaments straight through the yarn's axis instead of winding them
+    /// into helices), frictionless; conditions that twist the yarns name it in their `stage`
+    /// field.
     #[serde(default)]
     pub twist_steps: usize,
     /// Increments of the separation stage "separation" (20 in the paper); each reduces every
@@ -179,10 +181,12 @@ impl LoadCase for InitialConfiguration {
         };
         let mut v = Vec::new();
         if self.twist_steps > 0 {
-            v.push(with(
-                Stage::fixed("twist", self.twist_steps, StageContact::Off),
+            let mut twist = with(
+                Stage::fixed("twist", self.twist_steps, StageContact::WithinYarns),
                 (soft, soft),
-            ));
+            );
+            twist.friction = false;
+            v.push(twist);
         }
         let mut separation = with(
             Stage::fixed(

@@ -125,6 +125,7 @@ mod tests {
         modulus: 1e3,
         radius: 0.1,
         regularisation: 1.0,
+        friction: 1.0,
     };
 
     /// df_N/dg against central differences, and the force at g = −g₀ is ε g₀.

@@ -453,7 +453,12 @@ impl BeamDetection<'_> {
                 (x_int((i + 1) as f64 / samples as f64) - x_int(i as f64 / samples as f64)).norm()
             })
             .sum();
-        let spacing = self.spacing * rmin;
+        let spacing = (self.spacing * rmin).min(crossing_spacing(
+            &ca.tangent(sa(0.5)),
+            &cb.tangent(sb(0.5)),
+            ra + rb,
+            rmin,
+        ));
         // An odd count puts an element at ζ = ½, where the two ranges (extended symmetrically
         // about the closest points) pair the closest sections: the crossing point.
         let n = ((len / spacing).ceil() as usize).max(1) | 1;
@@ -505,6 +510,35 @@ impl BeamDetection<'_> {
         }
         out
     }
+}
+
+/// Largest gap error of the sampled crossing, × the smaller radius: the element spacing of a
+/// zone between filaments that cross is at most [`crossing_spacing`].
+const CROSSING_SAMPLING: f64 = 0.005;
+
+/// The element spacing along the intermediate geometry of two filaments crossing with tangents
+/// `ta`, `tb` (radii summing to `r_sum`) for which the gap an element measures at a crossing
+/// point midway between two elements exceeds the crossing's own by at most
+/// `CROSSING_SAMPLING` × `r_min`.
+///
+/// Two straight axes crossing at the angle θ, paired along their bisector: the sections an
+/// element at a distance u from the crossing point pairs are w = 2u tan(θ/2) apart across the
+/// normal, and their gap exceeds the crossing's by √(d² + w²) − d ≈ w²/(2 r_sum) (d ≈ r_sum the
+/// distance of the axes). A spacing h leaves the crossing point at most h/2 from an element:
+/// h ≤ √(2 r_sum ε r_min) / tan(θ/2). Along parallel filaments (θ → 0) the bound is void; at a
+/// right angle with ε = 0.005 it is 0.14 r for equal radii. A crossing is a point contact, the
+/// gap sharply least at it: at the default spacing of one radius its elements would miss a
+/// penetration by up to r/8, and more once the filaments slide along each other within the
+/// increment (the elements keep their material sections) — yarns pressed against crossing yarns
+/// slide sideways, which under transverse compression hid penetrations of 0.2–0.4 r from the
+/// increment's elements.
+fn crossing_spacing(ta: &Vector3<f64>, tb: &Vector3<f64>, r_sum: f64, r_min: f64) -> f64 {
+    let c = ta.dot(tb).abs().min(1.0);
+    let half_tan = ((1.0 - c) / (1.0 + c)).sqrt();
+    if half_tan < 1e-12 {
+        return f64::INFINITY;
+    }
+    (2.0 * r_sum * CROSSING_SAMPLING * r_min).sqrt() / half_tan
 }
 
 #[cfg(test)]

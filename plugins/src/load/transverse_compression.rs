@@ -22,7 +22,10 @@
 //!   the fibres' volume over the cell's. Every macro-filament lies in exactly one yarn
 //!   envelope (docs/envelopes.md), so this is also the filament area inside the envelopes
 //!   over the cell's; a macro-filament's area π r_M² is its fibres' N_f π r_f² (eq. 3);
-//! * `max_penetration` — largest −g / r of any contact element (filaments and planes).
+//! * `max_penetration` — largest −g / r of any contact element (filaments and planes);
+//! * `drag` — the stabilisation's force at convergence, ‖c (x − xₙ)‖ over the free DOFs
+//!   (0 without): how far the step is from the unstabilised equilibrium, and what the two
+//!   planes' forces may differ by beyond the residual.
 
 use std::path::{Path, PathBuf};
 use tela_core::contact::element::Pair;
@@ -42,6 +45,9 @@ fn twenty() -> usize {
 }
 fn stage_name() -> String {
     "compression".into()
+}
+fn d_stabilisation() -> (f64, f64) {
+    (0.0, 0.0)
 }
 
 /// Which plane moves.
@@ -78,6 +84,16 @@ pub struct TransverseCompression {
     /// periodic cell's yarns run from one face of the cell to the other).
     #[serde(default)]
     pub area: Option<f64>,
+    /// Numerical stabilisation of the stage at its start and its end (× E r_min, as
+    /// `Newton(stabilisation)`; geometric in between; default (0, 0): none, every step an
+    /// equilibrium): a drag −c (x − xₙ) on the free centroids for what only contact holds —
+    /// yarns free to slide across their column (`Averaged(level: Column, directions:
+    /// [Transverse])`) have no stiffness across until they touch a neighbour. The schedule is
+    /// a floor that hard increments raise up to the first value; the stage then settles at
+    /// rest at λ = 1. The steps before carry the drag (`compression.csv`: `drag`), and their
+    /// forces are not those of equilibrium.
+    #[serde(default = "d_stabilisation")]
+    pub stabilisation: (f64, f64),
     /// Name of the stage.
     #[serde(default = "stage_name")]
     pub name: String,
@@ -96,6 +112,13 @@ impl Validate for TransverseCompression {
         }
         if let Some(a) = self.area {
             positive("area", a)?;
+        }
+        let (a, b) = self.stabilisation;
+        if !(a >= 0.0 && b >= 0.0 && a.is_finite() && b.is_finite()) || (a > 0.0) != (b > 0.0) {
+            return Err(ParamError::new(
+                "stabilisation",
+                format!("must be two finite factors, both positive or both 0, got ({a}, {b})"),
+            ));
         }
         Ok(())
     }
@@ -161,11 +184,11 @@ impl TransverseCompression {
 
 impl LoadCase for TransverseCompression {
     fn stages(&self) -> Vec<Stage> {
-        vec![Stage::fixed(
-            &self.name,
-            self.increments,
-            StageContact::Standard,
-        )]
+        let mut stage = Stage::fixed(&self.name, self.increments, StageContact::Standard);
+        if self.stabilisation.0 > 0.0 {
+            stage.stabilisation = Some(self.stabilisation);
+        }
+        vec![stage]
     }
     fn tools(&self, cx: &LoadContext) -> Result<Vec<Box<dyn RigidTool>>> {
         let (lo, hi) = extreme_heights(cx.model, cx.q);
@@ -238,14 +261,15 @@ pub struct CurveRow {
     pub pressure: f64,
     pub fibre_volume_fraction: f64,
     pub max_penetration: f64,
+    pub drag: f64,
 }
 
-const HEADER: &str = "step,load_factor,gap,thickness,compaction,top_force,bottom_force,pressure,fibre_volume_fraction,max_penetration\n";
+const HEADER: &str = "step,load_factor,gap,thickness,compaction,top_force,bottom_force,pressure,fibre_volume_fraction,max_penetration,drag\n";
 
 impl CurveRow {
     fn csv(&self) -> String {
         format!(
-            "{},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e}\n",
+            "{},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{:.12e}\n",
             self.step,
             self.lambda,
             self.gap,
@@ -255,12 +279,13 @@ impl CurveRow {
             self.bottom_force,
             self.pressure,
             self.fibre_volume_fraction,
-            self.max_penetration
+            self.max_penetration,
+            self.drag
         )
     }
     fn parse(line: &str) -> Option<Self> {
         let v: Vec<&str> = line.trim().split(',').collect();
-        if v.len() != 10 {
+        if v.len() != 11 {
             return None;
         }
         let f = |i: usize| v[i].parse::<f64>().ok();
@@ -275,6 +300,7 @@ impl CurveRow {
             pressure: f(7)?,
             fibre_volume_fraction: f(8)?,
             max_penetration: f(9)?,
+            drag: f(10)?,
         })
     }
 }
@@ -370,6 +396,7 @@ impl CurveWriter {
             pressure: 0.5 * (top - bottom) / self.area,
             fibre_volume_fraction: self.volume / (self.area * thickness),
             max_penetration: pen,
+            drag: rec.drag,
         }
     }
     fn write_csv(&self) -> Result<()> {
@@ -449,6 +476,7 @@ mod tests {
             pressure: 0.5,
             fibre_volume_fraction: 0.4,
             max_penetration: 0.003,
+            drag: 1e-6,
         };
         assert_eq!(CurveRow::parse(&r.csv()), Some(r));
     }

@@ -238,3 +238,177 @@ fn a_run_started_from_the_quick_start_continues_from_its_state() {
     assert!(from_reference > 3.0 * radius);
     assert!(moved < 0.25 * radius, "moved {moved} from the start state");
 }
+
+/// The finished quick start the compression runs start from: one run for the whole binary.
+fn shared_quickstart() -> &'static Path {
+    static DIR: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = out_dir("compression_shared_quickstart");
+        let qs = root().join("scenarios/quickstart.ron");
+        let r = tela::run_file(&qs, &dir, &RunOptions::default()).unwrap();
+        assert!(r.converged(), "{:?}", r.summary.message);
+        dir
+    })
+}
+
+/// `scenarios/quickstart_compression.ron` from the shared quick start, after substitutions.
+fn compression_from_quickstart(
+    tag: &str,
+    subs: &[(&str, &str)],
+) -> (
+    tela::core::run::RunResult,
+    Vec<tela::plugins::load::transverse_compression::CurveRow>,
+) {
+    let qs = root().join("scenarios/quickstart.ron");
+    let mut text =
+        std::fs::read_to_string(root().join("scenarios/quickstart_compression.ron")).unwrap();
+    let start = "start_from: (run: \"../out/quickstart\", scenario: \"quickstart.ron\")";
+    assert!(text.contains(start));
+    text = text.replace(
+        start,
+        &format!(
+            "start_from: (run: \"{}\", scenario: \"{}\")",
+            shared_quickstart().display(),
+            qs.display()
+        ),
+    );
+    for (a, b) in subs {
+        assert!(text.contains(a), "no {a:?}");
+        text = text.replace(a, b);
+    }
+    let dir = out_dir(&format!("compression_{tag}"));
+    let p = write_scenario(&dir, "s.ron", &text);
+    let out = dir.join("out");
+    let r = tela::run_file(&p, &out, &RunOptions::default()).unwrap();
+    assert!(r.converged(), "{tag}: {:?}", r.summary.message);
+    let curve = read_curve(&out.join("compression.csv")).unwrap();
+    (r, curve)
+}
+
+/// The pressure at `compaction`, linear between the curve's rows (0 before the first).
+fn pressure_at(curve: &[tela::plugins::load::transverse_compression::CurveRow], c: f64) -> f64 {
+    let mut before = (0.0, 0.0);
+    for row in curve {
+        if row.compaction >= c {
+            let (c0, p0) = before;
+            return p0 + (row.pressure - p0) * (c - c0) / (row.compaction - c0).max(1e-300);
+        }
+        before = (row.compaction, row.pressure);
+    }
+    before.1
+}
+
+/// The checks every compression run of the quick start's cell meets: the planes balance at
+/// every step within what the residual and the stabilisation's drag leave (the conditions
+/// hold nothing in z: Σ_z of the filaments' forces is the residual's and the drag's,
+/// |Σ r_z| ≤ √n ‖r‖), the fibre volume fraction rises as the thickness falls, and the
+/// penetrations stay below `pen` × r_M.
+fn check_curve(
+    r: &tela::core::run::RunResult,
+    curve: &[tela::plugins::load::transverse_compression::CurveRow],
+    pen: f64,
+) {
+    assert_eq!(curve.len(), r.records.len());
+    let n = (r.model.n_dofs() as f64).sqrt();
+    for (i, (row, rec)) in curve.iter().zip(&r.records).enumerate() {
+        println!(
+            "compaction {:.4}: pressure {:.4e}, top {:.4e}, bottom {:.4e}, Vf {:.4}, penetration {:.4} r, drag {:.2e}",
+            row.compaction, row.pressure, row.top_force, row.bottom_force,
+            row.fibre_volume_fraction, row.max_penetration, row.drag
+        );
+        assert!((row.drag - rec.drag).abs() <= 1e-9 * rec.drag.max(1e-300));
+        let imbalance = (row.top_force + row.bottom_force).abs();
+        assert!(
+            imbalance <= n * (rec.residual + rec.drag) + 1e-12,
+            "step {}: planes {} and {} out of balance (residual {}, drag {})",
+            row.step,
+            row.top_force,
+            row.bottom_force,
+            rec.residual,
+            rec.drag
+        );
+        assert!(
+            row.max_penetration < pen,
+            "step {}: {} r",
+            row.step,
+            row.max_penetration
+        );
+        if i > 0 && row.lambda > curve[i - 1].lambda {
+            assert!(row.thickness < curve[i - 1].thickness, "step {}", row.step);
+            assert!(
+                row.fibre_volume_fraction > curve[i - 1].fibre_volume_fraction,
+                "step {}",
+                row.step
+            );
+        }
+    }
+}
+
+/// Regression (issue 12): the quick start's cell compressed to half its thickness stopped at
+/// 35 % of its closure (λ = 0.350, twelve cut-backs). Its increments converged with
+/// penetrations of 0.2–0.4 r that their elements did not see: a crossing is a point contact,
+/// the elements keep their material sections over the increment, and the yarns squeezed
+/// sideways slide along the yarns they cross, so that the crossing point moved between two
+/// elements spaced one radius apart; the next detection found those penetrations with forces
+/// a hundred times the cell's, whatever the increment. With the crossings sampled for loading
+/// (`Stage::crossing_sampling`) and the yarns free to misalign in their columns (five weft
+/// yarns of one column are 5 × 2 r_M = 53 % of the cell's thickness: held in line by the quick
+/// start's holding, they cannot fit into half of it), the cell reaches half its thickness and
+/// settles at rest: the planes balance, the fibre volume fraction rises, the penetrations stay
+/// below 2 % r_M. Its yarns, one solid macro-filament each and frictionless, slide across
+/// rather than compact: the pressure is not monotonic (stacks give way sideways) and does not
+/// stiffen towards the end (the cell is 12 % fibre at half its thickness); the steep rise of
+/// Figure 11 is the next test's, under the quick start's own holding.
+#[test]
+fn regression_issue_12_quick_start_cell_compresses_to_half_its_thickness() {
+    let (r, curve) = compression_from_quickstart("half", &[]);
+    check_curve(&r, &curve, 0.02);
+    let last = curve.last().unwrap();
+    assert!((last.compaction - 0.5).abs() < 1e-12, "{}", last.compaction);
+    let drag = r.summary.final_drag_ratio.unwrap_or(0.0);
+    assert!(drag < 1e-3, "not at rest: drag {drag} of the reactions");
+    assert!(
+        (last.top_force + last.bottom_force).abs() < 1e-3 * last.top_force,
+        "planes {} and {}",
+        last.top_force,
+        last.bottom_force
+    );
+    assert!(last.pressure > 3.0 * curve[0].pressure && last.fibre_volume_fraction > 0.11);
+}
+
+/// Under the quick start's own holding (each yarn's ends held in line across its column) the
+/// cell's columns stand as pillars: compressed to 45 % (its five-yarn weft columns are solid at
+/// 1 − 5·2 r_M/h₀ = 46.7 %), the pressure rises steeply towards that maximum compaction, as in
+/// the paper's Figure 11 — the slope over the last quarter of the compaction many times the
+/// first quarter's —, every step an equilibrium (no stabilisation) with the planes balanced.
+/// Not monotonic: binders pressed between the columns give way (single steps where the
+/// pressure peaks and falls back), and there the penetrations reach 2.7 % r_M.
+#[test]
+fn quick_start_holding_stiffens_towards_its_maximum_compaction() {
+    let (r, curve) = compression_from_quickstart(
+        "held_in_line",
+        &[
+            (
+                "HierarchicalHolding(column: [\n        Averaged(level: Column, directions: [Normal]),\n        Averaged(level: Column, directions: [Transverse]),\n        Periodic(level: Yarn, directions: [Transverse, Normal]),\n    ], layer: [",
+                "HierarchicalHolding(layer: [",
+            ),
+            (
+                "TransverseCompression(final_thickness: 0.5, increments: 20, stabilisation: (1e-7, 1e-7))",
+                "TransverseCompression(final_thickness: 0.55, increments: 20)",
+            ),
+        ],
+    );
+    check_curve(&r, &curve, 0.035);
+    assert!(curve.iter().all(|row| row.drag == 0.0));
+    let last = curve.last().unwrap();
+    let end = last.compaction;
+    assert!((end - 0.45).abs() < 1e-12);
+    let first = pressure_at(&curve, end / 4.0) / (end / 4.0);
+    let final_quarter = (last.pressure - pressure_at(&curve, 0.75 * end)) / (end / 4.0);
+    println!("slopes: first quarter {first:.3e}, last quarter {final_quarter:.3e}");
+    assert!(
+        final_quarter > 10.0 * first,
+        "{final_quarter} against {first}"
+    );
+    assert!(last.pressure > 100.0 * curve[0].pressure);
+}

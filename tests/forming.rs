@@ -84,8 +84,56 @@ fn zero_multipliers(plugin: &str, state: &[f64]) -> Vec<f64> {
     out
 }
 
-/// The forming of the quick start's cell (`scenarios/quickstart_forming.ron`, from a fresh
-/// quick-start run) ends in equilibrium, the tools' forces balanced by the conditions'.
+/// The finished quick start the formings start from: one run for the whole binary.
+fn shared_quickstart() -> &'static std::path::Path {
+    use tela::core::run::RunOptions;
+    static DIR: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = out_dir("forming_shared_quickstart");
+        let qs = root().join("scenarios/quickstart.ron");
+        let first = tela::run_file(&qs, &dir, &RunOptions::default()).unwrap();
+        assert!(first.converged());
+        dir
+    })
+}
+
+/// Runs a forming scenario of the repository from the shared quick start: its scenario file
+/// (rewritten to start there), its output directory and its result.
+fn formed(
+    rel: &str,
+    tag: &str,
+) -> (
+    std::path::PathBuf,
+    std::path::PathBuf,
+    tela::core::run::RunResult,
+) {
+    use tela::core::run::RunOptions;
+    let dir = out_dir(tag);
+    std::fs::create_dir_all(&dir).unwrap();
+    let qs = root().join("scenarios/quickstart.ron");
+    let text = std::fs::read_to_string(root().join(rel)).unwrap().replace(
+        "start_from: (run: \"../out/quickstart\", scenario: \"quickstart.ron\")",
+        &format!(
+            "start_from: (run: \"{}\", scenario: \"{}\")",
+            shared_quickstart().display(),
+            qs.display()
+        ),
+    );
+    assert!(text.contains("forming_shared_quickstart"));
+    let path = dir.join("forming.ron");
+    std::fs::write(&path, &text).unwrap();
+    let out = dir.join("forming");
+    let r = tela::run_file(&path, &out, &RunOptions::default()).unwrap();
+    assert!(
+        r.converged(),
+        "{rel}: the forming did not converge: {:?}",
+        r.summary.message
+    );
+    (path, out, r)
+}
+
+/// The z-force of the conditions on the model at the final state of a forming run (stage
+/// "press").
 ///
 /// The conditions' force on the model is Σ f_ext over the position DOFs of every node (the
 /// filaments' and the rigid bodies'; the beams and the contact between filaments are
@@ -93,68 +141,10 @@ fn zero_multipliers(plugin: &str, state: &[f64]) -> Vec<f64> {
 /// besides). Each condition is evaluated at the final state with its multipliers restored from
 /// the checkpoint — those *after* the last commit, μₙ₊₁ = μₙ + k c: its load, affine in μ, at
 /// the μₙ the converged residual used is f(μₙ₊₁) − f(0) + F, F the applied force, whose
-/// z-component is zero (the yarns' tension is along them). So the balance is checked in z:
-/// |Σ_tools F_z − Σ f_ext,z| within 0.1 % of the punch force (10⁻⁶ of it today) and within
-/// √n ‖r‖.
-#[test]
-fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
+/// z-component is zero (the yarns' tension is along them).
+fn conditions_z(path: &std::path::Path, out: &std::path::Path) -> f64 {
     use tela::core::bc::{BcContext, LoadState};
-    use tela::core::run::RunOptions;
-    let dir = out_dir("forming_quickstart");
-    let qs = root().join("scenarios/quickstart.ron");
-    let first = tela::run_file(&qs, &dir.join("quickstart"), &RunOptions::default()).unwrap();
-    assert!(first.converged());
-    let text = std::fs::read_to_string(root().join("scenarios/quickstart_forming.ron"))
-        .unwrap()
-        .replace(
-            "start_from: (run: \"../out/quickstart\", scenario: \"quickstart.ron\")",
-            &format!(
-                "start_from: (run: \"quickstart\", scenario: \"{}\")",
-                qs.display()
-            ),
-        );
-    assert!(text.contains("run: \"quickstart\""));
-    let path = dir.join("forming.ron");
-    std::fs::write(&path, &text).unwrap();
-    let out = dir.join("forming");
-    let r = tela::run_file(&path, &out, &RunOptions::default()).unwrap();
-    assert!(
-        r.converged(),
-        "the forming did not converge: {:?}",
-        r.summary.message
-    );
-    // The tools: the probes' forces are the history's.
-    let (names, rows) =
-        tela::plugins::load::forming::read_history_named(&out.join("forming.csv")).unwrap();
-    assert_eq!(names, ["punch", "die"]);
-    let row = rows.last().unwrap();
-    assert!((row.tools[0].0[2] + 0.35).abs() < 1e-12, "punch travel");
-    let (punch, die) = (last(&r, "punch.Fz"), last(&r, "die.Fz"));
-    assert!((row.tools[0].1[2] - punch).abs() <= 1e-9 * punch.abs());
-    assert!((row.tools[1].1[2] - die).abs() <= 1e-9 * punch.abs());
-    assert!(punch > 0.0, "the filaments push the punch up: {punch}");
-    for f in ["forming.svg", "forming.png"] {
-        assert!(out.join(f).is_file(), "{f}");
-    }
-    // Its cross-sections at the end, with the tools' traces (`picture::TOOL`, #707070), and
-    // `tela post` draws the curves again.
-    let last_step = r.records.len();
-    let svg =
-        std::fs::read_to_string(out.join(format!("sections/y0.250_{last_step:06}.svg"))).unwrap();
-    let traces = svg.matches("stroke=\"#707070\"").count();
-    assert!(traces > 10, "the tools are drawn: {traces} segments");
-    for c in ["y0.250", "x0.500"] {
-        assert!(out
-            .join(format!("sections/{c}_{last_step:06}.png"))
-            .is_file());
-    }
-    let (code, stdout, err) = tela(&["post", out.to_str().unwrap()]);
-    assert_eq!(code, 0, "{err}");
-    assert!(stdout.contains("forming.svg") && out.join("post/forming.png").is_file());
-    let svg = std::fs::read_to_string(out.join("post/forming.svg")).unwrap();
-    assert!(svg.contains("punch: z-force") && svg.contains("die: z-force"));
-    // The conditions' force at the final state.
-    let loaded = tela::core::scenario::load(&path).unwrap();
+    let loaded = tela::core::scenario::load(path).unwrap();
     let prepared = loaded.scenario.prepare().unwrap();
     let m = &prepared.model;
     let checkpoint: serde_json::Value =
@@ -197,6 +187,12 @@ fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
         };
         conditions_z += load_at(state) - load_at(&zero_multipliers(c.plugin_name(), state));
     }
+    conditions_z
+}
+
+/// The tools' z-forces balanced by the conditions': within 0.1 % of the punch force and within
+/// √n ‖r‖.
+fn assert_balanced(r: &tela::core::run::RunResult, punch: f64, die: f64, conditions_z: f64) {
     let tools_z = punch + die;
     let residual = r.records.last().unwrap().residual;
     println!(
@@ -207,5 +203,65 @@ fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
         imbalance <= 1e-3 * punch.abs(),
         "tools {tools_z:.6e} against conditions {conditions_z:.6e}: out of balance by {imbalance:.3e} (punch {punch:.3e})"
     );
-    assert!(imbalance <= (m.n_dofs() as f64).sqrt() * residual + 1e-12 * punch.abs());
+    assert!(imbalance <= (r.model.n_dofs() as f64).sqrt() * residual + 1e-12 * punch.abs());
+}
+
+/// The forming of the quick start's cell (`scenarios/quickstart_forming.ron`, from a fresh
+/// quick-start run) ends in equilibrium, the tools' forces balanced by the conditions'
+/// ([`conditions_z`]): |Σ_tools F_z − Σ f_ext,z| within 0.1 % of the punch force (10⁻⁶ of it
+/// today) and within √n ‖r‖.
+#[test]
+fn forming_of_the_quick_start_ends_with_the_tools_balanced_by_the_conditions() {
+    let (path, out, r) = formed("scenarios/quickstart_forming.ron", "forming_quickstart");
+    // The tools: the probes' forces are the history's.
+    let (names, rows) =
+        tela::plugins::load::forming::read_history_named(&out.join("forming.csv")).unwrap();
+    assert_eq!(names, ["punch", "die"]);
+    let row = rows.last().unwrap();
+    assert!((row.tools[0].0[2] + 0.35).abs() < 1e-12, "punch travel");
+    let (punch, die) = (last(&r, "punch.Fz"), last(&r, "die.Fz"));
+    assert!((row.tools[0].1[2] - punch).abs() <= 1e-9 * punch.abs());
+    assert!((row.tools[1].1[2] - die).abs() <= 1e-9 * punch.abs());
+    assert!(punch > 0.0, "the filaments push the punch up: {punch}");
+    for f in ["forming.svg", "forming.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // Its cross-sections at the end, with the tools' traces (`picture::TOOL`, #707070), and
+    // `tela post` draws the curves again.
+    let last_step = r.records.len();
+    let svg =
+        std::fs::read_to_string(out.join(format!("sections/y0.250_{last_step:06}.svg"))).unwrap();
+    let traces = svg.matches("stroke=\"#707070\"").count();
+    assert!(traces > 10, "the tools are drawn: {traces} segments");
+    for c in ["y0.250", "x0.500"] {
+        assert!(out
+            .join(format!("sections/{c}_{last_step:06}.png"))
+            .is_file());
+    }
+    let (code, stdout, err) = tela(&["post", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("forming.svg") && out.join("post/forming.png").is_file());
+    let svg = std::fs::read_to_string(out.join("post/forming.svg")).unwrap();
+    assert!(svg.contains("punch: z-force") && svg.contains("die: z-force"));
+    assert_balanced(&r, punch, die, conditions_z(&path, &out));
+}
+
+/// Issue 12, item 3: tools of finite faces and parts of cylinders
+/// (`scenarios/quickstart_forming_profile.ron`: a punch of a flat face between two
+/// quarter-cylinder fillets, over a strip die whose edges lie inside the cell). The forming
+/// ends in equilibrium with the tools' forces balanced by the conditions', and the tools are
+/// drawn in the cross-sections (only their surfaces: `post::picture`'s tests).
+#[test]
+fn forming_by_a_filleted_punch_over_a_strip_die_ends_balanced() {
+    let (path, out, r) = formed(
+        "scenarios/quickstart_forming_profile.ron",
+        "forming_profile",
+    );
+    let (punch, die) = (last(&r, "punch.Fz"), last(&r, "die.Fz"));
+    assert!(punch > 0.0 && die < 0.0, "punch {punch}, die {die}");
+    assert_balanced(&r, punch, die, conditions_z(&path, &out));
+    let last_step = r.records.len();
+    let svg =
+        std::fs::read_to_string(out.join(format!("sections/y0.250_{last_step:06}.svg"))).unwrap();
+    assert!(svg.matches("stroke=\"#707070\"").count() > 10);
 }

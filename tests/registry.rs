@@ -88,6 +88,8 @@ const EXAMPLES: &[(&str, &str)] = &[
     ("tools", r#"RigidPlane(name: "floor", point: (0, 0, 0), normal: (0, 0, 1), translation: (0, 0, 1), stage: "press")"#),
     ("tools", r#"RigidCylinder(name: "drum", point: (0, 0, 0), axis: (0, 1, 0), radius: 5, length: 10, inside: true)"#),
     ("tools", r#"PathTool(name: "punch", tool: RigidCylinder(point: (0, -5, 1), axis: (0, 1, 0), radius: 1), origin: (2.5, 2.5, 1.0), path: [("press", (0, 0, -0.3)), ("slide", (0.5, 0, -0.3))])"#),
+    ("tools", r#"RigidCylinderSector(name: "nose", point: (0, -5, 0.5), axis: (0, 1, 0), radius: 0.5, from: (1, 0, 0), degrees: 180, length: 10, inside: false)"#),
+    ("tools", r#"RigidRectangle(name: "face", point: (0, 0, 1), normal: (0, 0, -1), u: (1, 0, 0), u_min: -1, u_max: 1, v_min: -5, v_max: 5, translation: (0, 0, -0.5), stage: "press")"#),
     ("tools", r#"Composite(name: "punch", parts: [RigidPlane(point: (0, 0, 1), normal: (0, 0, -1)), RigidCylinder(point: (0, 0, 0), axis: (1, 0, 0), radius: 1)], translation: (0, 0, -1))"#),
 ];
 

@@ -43,6 +43,15 @@ pub struct Stage {
     /// pseudo-transient continuation at rest), so that the unstabilised residual meets the
     /// tolerance.
     pub ends_in_equilibrium: bool,
+    /// Largest error, × the smaller radius, of the gap the contact elements sample at a
+    /// crossing of two filaments (`contact::beams::crossing_spacing`): None keeps the contact's
+    /// `spacing` everywhere (the paper's elements, one per radius along the intermediate
+    /// geometry). The loading of a relaxed fabric sets
+    /// [`LOADING_CROSSING_SAMPLING`](crate::contact::beams::LOADING_CROSSING_SAMPLING): yarns
+    /// pressed against the yarns they cross slide along them within an increment, and a
+    /// crossing point that has moved between the increment's elements — which keep their
+    /// material sections — is missed by up to r/8 at one element per radius.
+    pub crossing_sampling: Option<f64>,
 }
 
 /// The contact formulation of a stage.
@@ -87,6 +96,7 @@ impl Stage {
             regularisation: (1.0, 1.0),
             stabilisation: None,
             ends_in_equilibrium: true,
+            crossing_sampling: None,
         }
     }
     /// Stabilisation factor of the stage's schedule at load factor `lambda` (None: the

@@ -42,6 +42,8 @@ pub fn link() -> &'static [&'static str] {
         "LinearPenalty",
         "RigidPlane",
         "RigidCylinder",
+        "RigidCylinderSector",
+        "RigidRectangle",
         "Composite",
         "PathTool",
         "ToolReaction",

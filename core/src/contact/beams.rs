@@ -194,6 +194,9 @@ pub(crate) struct BeamDetection<'a> {
     pub self_contact: bool,
     /// The periodic images across the cell's borders, if contact sees them.
     pub images: Option<&'a Images>,
+    /// Largest error of a crossing's sampled gap, × the smaller radius (`Stage::
+    /// crossing_sampling`; None: `spacing` everywhere).
+    pub crossing_sampling: Option<f64>,
 }
 
 /// Proximity zones whose elements are built together (in parallel) before they are appended.
@@ -453,12 +456,15 @@ impl BeamDetection<'_> {
                 (x_int((i + 1) as f64 / samples as f64) - x_int(i as f64 / samples as f64)).norm()
             })
             .sum();
-        let spacing = (self.spacing * rmin).min(crossing_spacing(
-            &ca.tangent(sa(0.5)),
-            &cb.tangent(sb(0.5)),
-            ra + rb,
-            rmin,
-        ));
+        let spacing = match self.crossing_sampling {
+            Some(eps) => (self.spacing * rmin).min(crossing_spacing(
+                &ca.tangent(sa(0.5)),
+                &cb.tangent(sb(0.5)),
+                ra + rb,
+                eps * rmin,
+            )),
+            None => self.spacing * rmin,
+        };
         // An odd count puts an element at ζ = ½, where the two ranges (extended symmetrically
         // about the closest points) pair the closest sections: the crossing point.
         let n = ((len / spacing).ceil() as usize).max(1) | 1;
@@ -512,38 +518,63 @@ impl BeamDetection<'_> {
     }
 }
 
-/// Largest gap error of the sampled crossing, × the smaller radius: the element spacing of a
-/// zone between filaments that cross is at most [`crossing_spacing`].
-const CROSSING_SAMPLING: f64 = 0.005;
+/// The largest error of a crossing's sampled gap, × the smaller radius, of the stages that load
+/// a relaxed fabric (`Stage::crossing_sampling`: transverse compression, forming).
+pub const LOADING_CROSSING_SAMPLING: f64 = 0.005;
 
 /// The element spacing along the intermediate geometry of two filaments crossing with tangents
 /// `ta`, `tb` (radii summing to `r_sum`) for which the gap an element measures at a crossing
-/// point midway between two elements exceeds the crossing's own by at most
-/// `CROSSING_SAMPLING` × `r_min`.
+/// point midway between two elements exceeds the crossing's own by at most `error`.
 ///
 /// Two straight axes crossing at the angle θ, paired along their bisector: the sections an
 /// element at a distance u from the crossing point pairs are w = 2u tan(θ/2) apart across the
 /// normal, and their gap exceeds the crossing's by √(d² + w²) − d ≈ w²/(2 r_sum) (d ≈ r_sum the
 /// distance of the axes). A spacing h leaves the crossing point at most h/2 from an element:
-/// h ≤ √(2 r_sum ε r_min) / tan(θ/2). Along parallel filaments (θ → 0) the bound is void; at a
-/// right angle with ε = 0.005 it is 0.14 r for equal radii. A crossing is a point contact, the
+/// h ≤ √(2 r_sum error) / tan(θ/2). Along parallel filaments (θ → 0) the bound is void; at a
+/// right angle with an error of 0.005 r it is 0.14 r for equal radii. A crossing is a point contact, the
 /// gap sharply least at it: at the default spacing of one radius its elements would miss a
 /// penetration by up to r/8, and more once the filaments slide along each other within the
 /// increment (the elements keep their material sections) — yarns pressed against crossing yarns
 /// slide sideways, which under transverse compression hid penetrations of 0.2–0.4 r from the
 /// increment's elements.
-fn crossing_spacing(ta: &Vector3<f64>, tb: &Vector3<f64>, r_sum: f64, r_min: f64) -> f64 {
+pub fn crossing_spacing(ta: &Vector3<f64>, tb: &Vector3<f64>, r_sum: f64, error: f64) -> f64 {
     let c = ta.dot(tb).abs().min(1.0);
     let half_tan = ((1.0 - c) / (1.0 + c)).sqrt();
     if half_tan < 1e-12 {
         return f64::INFINITY;
     }
-    (2.0 * r_sum * CROSSING_SAMPLING * r_min).sqrt() / half_tan
+    (2.0 * r_sum * error).sqrt() / half_tan
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two touching axes crossing at θ, paired along their bisector: an element h/2 from the
+    /// crossing point (the furthest a spacing h leaves it) pairs sections w = h tan(θ/2) apart
+    /// across the normal, whose gap exceeds the crossing's by √(d² + w²) − d, d = r_sum: at
+    /// the spacing `crossing_spacing` gives, that excess is the error asked for (to second
+    /// order in w/d); along parallel axes there is no bound.
+    #[test]
+    fn crossing_spacing_bounds_the_sampled_gap() {
+        let (r, error) = (0.1, 0.005 * 0.1);
+        for theta in [20f64, 45.0, 90.0] {
+            let t = theta.to_radians();
+            let ta = Vector3::new((t / 2.0).cos(), -(t / 2.0).sin(), 0.0);
+            let tb = Vector3::new((t / 2.0).cos(), (t / 2.0).sin(), 0.0);
+            let h = crossing_spacing(&ta, &tb, 2.0 * r, error);
+            let w = h * (t / 2.0).tan();
+            let excess = ((2.0 * r).powi(2) + w * w).sqrt() - 2.0 * r;
+            assert!(
+                excess <= error && excess > 0.99 * error,
+                "θ = {theta}°: h = {h}, excess {excess} for {error}"
+            );
+        }
+        // At a right angle, 0.14 r for equal radii; anti-parallel tangents are parallel axes.
+        let h = crossing_spacing(&Vector3::x(), &Vector3::y(), 2.0 * r, error);
+        assert!((h / r - 0.1414).abs() < 1e-3, "{}", h / r);
+        assert!(crossing_spacing(&Vector3::x(), &-Vector3::x(), 2.0 * r, error).is_infinite());
+    }
 
     #[test]
     fn closest_points_of_crossing_and_parallel_segments() {

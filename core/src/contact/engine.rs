@@ -215,6 +215,8 @@ pub struct ContactEngine<'s> {
     pub penalty_factor: f64,
     /// Factor on the law's regularisation width for the elements of the next detection.
     pub regularisation_factor: f64,
+    /// The stage's largest error of a crossing's sampled gap (`Stage::crossing_sampling`).
+    pub crossing_sampling: Option<f64>,
     /// The periodic images contact sees (a periodic topology with `periodic: true`).
     images: Option<Images>,
 }
@@ -258,6 +260,7 @@ impl<'s> ContactEngine<'s> {
             increment_share: 1.0,
             penalty_factor: 1.0,
             regularisation_factor: 1.0,
+            crossing_sampling: None,
             images: if settings.periodic {
                 Images::of(model)
             } else {
@@ -380,6 +383,7 @@ impl<'s> ContactEngine<'s> {
                 spacing: s.spacing,
                 self_contact: s.self_contact,
                 images: self.images.as_ref(),
+                crossing_sampling: self.crossing_sampling,
             }
             .detect();
         }

@@ -737,6 +737,7 @@ impl Run {
         c.increment_share = (ls.lambda - inc.lambda) * stage.increments.max(1) as f64;
         c.penalty_factor = stage.penalty_at(ls.lambda);
         c.regularisation_factor = stage.regularisation_at(ls.lambda);
+        c.crossing_sampling = stage.crossing_sampling;
         let start = cx.load_state(si, inc.lambda);
         c.detect(cx.model, &self.outcome.q, &start, ls, &cx.stage_names);
         if self.split.is_some() {

@@ -49,7 +49,7 @@ pub struct FormingTool {
     /// Name (for probes: `ToolReaction(tool: "punch")`, and the history's columns).
     pub name: String,
     /// The tool's surfaces, in coordinates whose origin is `place`: `RigidPlane`,
-    /// `RigidCylinder`, or a `Composite` of them.
+    /// `RigidCylinder`, `RigidRectangle`, `RigidCylinderSector`, or a `Composite` of them.
     pub tool: Box<dyn RigidTool>,
     /// Origin of the tool's coordinates: `Top` (default), `Bottom` or `Origin`.
     #[serde(default)]
@@ -123,11 +123,17 @@ fn anchors(model: &Model, q: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
 }
 
 impl LoadCase for Forming {
+    /// `Sequence`'s stages, their crossings sampled for loading
+    /// (`Stage::crossing_sampling`): yarns pressed round the tools slide along those they cross.
     fn stages(&self) -> Vec<Stage> {
-        Sequence {
+        let mut stages = Sequence {
             stages: self.stages.clone(),
         }
-        .stages()
+        .stages();
+        for s in &mut stages {
+            s.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
+        }
+        stages
     }
     fn tools(&self, cx: &LoadContext) -> Result<Vec<Box<dyn RigidTool>>> {
         let (top, bottom) = anchors(cx.model, cx.q);

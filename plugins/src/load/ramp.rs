@@ -64,6 +64,7 @@ impl LoadCase for Ramp {
             regularisation: (1.0, 1.0),
             stabilisation: None,
             ends_in_equilibrium: true,
+            crossing_sampling: None,
         }]
     }
 }
@@ -134,6 +135,7 @@ impl LoadCase for Sequence {
                 regularisation: (1.0, 1.0),
                 stabilisation: None,
                 ends_in_equilibrium: true,
+                crossing_sampling: None,
             })
             .collect()
     }

@@ -185,6 +185,7 @@ impl TransverseCompression {
 impl LoadCase for TransverseCompression {
     fn stages(&self) -> Vec<Stage> {
         let mut stage = Stage::fixed(&self.name, self.increments, StageContact::Standard);
+        stage.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
         if self.stabilisation.0 > 0.0 {
             stage.stabilisation = Some(self.stabilisation);
         }

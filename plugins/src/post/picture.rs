@@ -255,7 +255,9 @@ pub fn cut(
 
 /// The tools' traces in the plane, over the region (u0, u1, v0, v1) widened by a fifth: the
 /// zero level of each tool's signed distance n·(x − p) (p its nearest surface point, n the
-/// outward normal there) on a grid of about 160 cells across, by marching squares.
+/// outward normal there) on a grid of about 160 cells across, by marching squares. Only
+/// between grid points that both have a nearest point: a finite face or a sector exists only
+/// where a point projects onto it, and the edge of the region behind it is no surface.
 fn traces(t: &Tools, plane: Plane, (u0, u1, v0, v1): (f64, f64, f64, f64)) -> Vec<ToolShape> {
     let (k, u, v) = plane.axis.indices();
     let pad = 0.2 * (u1 - u0).max(v1 - v0);
@@ -273,13 +275,13 @@ fn traces(t: &Tools, plane: Plane, (u0, u1, v0, v1): (f64, f64, f64, f64)) -> Ve
     };
     let mut out = Vec::new();
     for (ti, tool) in t.tools.iter().enumerate() {
-        let sd: Vec<Vec<f64>> = (0..=nu)
+        let sd: Vec<Vec<Option<f64>>> = (0..=nu)
             .map(|i| {
                 (0..=nv)
                     .map(|j| {
                         let x = point(i, j);
                         tool.nearest(&x, reach, &t.state, t.stages)
-                            .map_or(reach, |(p, n)| n.dot(&(x - p)))
+                            .map(|(p, n)| n.dot(&(x - p)))
                     })
                     .collect()
             })
@@ -292,7 +294,9 @@ fn traces(t: &Tools, plane: Plane, (u0, u1, v0, v1): (f64, f64, f64, f64)) -> Ve
                 let mut at = Vec::with_capacity(4);
                 for e in 0..4 {
                     let ((ia, ja), (ib, jb)) = (c[e], c[(e + 1) % 4]);
-                    let (a, b) = (sd[ia][ja], sd[ib][jb]);
+                    let (Some(a), Some(b)) = (sd[ia][ja], sd[ib][jb]) else {
+                        continue;
+                    };
                     if (a < 0.0) != (b < 0.0) {
                         let s = a / (a - b);
                         let (pa, pb) = (point(ia, ja), point(ib, jb));
@@ -577,6 +581,51 @@ pub fn write(stem: &Path, p: &CutPicture, labels: &Labels) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A finite face is drawn where it exists, and nothing else: the face z = 1 for
+    /// 1 ≤ x ≤ 3 (normal −z), cut by y = 0 — every segment on z = 1 between x = 1 and 3, none
+    /// along the edges of the region behind it (the signed distance changes sign there too, from
+    /// behind the face to beyond its edge, where the face has no nearest point).
+    #[test]
+    fn the_trace_of_a_finite_face_is_the_face_alone() {
+        let face: Box<dyn RigidTool> = Box::new(crate::tool::RigidRectangle {
+            name: None,
+            point: [2.0, 0.0, 1.0],
+            normal: [0.0, 0.0, -1.0],
+            u: [1.0, 0.0, 0.0],
+            u_min: Some(-1.0),
+            u_max: Some(1.0),
+            v_min: None,
+            v_max: None,
+            translation: [0.0; 3],
+            stage: None,
+        });
+        let stages = vec!["s".to_string()];
+        let tools = Tools {
+            tools: std::slice::from_ref(&face),
+            state: LoadState {
+                stage: 0,
+                stage_name: "s",
+                lambda: 0.0,
+            },
+            stages: &stages,
+        };
+        let plane = Plane {
+            axis: CutAxis::Y,
+            position: 0.0,
+        };
+        let shapes = traces(&tools, plane, (0.0, 4.0, -1.0, 2.0));
+        let segments = &shapes[0].segments;
+        assert!(segments.len() > 20);
+        for seg in segments {
+            for &(x, z) in seg {
+                assert!(
+                    (z - 1.0).abs() < 1e-9 && (1.0 - 1e-9..=3.0 + 1e-9).contains(&x),
+                    "({x}, {z})"
+                );
+            }
+        }
+    }
 
     #[test]
     fn scale_bars_are_round() {

@@ -91,3 +91,100 @@ impl Composite {
             .min_by(|a, b| (a.1 - local).norm().total_cmp(&(b.1 - local).norm()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tool::{RigidCylinderSector, RigidRectangle};
+
+    /// A punch profile along y: a flat face z = 0 (normal −z) for |x| ≤ a and quarter-cylinder
+    /// fillets of radius R with axes at (±a, ·, R), tangent to the face at its edges.
+    fn punch(a: f64, r: f64) -> Composite {
+        let fillet = |x: f64, from: [f64; 3]| -> Box<dyn RigidTool> {
+            Box::new(RigidCylinderSector {
+                name: None,
+                point: [x, 0.0, r],
+                axis: [0.0, 1.0, 0.0],
+                radius: r,
+                from,
+                degrees: 90.0,
+                length: None,
+                inside: false,
+                translation: [0.0; 3],
+                stage: None,
+            })
+        };
+        Composite {
+            name: None,
+            parts: vec![
+                Box::new(RigidRectangle {
+                    name: None,
+                    point: [0.0, 0.0, 0.0],
+                    normal: [0.0, 0.0, -1.0],
+                    u: [1.0, 0.0, 0.0],
+                    u_min: Some(-a),
+                    u_max: Some(a),
+                    v_min: None,
+                    v_max: None,
+                    translation: [0.0; 3],
+                    stage: None,
+                }),
+                // +x → −z and −z → −x, right-handed about +y.
+                fillet(a, [1.0, 0.0, 0.0]),
+                fillet(-a, [0.0, 0.0, -1.0]),
+            ],
+            translation: [0.0; 3],
+            stage: None,
+        }
+    }
+
+    /// Under the profile, at a depth g below the face's plane, the gap and the normal are
+    /// continuous across the edges where the face meets the fillets: the gap is g over the
+    /// face and √(δ² + (R + g)²) − R at δ beyond an edge; beyond the fillets' ends (above
+    /// their axes, beside the punch) nothing is in contact.
+    #[test]
+    fn a_punch_of_a_face_and_fillets_is_tangent_continuous() {
+        let (a, r, g) = (1.0, 0.5, 0.1);
+        let t = punch(a, r);
+        let ls = LoadState {
+            stage: 0,
+            stage_name: "s",
+            lambda: 0.0,
+        };
+        let st = vec!["s".to_string()];
+        let mut previous: Option<(f64, Vector3<f64>)> = None;
+        let n = 600;
+        for i in 0..=n {
+            let x = -(a + r) + 2.0 * (a + r) * i as f64 / n as f64;
+            let pt = Vector3::new(x, 0.3, -g);
+            let (p, normal) = t.nearest(&pt, 1.0, &ls, &st).expect("under the profile");
+            let gap = normal.dot(&(pt - p));
+            let d = (x.abs() - a).max(0.0);
+            let exact = (d * d + (r + g) * (r + g)).sqrt() - r;
+            assert!(
+                (gap - exact).abs() < 1e-12,
+                "x = {x}: gap {gap}, exact {exact}"
+            );
+            if let Some((g0, n0)) = previous {
+                let h = 2.0 * (a + r) / n as f64;
+                assert!((gap - g0).abs() < 2.0 * h && (normal - n0).norm() < 2.0 * h / r);
+            }
+            previous = Some((gap, normal));
+        }
+        // At the edge x = a the two parts agree: the face's normal is the fillet's start.
+        let edge = Vector3::new(a, 0.0, -g);
+        let (p, n) = t.nearest(&edge, 1.0, &ls, &st).unwrap();
+        assert!(
+            (p - Vector3::new(a, 0.0, 0.0)).norm() < 1e-12 && (n + Vector3::z()).norm() < 1e-12
+        );
+        // Beside the punch, above the fillets' axes: no part exists there.
+        assert!(t
+            .nearest(&Vector3::new(a + r + 0.05, 0.0, r + 0.2), 1.0, &ls, &st)
+            .is_none());
+        // Level with a fillet's axis, beside it: its end generator, normal +x.
+        let (_, n) = t
+            .nearest(&Vector3::new(a + r + 0.05, 0.0, r), 1.0, &ls, &st)
+            .unwrap();
+        assert!((n - Vector3::x()).norm() < 1e-12);
+    }
+}

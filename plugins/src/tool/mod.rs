@@ -1,14 +1,20 @@
-//! Rigid tools: analytical surfaces with a prescribed translation ramped with a stage.
+//! Rigid tools: analytical surfaces with a prescribed translation ramped with a stage —
+//! infinite planes and cylinders, finite planes (`RigidRectangle`) and parts of cylinders
+//! (`RigidCylinderSector`) bounded by edges, and `Composite`s of them (a punch, a die).
 
 pub mod composite;
 pub mod cylinder;
 pub mod path;
 pub mod plane;
+pub mod rectangle;
+pub mod sector;
 
 pub use composite::Composite;
 pub use cylinder::RigidCylinder;
 pub use path::PathTool;
 pub use plane::RigidPlane;
+pub use rectangle::RigidRectangle;
+pub use sector::RigidCylinderSector;
 
 use tela_core::bc::LoadState;
 use tela_core::prelude::*;

@@ -31,14 +31,16 @@ pub struct RigidRectangle {
     /// The first in-plane direction (its component in the plane is taken; not parallel to
     /// `normal`); the second is normal × u.
     pub u: [f64; 3],
-    /// Edges along u [length]: the face spans u_min ≤ a ≤ u_max; unbounded on a side left out.
+    /// The edge at the low end along u [length]: the face spans a ≥ u_min; none if absent.
     #[serde(default)]
     pub u_min: Option<f64>,
+    /// The edge at the high end along u [length]: a ≤ u_max; none if absent.
     #[serde(default)]
     pub u_max: Option<f64>,
-    /// Edges along v = normal × u [length]: v_min ≤ b ≤ v_max; unbounded on a side left out.
+    /// The edge at the low end along v = normal × u [length]: b ≥ v_min; none if absent.
     #[serde(default)]
     pub v_min: Option<f64>,
+    /// The edge at the high end along v [length]: b ≤ v_max; none if absent.
     #[serde(default)]
     pub v_max: Option<f64>,
     /// Rigid translation at the end of the stage [length].

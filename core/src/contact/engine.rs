@@ -219,6 +219,8 @@ pub struct ContactEngine<'s> {
     pub regularisation_factor: f64,
     /// Factor on the law's friction for the elements of the next detection (`Stage::friction`).
     pub friction_factor: f64,
+    /// The stage's largest error of a crossing's sampled gap (`Stage::crossing_sampling`).
+    pub crossing_sampling: Option<f64>,
     /// The periodic images contact sees (a periodic topology with `periodic: true`).
     images: Option<Images>,
 }
@@ -264,6 +266,7 @@ impl<'s> ContactEngine<'s> {
             penalty_factor: 1.0,
             regularisation_factor: 1.0,
             friction_factor: 1.0,
+            crossing_sampling: None,
             images: if settings.periodic {
                 Images::of(model)
             } else {
@@ -388,6 +391,7 @@ impl<'s> ContactEngine<'s> {
                 self_contact: s.self_contact,
                 images: self.images.as_ref(),
                 within_yarns: self.within_yarns,
+                crossing_sampling: self.crossing_sampling,
             }
             .detect();
         }

@@ -740,6 +740,7 @@ impl Run {
         c.penalty_factor = stage.penalty_at(ls.lambda);
         c.regularisation_factor = stage.regularisation_at(ls.lambda);
         c.friction_factor = if stage.friction { 1.0 } else { 0.0 };
+        c.crossing_sampling = stage.crossing_sampling;
         let start = cx.load_state(si, inc.lambda);
         c.detect(cx.model, &self.outcome.q, &start, ls, &cx.stage_names);
         if self.split.is_some() {

@@ -65,6 +65,7 @@ impl LoadCase for Ramp {
             friction: true,
             stabilisation: None,
             ends_in_equilibrium: true,
+            crossing_sampling: None,
         }]
     }
 }
@@ -136,6 +137,7 @@ impl LoadCase for Sequence {
                 friction: true,
                 stabilisation: None,
                 ends_in_equilibrium: true,
+                crossing_sampling: None,
             })
             .collect()
     }

@@ -84,9 +84,9 @@ pub enum StageContact {
     Closing,
     /// Standard contact between the macro-filaments of one yarn only: the twist of the
     /// initial configuration, where every yarn of a column interpenetrates the others but a
-    /// yarn's own macro-filaments, touching in their bundle, must stay apart for the twist to
-    /// wind them into helices (without contact they go straight between the turned ends,
-    /// through the yarn's axis).
+    /// yarn's own macro-filaments, touching in their bundle, must stay apart as the twist winds
+    /// them round each other (without contact, half a turn of the 2 × 2 × 7 cell leaves them
+    /// 0.62 r into one another: `tests/twist.rs`).
     WithinYarns,
     /// No contact at all in the stage (the twist of the initial configuration: every yarn
     /// of a column interpenetrates the others anyway, and a twist, a rotation of the bundle's

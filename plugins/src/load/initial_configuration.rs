@@ -43,10 +43,9 @@ fn d_narrow() -> f64 {
 pub struct InitialConfiguration {
     /// Increments of the twist stage "twist" (0: no twist stage), which runs with standard
     /// contact between the macro-filaments of each yarn only (every yarn of a column
-    /// interpenetrates the others at that point; without contact in the bundle the turned
-    /// ends draw its macro-filaments straight through the yarn's axis instead of winding them
-    /// into helices), frictionless; conditions that twist the yarns name it in their `stage`
-    /// field.
+    /// interpenetrates the others at that point; without contact in the bundle the turned ends
+    /// press a yarn's macro-filaments into one another), frictionless; conditions that twist
+    /// the yarns name it in their `stage` field.
     #[serde(default)]
     pub twist_steps: usize,
     /// Increments of the separation stage "separation" (20 in the paper); each reduces every

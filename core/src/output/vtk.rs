@@ -260,7 +260,7 @@ fn write_contacts_vtu(w: &mut dyn Write, frame: &Frame) -> std::io::Result<()> {
 }
 
 /// One inline binary `DataArray` of `bytes` bytes, whose values `fill` appends to a buffer
-/// that is encoded as it grows (never more than a few MB held at once).
+/// that is encoded every `CHUNK` (64 kB) bytes.
 fn binary_array(
     w: &mut dyn Write,
     ty: &str,

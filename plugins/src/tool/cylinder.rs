@@ -65,6 +65,38 @@ impl RigidTool for RigidCylinder {
     ) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let e = Vector3::from(self.axis).normalize();
         let c = Vector3::from(self.point) + self.translation(ls, stages);
+        let surface = Surface {
+            centre: c,
+            axis: e,
+            radius: self.radius,
+            length: self.length,
+            inside: self.inside,
+        };
+        surface.nearest(x, reach, |_| true)
+    }
+}
+
+/// A cylindrical surface in place: its axis through `centre` (unit `axis`), over `[0, length]`
+/// along it when bounded; the side facing the outside, or the inside.
+pub(super) struct Surface {
+    pub centre: Vector3<f64>,
+    pub axis: Vector3<f64>,
+    pub radius: f64,
+    pub length: Option<f64>,
+    pub inside: bool,
+}
+
+impl Surface {
+    /// The surface's point nearest `x` and its normal (towards `x`'s side), when `x` is within
+    /// `reach` of it, within its length, off its axis, and its radial direction is one `keeps`
+    /// accepts (all of them for a whole cylinder, a sector's range for a part).
+    pub fn nearest(
+        &self,
+        x: &Vector3<f64>,
+        reach: f64,
+        keeps: impl Fn(&Vector3<f64>) -> bool,
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let (c, e) = (self.centre, self.axis);
         let v = x - c;
         let h = e.dot(&v);
         if self.length.is_some_and(|l| h < 0.0 || h > l) {
@@ -76,6 +108,9 @@ impl RigidTool for RigidCylinder {
             return None;
         }
         let radial = rho / d;
+        if !keeps(&radial) {
+            return None;
+        }
         let (n, dist) = if self.inside {
             (-radial, self.radius - d)
         } else {

@@ -121,27 +121,14 @@ impl RigidTool for RigidCylinderSector {
         stages: &[String],
     ) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let (e, a, b) = self.frame()?;
-        let c = Vector3::from(self.point) + self.translation(ls, stages);
-        let v = x - c;
-        let h = e.dot(&v);
-        if self.length.is_some_and(|l| h < 0.0 || h > l) {
-            return None;
-        }
-        let rho = v - e * h;
-        let d = rho.norm();
-        if d < 1e-12 * self.radius {
-            return None;
-        }
-        let radial = rho / d;
-        if !self.covers(&a, &b, &radial) {
-            return None;
-        }
-        let (n, dist) = if self.inside {
-            (-radial, self.radius - d)
-        } else {
-            (radial, d - self.radius)
+        let surface = super::cylinder::Surface {
+            centre: Vector3::from(self.point) + self.translation(ls, stages),
+            axis: e,
+            radius: self.radius,
+            length: self.length,
+            inside: self.inside,
         };
-        (dist < reach).then(|| (c + e * h + radial * self.radius, n))
+        surface.nearest(x, reach, |radial| self.covers(&a, &b, radial))
     }
 }
 

@@ -175,6 +175,39 @@ fn crossing_filaments_share_the_load_as_crossed_beams() {
     assert!(last(&r, "contact.max_penetration") < 0.01);
 }
 
+/// Crossed beams that come into contact within one increment, from 2 r apart (four times the
+/// detection margin: the detection at the increment's start sees nothing): the contact found
+/// at the increment's end joins it and the increment ends at the crossed beams' equilibrium,
+/// F_c = 24 EI δ / L³ within 1 %, the same force as `crossing_filaments.ron`'s, whose filaments
+/// start touching, and its penetration below 1 % r. Without that detection
+/// (`new_pair_detections: 0`) the increment ends with the upper filament one radius through
+/// the lower one and no contact force: what the next increment's detection would find.
+#[test]
+fn contact_made_within_an_increment_is_found_at_its_end() {
+    let rel = "scenarios/verification/crossing_filaments_approach.ron";
+    let r = run(rel);
+    let ei = 276000.0 * PI * 0.1f64.powi(4) / 4.0;
+    let fc = 24.0 * ei * 0.1 / 1000.0;
+    let total = last(&r, "contact.normal_force");
+    assert!(
+        (total / fc - 1.0).abs() < 0.01,
+        "contact force {total} vs crossed-beam theory {fc}"
+    );
+    assert!(
+        (total / GOLD_CROSSING - 1.0).abs() < 1e-3,
+        "{total} against the touching start's {GOLD_CROSSING}"
+    );
+    assert!(last(&r, "contact.max_penetration") < 0.01);
+    assert!((last(&r, "lower_a.Fz") - total / 2.0).abs() < 1e-3 * total);
+    let unseen = run_modified(
+        rel,
+        &[("spacing: 0.5)", "spacing: 0.5, new_pair_detections: 0)")],
+        "unseen",
+    );
+    assert_eq!(last(&unseen, "contact.normal_force"), 0.0);
+    assert!(last(&unseen, "lower_a.Fz").abs() < 1e-9);
+}
+
 /// Parallel filaments pressed together by a line load on the upper one: the whole load goes
 /// through contact (within 0.5 %), contact is active along the whole length (one element per
 /// radius of length), penetration below 1 % r.

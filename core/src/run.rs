@@ -487,6 +487,11 @@ impl Monitor for RunMonitor<'_> {
             "  '{stage}' ends with a stabilisation drag of {ratio:.2e} of the reactions: settling at λ = 1"
         ));
     }
+    fn new_pairs(&mut self, stage: &str, step: usize, pairs: usize) {
+        self.log(format!(
+            "  step {step} of '{stage}' brought {pairs} pairs into contact where its elements did not look: joined, Newton goes on"
+        ));
+    }
     fn settled(&mut self, stage: &str, at_rest: bool, failed: Option<&str>) {
         self.log(match (at_rest, failed) {
             (true, _) => format!("  '{stage}' at rest"),

@@ -12,6 +12,7 @@ use crate::bc::{LoadState, TangentSink};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::registry::{positive, ParamError, Validate};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -72,6 +73,23 @@ pub struct ContactSettings {
     /// response (standard or closing contact, or no gap reduction): none by default.
     #[serde(default)]
     pub augmentation: Option<Augmentation>,
+    /// Detections for new contacts at the end of an increment of a stage whose contact aims
+    /// at the full law (standard or closing contact), most per increment (default 4; 0: none).
+    /// An increment's elements are detected at its start, for the pairs of filaments closer
+    /// than the `margin`; a pair further apart that the increment brings into contact — a
+    /// yarn sliding sideways onto its neighbour in a settling fabric — has no element and
+    /// would penetrate unseen until the next increment's detection finds it. When a section
+    /// has moved more than half the margin over the increment, contacts are detected at the
+    /// converged state; the pairs the increment's elements do not have that carry a force
+    /// there join them, and Newton goes on. The elements already there are kept as they are
+    /// (detected again, a crossing's sampling shifts and its forces with it, and the two
+    /// states can answer each other without end).
+    #[serde(default = "d_new_pair_detections")]
+    pub new_pair_detections: usize,
+}
+
+fn d_new_pair_detections() -> usize {
+    4
 }
 
 fn d_passes() -> usize {
@@ -355,6 +373,94 @@ impl<'s> ContactEngine<'s> {
     /// increment ([`crate::contact::ContactLaw::smooth`]).
     pub fn has_statuses(&self) -> bool {
         !self.settings.law.smooth()
+    }
+
+    /// Whether the current stage looks for new contacts at the end of its increments
+    /// ([`ContactSettings::new_pair_detections`]): their target gap does not depend on the
+    /// state they are detected in (standard contact, or closing contact, whose allowance is a
+    /// function of λ and of the pair's first sight) — not a gap reduction per increment.
+    pub fn detects_new_pairs(&self) -> bool {
+        !self.off && self.full_law()
+    }
+
+    /// Whether an increment from `q_start` to `q` may have brought into contact a pair the
+    /// detection at its start did not see: some node's centroid moved more than half the
+    /// detection margin (two sections approaching each other by the margin).
+    pub fn may_have_new_pairs(&self, model: &Model, q_start: &[f64], q: &[f64]) -> bool {
+        let r = model
+            .filaments
+            .iter()
+            .map(|f| f.section.radius)
+            .fold(f64::INFINITY, f64::min);
+        let reach = 0.5 * self.settings.margin * r;
+        (0..model.n_nodes()).any(|n| {
+            (model.position(q, n) - model.position(q_start, n)).norm_squared() > reach * reach
+        })
+    }
+
+    /// Contacts detected at `q` (a converged state of the current increment, which started
+    /// at `q_start`) for the zones the increment's elements do not have: those that carry a
+    /// force at `q` join the elements, their relative positions at the start (the friction
+    /// slip's origin) taken at `q_start`. Returns the number of pairs added.
+    pub fn add_new_pairs(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        q_start: &[f64],
+        start: &LoadState,
+        target: &LoadState,
+        stages: &[String],
+    ) -> usize {
+        let mut kept = std::mem::take(&mut self.elements);
+        let mut pending = std::mem::take(&mut self.pending);
+        // Where the increment's elements of each pair are now: a fresh element of the pair
+        // within a contact's reach of one of them belongs to a zone already there.
+        let mut known: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
+        for e in &kept {
+            known.entry(e.pair).or_default().push(e.a.position(q));
+        }
+        let reach = |e: &ContactElement| (2.0 + self.settings.margin) * e.scale.radius;
+        let spent = self.detection_s;
+        self.detect(model, q, start, target, stages);
+        let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
+        let (law, share) = (&*self.settings.law, self.increment_share);
+        let mut fresh: Vec<ContactElement> = std::mem::take(&mut self.elements)
+            .into_par_iter()
+            .filter(|e| {
+                let x = e.a.position(q);
+                known
+                    .get(&e.pair)
+                    .is_none_or(|at| at.iter().all(|y| (x - y).norm_squared() > reach(e).powi(2)))
+            })
+            .collect();
+        fresh.par_iter_mut().for_each(|el| {
+            el.update(q, law, gap, share);
+        });
+        // A zone joins when one of its elements carries a force (zones by pair and
+        // neighbourhood: the elements of the same pair within reach of a loaded one).
+        let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
+        for e in fresh.iter().filter(|e| e.normal_force > 0.0) {
+            loaded.entry(e.pair).or_default().push(e.a.position(q));
+        }
+        fresh.retain(|e| {
+            let x = e.a.position(q);
+            loaded.get(&e.pair).is_some_and(|at| {
+                at.iter()
+                    .any(|y| (x - y).norm_squared() <= (2.0 * reach(e)).powi(2))
+            })
+        });
+        let pairs = loaded.len();
+        for el in &mut fresh {
+            el.start += (el.b.position(q_start) - el.b.position(q))
+                - (el.a.position(q_start) - el.a.position(q));
+            pending.push(el.friction);
+        }
+        kept.append(&mut fresh);
+        self.touching = super::operator::touching(&kept, model);
+        self.elements = kept;
+        self.pending = pending;
+        self.detection_s += spent;
+        pairs
     }
 
     /// Builds the contact elements of the increment from `q` (the last converged state), for the

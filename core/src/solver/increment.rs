@@ -43,6 +43,11 @@ pub struct StepRecord {
     /// Augmented-Lagrangian pass this equilibrium is (0: an ordinary increment).
     #[serde(default)]
     pub augmentation: usize,
+    /// Pairs of filaments (or filament–tool contacts) the increment brought into contact
+    /// where its elements did not look, joined at its end
+    /// (`ContactSettings::new_pair_detections`).
+    #[serde(default)]
+    pub new_pairs: usize,
 }
 
 /// One Newton iteration, for progress displays.
@@ -118,6 +123,9 @@ pub trait Monitor {
     /// A stage's last increment left a drag of `ratio` × max(‖f_ext‖, ‖reactions‖): it settles
     /// at λ = 1.
     fn settling(&mut self, _stage: &str, _ratio: f64) {}
+    /// Increment `step` of `stage` brought `pairs` pairs into contact where its elements did
+    /// not look (`ContactSettings::new_pair_detections`): they join, Newton goes on.
+    fn new_pairs(&mut self, _stage: &str, _step: usize, _pairs: usize) {}
     /// Settling ended: at rest, or not (`failed`: a settling increment did not converge, the
     /// stage ends with the last equilibrium; neither: the increments allowed are spent).
     fn settled(&mut self, _stage: &str, _at_rest: bool, _failed: Option<&str>) {}
@@ -625,50 +633,58 @@ impl Run {
                 return Ok(Err(stop));
             }
         }
-        let mut q = self.outcome.q.clone();
         // The secant predictor would move contacts away from the state they were detected in
         // (possibly out of contact, leaving the first iteration unsupported): not with contact.
         let predictor = cx.settings.predictor && contact.is_none();
-        if predictor {
-            if let Some((dq, dl_prev)) = &inc.last_step {
-                let f = (target - inc.lambda) / dl_prev;
-                // The free DOFs, and the stored orientations of rotational DOFs (which are
-                // not unknowns but move with the rotations; prescribed ones are reset below).
-                for &d in self.system.dofs.free.iter().chain(&cx.model.state_dofs()) {
-                    q[d] += f * dq[d];
-                }
-            }
-        }
-        cx.prescribe(&ls, &mut q);
+        let mut q = self.first_guess(cx, inc, &ls, predictor);
         let stabilisation = inc
             .stabilisation(stage, target)
             .unwrap_or(cx.settings.stabilisation);
-        let res = {
-            let mut parts = contributions(
-                cx,
-                &ls,
-                &self.system.dofs,
-                contact.as_deref_mut(),
-                self.split.as_ref(),
-                stabilisation,
-                &self.outcome.q,
-            );
-            newton(
-                cx,
-                &ls,
-                self.step + 1,
-                &mut q,
-                &mut parts,
-                &mut self.system,
-                &mut *self.linear,
-                Work {
-                    r_int: &mut self.r_int,
-                    f_ext: &mut self.f_ext,
-                },
-                monitor,
-                &mut self.timings,
-            )
-        };
+        let mut res = self.solve(
+            cx,
+            &ls,
+            &mut q,
+            contact.as_deref_mut(),
+            stabilisation,
+            monitor,
+        );
+        // Contacts the increment made where its elements did not look: detected at its end,
+        // joined, and Newton on (`ContactSettings::new_pair_detections`).
+        let mut passes = 0;
+        while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
+            if passes >= c.settings.new_pair_detections
+                || !c.detects_new_pairs()
+                || !c.may_have_new_pairs(cx.model, &self.outcome.q, &q)
+            {
+                break;
+            }
+            passes += 1;
+            let start = cx.load_state(si, inc.lambda);
+            let added =
+                c.add_new_pairs(cx.model, &q, &self.outcome.q, &start, &ls, &cx.stage_names);
+            if added == 0 {
+                break;
+            }
+            monitor.new_pairs(&stage.name, self.step + 1, added);
+            if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
+                return Ok(Err(stop));
+            }
+            let done = conv.iterations;
+            res = self
+                .solve(
+                    cx,
+                    &ls,
+                    &mut q,
+                    contact.as_deref_mut(),
+                    stabilisation,
+                    monitor,
+                )
+                .map(|mut conv| {
+                    conv.iterations += done;
+                    conv.new_pairs += added;
+                    conv
+                });
+        }
         match res {
             Ok(conv) => self.accept(
                 cx, si, stage, inc, &ls, q, conv, predictor, contact, monitor,
@@ -683,44 +699,119 @@ impl Run {
                 stage: stage.name.clone(),
                 step: self.step,
             })),
-            Err(StepError::Failed(reason)) if inc.augmenting => {
-                // No smaller step to cut back to: the pass's shifts are undone and the stage
-                // ends at its last equilibrium (the report says how deep it is).
-                inc.augmenting = false;
-                if let Some(c) = contact {
-                    c.revert_augmentation();
-                    let deepest = self
-                        .outcome
-                        .contact
-                        .last()
-                        .map_or(0.0, |r| r.max_penetration_ratio);
-                    monitor.augmentation(&stage.name, inc.passes, deepest, 0, Some(&reason));
-                }
-                Ok(Ok(()))
-            }
-            Err(StepError::Failed(reason)) if inc.settling.is_some() => {
-                // The load does not change while settling: nothing to cut back. The stage ends
-                // with its last equilibrium, whose drag summary.json reports.
-                inc.settling = None;
-                monitor.settled(&stage.name, false, Some(&reason));
-                Ok(Ok(()))
-            }
             Err(StepError::Failed(reason)) => {
-                self.outcome.cutbacks += 1;
-                let from = inc.lambda + inc.dl;
-                match inc.cut_back(&reason, cx.settings, stage) {
-                    Ok(next) => {
-                        monitor.cutback(&stage.name, from, inc.lambda + next, &reason);
-                        Ok(Ok(()))
-                    }
-                    Err(message) => Ok(Err(Error::Solver {
-                        stage: stage.name.clone(),
-                        step: self.step + 1,
-                        lambda: target,
-                        message,
-                    })),
-                }
+                self.failed(cx, stage, inc, target, reason, contact, monitor)
             }
+        }
+    }
+
+    /// The increment's first iterate: the last converged state, moved along the last
+    /// increment (the secant predictor) when `predictor`, with the load's prescribed values.
+    fn first_guess(
+        &self,
+        cx: &Ctx,
+        inc: &IncrementControl,
+        ls: &LoadState,
+        predictor: bool,
+    ) -> Vec<f64> {
+        let mut q = self.outcome.q.clone();
+        if let (true, Some((dq, dl_prev))) = (predictor, &inc.last_step) {
+            let f = (ls.lambda - inc.lambda) / dl_prev;
+            // The free DOFs, and the stored orientations of rotational DOFs (which are
+            // not unknowns but move with the rotations; prescribed ones are reset below).
+            for &d in self.system.dofs.free.iter().chain(&cx.model.state_dofs()) {
+                q[d] += f * dq[d];
+            }
+        }
+        cx.prescribe(ls, &mut q);
+        q
+    }
+
+    /// Newton on the increment's contributions — elements, contact, conditions and the
+    /// stabilisation `stabilisation` anchored at the last converged state — from `q`.
+    fn solve(
+        &mut self,
+        cx: &Ctx,
+        ls: &LoadState,
+        q: &mut [f64],
+        contact: Option<&mut ContactEngine>,
+        stabilisation: f64,
+        monitor: &mut dyn Monitor,
+    ) -> std::result::Result<Converged, StepError> {
+        let mut parts = contributions(
+            cx,
+            ls,
+            &self.system.dofs,
+            contact,
+            self.split.as_ref(),
+            stabilisation,
+            &self.outcome.q,
+        );
+        newton(
+            cx,
+            ls,
+            self.step + 1,
+            q,
+            &mut parts,
+            &mut self.system,
+            &mut *self.linear,
+            Work {
+                r_int: &mut self.r_int,
+                f_ext: &mut self.f_ext,
+            },
+            monitor,
+            &mut self.timings,
+        )
+    }
+
+    /// An increment that did not converge: an augmented pass ends the stage with its shifts
+    /// undone, a settling increment ends it at its last equilibrium, any other is cut back.
+    #[allow(clippy::too_many_arguments)]
+    fn failed(
+        &mut self,
+        cx: &Ctx,
+        stage: &Stage,
+        inc: &mut IncrementControl,
+        target: f64,
+        reason: String,
+        contact: Option<&mut ContactEngine>,
+        monitor: &mut dyn Monitor,
+    ) -> Flow {
+        if inc.augmenting {
+            // No smaller step to cut back to: the pass's shifts are undone and the stage
+            // ends at its last equilibrium (the report says how deep it is).
+            inc.augmenting = false;
+            if let Some(c) = contact {
+                c.revert_augmentation();
+                let deepest = self
+                    .outcome
+                    .contact
+                    .last()
+                    .map_or(0.0, |r| r.max_penetration_ratio);
+                monitor.augmentation(&stage.name, inc.passes, deepest, 0, Some(&reason));
+            }
+            return Ok(Ok(()));
+        }
+        if inc.settling.is_some() {
+            // The load does not change while settling: nothing to cut back. The stage ends
+            // with its last equilibrium, whose drag summary.json reports.
+            inc.settling = None;
+            monitor.settled(&stage.name, false, Some(&reason));
+            return Ok(Ok(()));
+        }
+        self.outcome.cutbacks += 1;
+        let from = inc.lambda + inc.dl;
+        match inc.cut_back(&reason, cx.settings, stage) {
+            Ok(next) => {
+                monitor.cutback(&stage.name, from, inc.lambda + next, &reason);
+                Ok(Ok(()))
+            }
+            Err(message) => Ok(Err(Error::Solver {
+                stage: stage.name.clone(),
+                step: self.step + 1,
+                lambda: target,
+                message,
+            })),
         }
     }
 
@@ -743,6 +834,18 @@ impl Run {
         c.crossing_sampling = stage.crossing_sampling;
         let start = cx.load_state(si, inc.lambda);
         c.detect(cx.model, &self.outcome.q, &start, ls, &cx.stage_names);
+        self.fit_pattern(cx, stage, ls, c)
+    }
+
+    /// With a direct solver, the tangent's pattern rebuilt (and analysed) when it no longer
+    /// holds the contact elements' couplings.
+    fn fit_pattern(
+        &mut self,
+        cx: &Ctx,
+        stage: &Stage,
+        ls: &LoadState,
+        c: &ContactEngine,
+    ) -> std::result::Result<(), Error> {
         if self.split.is_some() {
             return Ok(());
         }
@@ -821,6 +924,7 @@ impl Run {
             drag: conv.drag.norm,
             reference: conv.reference,
             augmentation: if inc.augmenting { inc.passes } else { 0 },
+            new_pairs: conv.new_pairs,
         };
         inc.augmenting = false;
         // Reactions at the converged state: r = f_int − f_ext on prescribed DOFs.
@@ -1126,6 +1230,7 @@ mod tests {
                 norm: drag,
             },
             reference: 1.0,
+            new_pairs: 0,
         }
     }
 

@@ -32,6 +32,8 @@ pub(crate) struct Converged {
     pub drag: Drag,
     /// max(‖f_ext‖, ‖reactions‖) at convergence.
     pub reference: f64,
+    /// Contact pairs joined at the increment's end (set by the increment).
+    pub new_pairs: usize,
 }
 
 /// The residual of an evaluation over the free DOFs.
@@ -81,30 +83,16 @@ pub(crate) fn newton(
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
         }
-        let t = Instant::now();
-        let energy = evaluate(parts, q, &mut forces, system, true);
-        let bal = balance(system, &forces, energy, &mut rhs);
-        if it == 0 && step == 1 {
-            super::preflight::finite_start(
-                cx.model,
-                q,
-                forces.r_int,
-                forces.f_ext,
-                &system.k.values,
-            )
-            .map_err(StepError::Fatal)?;
-        }
-        for p in parts.iter_mut() {
-            if let Verdict::CutBack(reason) = p.verdict(it, bal.residual) {
-                return Err(StepError::Failed(reason));
-            }
-        }
-        timings.assembly += t.elapsed().as_secs_f64();
-        if !bal.residual.is_finite() || !bal.energy.is_finite() {
-            return Err(StepError::Failed(format!(
-                "non-finite residual at iteration {it}"
-            )));
-        }
+        let bal = assess(
+            cx,
+            parts,
+            q,
+            &mut forces,
+            system,
+            &mut rhs,
+            (step, it),
+            timings,
+        )?;
         if it == 0 {
             first_residual = bal.residual;
             round_off = round_off_floor(system, q);
@@ -146,12 +134,8 @@ pub(crate) fn newton(
         last_solve = correction(
             cx, parts, system, linear, &glob, &mut rhs, tolerance, timings,
         )?;
-        let e = rhs
-            .iter()
-            .zip(&r_copy)
-            .map(|(a, b)| a * b)
-            .sum::<f64>()
-            .abs();
+        // The correction's work against the residual: the energy criterion's measure.
+        let e = dot(&rhs, &r_copy).abs();
         if it == 0 {
             e0 = e;
         }
@@ -180,6 +164,41 @@ pub(crate) fn newton(
     )))
 }
 
+/// The evaluation of iteration `it` of increment `step`: every contribution's forces and
+/// tangent at `q`, the balance over the free DOFs (`rhs` its right-hand side), the start's
+/// finiteness checked on the run's first increment, each contribution's verdict.
+#[allow(clippy::too_many_arguments)]
+fn assess(
+    cx: &Ctx,
+    parts: &mut [Box<dyn Contribution + '_>],
+    q: &[f64],
+    forces: &mut Forces,
+    system: &mut System,
+    rhs: &mut [f64],
+    (step, it): (usize, usize),
+    timings: &mut Timings,
+) -> Result<Balance, StepError> {
+    let t = Instant::now();
+    let energy = evaluate(parts, q, forces, system, true);
+    let bal = balance(system, forces, energy, rhs);
+    if it == 0 && step == 1 {
+        super::preflight::finite_start(cx.model, q, forces.r_int, forces.f_ext, &system.k.values)
+            .map_err(StepError::Fatal)?;
+    }
+    for p in parts.iter_mut() {
+        if let Verdict::CutBack(reason) = p.verdict(it, bal.residual) {
+            return Err(StepError::Failed(reason));
+        }
+    }
+    timings.assembly += t.elapsed().as_secs_f64();
+    if !bal.residual.is_finite() || !bal.energy.is_finite() {
+        return Err(StepError::Failed(format!(
+            "non-finite residual at iteration {it}"
+        )));
+    }
+    Ok(bal)
+}
+
 /// An iterate that meets the convergence criteria: every contribution is asked (each updates
 /// its own state when it refuses); the increment's figures when all accept.
 fn accept(parts: &mut [Box<dyn Contribution + '_>], it: usize, bal: &Balance) -> Option<Converged> {
@@ -193,6 +212,7 @@ fn accept(parts: &mut [Box<dyn Contribution + '_>], it: usize, bal: &Balance) ->
         energy: bal.energy,
         drag: parts.iter().find_map(|p| p.drag()).unwrap_or_default(),
         reference: bal.reference,
+        new_pairs: 0,
     })
 }
 
@@ -217,7 +237,7 @@ fn safe_step(
         largest_section_move(cx.model, &system.dofs, rhs),
         rhs,
     );
-    let s0: f64 = rhs.iter().zip(r_copy).map(|(a, b)| a * b).sum();
+    let s0 = dot(rhs, r_copy);
     let mut trial = Vec::with_capacity(q.len());
     let (mut tr, mut tf) = (vec![0.0; q.len()], vec![0.0; q.len()]);
     let step = glob.search(s0, residual, first, floor, |alpha| {
@@ -243,6 +263,10 @@ fn safe_step(
         }
     }
     (bound, step)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Every contribution's forces (and, with `tangent`, stiffness) at `q`; the energy.

@@ -683,12 +683,17 @@ impl<'s> ContactEngine<'s> {
         }
     }
 
-    /// Freezes every element's stick/slip status at its last evaluation, for the rest of the
-    /// increment (against cycling of the status between Newton iterations).
+    /// Freezes every element's stick/slip status (and, for a law with a kink at contact, its
+    /// open/closed status) at its last evaluation, for the rest of the increment (against
+    /// cycling of the status between Newton iterations).
     pub fn freeze(&mut self) {
+        // A C¹ normal law has no open/closed status to freeze.
+        let contact = !self.settings.law.normal_smooth();
         for el in &mut self.elements {
             el.friction.frozen = Some(el.sticking);
-            el.frozen_active = Some(el.normal_force > 0.0);
+            if contact {
+                el.frozen_active = Some(el.normal_force > 0.0);
+            }
         }
     }
 

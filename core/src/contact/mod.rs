@@ -167,6 +167,13 @@ pub trait ContactLaw: PluginObject {
     fn smooth(&self) -> bool {
         false
     }
+    /// Whether the normal force is continuous with its derivative in the gap (a regularised
+    /// penalty): then only a stick/slip status, if any, is frozen within an increment, never
+    /// the open/closed one — a contact frozen open while the sections close in on each other
+    /// would carry nothing however deep they go. Default false.
+    fn normal_smooth(&self) -> bool {
+        false
+    }
 }
 
 /// A rigid tool: an analytical surface with a prescribed rigid motion.

@@ -207,6 +207,10 @@ impl ContactLaw for PenaltyCoulomb {
     fn smooth(&self) -> bool {
         self.friction == 0.0
     }
+    /// C¹ in the gap for any g₀ > 0, either zone.
+    fn normal_smooth(&self) -> bool {
+        true
+    }
 }
 
 #[cfg(test)]

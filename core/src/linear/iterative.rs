@@ -15,6 +15,7 @@
 use super::krylov::{gmres, pcg, KrylovReport, Stop};
 use super::ldlt::LdltSolver;
 use super::lu::LuSolver;
+use super::schur::BlockSchur;
 use super::{
     CscMatrix, LinearError, LinearSolver, LinearStats, Operator, SolveReport, SystemSolver,
 };
@@ -188,6 +189,9 @@ impl Operator for Sum<'_> {
 
 pub(crate) struct KrylovSolver {
     params: Krylov,
+    /// The filaments' blocks, when told: the preconditioner is then their parallel block
+    /// elimination ([`BlockSchur`]) instead of one factorisation.
+    blocks: Vec<std::ops::Range<usize>>,
     symmetric: bool,
     inner: Option<Box<dyn SystemSolver>>,
     rows: Rows,
@@ -198,6 +202,7 @@ impl KrylovSolver {
     pub(crate) fn new(params: Krylov) -> Self {
         Self {
             params,
+            blocks: Vec::new(),
             symmetric: true,
             inner: None,
             rows: Rows::default(),
@@ -213,8 +218,14 @@ impl KrylovSolver {
 }
 
 impl SystemSolver for KrylovSolver {
+    fn set_blocks(&mut self, blocks: &[std::ops::Range<usize>]) {
+        self.blocks = blocks.to_vec();
+    }
+
     fn analyse(&mut self, a: &CscMatrix, symmetric: bool) -> Result<(), LinearError> {
-        let mut inner: Box<dyn SystemSolver> = if symmetric {
+        let mut inner: Box<dyn SystemSolver> = if self.blocks.len() > 1 {
+            Box::new(BlockSchur::new(self.blocks.clone()))
+        } else if symmetric {
             Box::<LdltSolver>::default()
         } else {
             Box::<LuSolver>::default()

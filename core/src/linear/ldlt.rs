@@ -41,6 +41,30 @@ pub(crate) struct LdltSolver {
     pattern: (Vec<usize>, Vec<usize>),
     n: usize,
     stats: LinearStats,
+    /// On the calling thread only (a block solved beside others).
+    sequential: bool,
+    /// The solve's scratch, kept from one solve to the next.
+    solve_mem: Option<MemBuffer>,
+}
+
+impl LdltSolver {
+    /// A solver for one block among many solved in parallel: no threads of its own. (AMD:
+    /// the natural order, which would suit a filament's band, gives wrong solutions through
+    /// faer's symbolic analysis here — `schur::tests` — and is not used.)
+    pub(crate) fn sequential() -> Self {
+        Self {
+            ordering: Ordering::Amd,
+            sequential: true,
+            ..Default::default()
+        }
+    }
+    fn par(&self) -> faer::Par {
+        if self.sequential {
+            faer::Par::Seq
+        } else {
+            faer_par()
+        }
+    }
 }
 
 impl SystemSolver for LdltSolver {
@@ -58,6 +82,7 @@ impl SystemSolver for LdltSolver {
         self.stats.analyses += 1;
         self.stats.method = "sparse LDLT (faer, supernodal)".into();
         self.symbolic = Some(symbolic);
+        self.solve_mem = None;
         self.pattern = (a.col_ptr.clone(), a.row_idx.clone());
         self.n = a.n;
         Ok(())
@@ -71,7 +96,7 @@ impl SystemSolver for LdltSolver {
         debug_assert!(self.pattern.0 == a.col_ptr && self.pattern.1 == a.row_idx);
         let sym = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
         let mat = SparseColMatRef::new(sym, &a.values);
-        let par = faer_par();
+        let par = self.par();
         let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default());
         let mut mem =
             MemBuffer::try_new(req).map_err(|e| LinearError::OutOfMemory(format!("{e:?}")))?;
@@ -102,15 +127,17 @@ impl SystemSolver for LdltSolver {
             .symbolic
             .as_ref()
             .ok_or(LinearError::Analysis("not analysed".into()))?;
-        let par = faer_par();
-        let mut mem = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
+        let par = self.par();
+        let mem = self
+            .solve_mem
+            .get_or_insert_with(|| MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par)));
         let ldlt = LdltRef::<usize, f64>::new(symbolic, &self.l_values);
         let n = b.len();
         ldlt.solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(b, n, 1),
             par,
-            MemStack::new(&mut mem),
+            MemStack::new(mem),
         );
         if b.iter().any(|v| !v.is_finite()) {
             return Err(LinearError::Singular {

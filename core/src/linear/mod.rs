@@ -25,6 +25,7 @@ mod iterative;
 pub mod krylov;
 mod ldlt;
 mod lu;
+mod schur;
 
 pub use auto::Auto;
 pub use iterative::{Krylov, KrylovMethod};
@@ -141,6 +142,10 @@ pub trait SystemSolver: Send {
     /// Solves in place with the last factorisation.
     fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError>;
     fn stats(&self) -> LinearStats;
+    /// The blocks of DOFs (the filaments' free DOFs, ranges of the free numbering) the
+    /// solver may treat apart — none of them coupled to another but through DOFs that
+    /// conditions tie across them. Told before [`SystemSolver::analyse`]; ignored by default.
+    fn set_blocks(&mut self, _blocks: &[std::ops::Range<usize>]) {}
     /// Whether this solver takes the contact couplings between filaments as an operator
     /// ([`SystemSolver::solve_with`]) rather than assembled into the pattern.
     fn matrix_free(&self) -> bool {

@@ -515,6 +515,9 @@ impl Run {
                 .map(|f| model.dof_range(f))
                 .collect(),
         });
+        if let Some(sp) = &split {
+            linear.set_blocks(&sp.free);
+        }
         let t = Instant::now();
         let (n_free, nnz) = (system.dofs.n_free(), system.k.nnz());
         if n_free > 0 {

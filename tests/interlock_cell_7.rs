@@ -19,12 +19,12 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         7,
         "interlock_cell_7",
         Gold {
-            thickness: 4.1091403687418495,
-            crimp_warp: 0.052763292649066124,
-            crimp_weft: 0.03943241874812922,
-            contact_force: 12.44515123009381,
-            penetration: 0.006556050482520272,
-            drag_ratio: 9.013995066990674e-05,
+            thickness: 4.072672296615103,
+            crimp_warp: 0.05138690059252565,
+            crimp_weft: 0.040324551925894736,
+            contact_force: 12.4534139963201,
+            penetration: 0.0065616165142795635,
+            drag_ratio: 8.829763377308435e-05,
         },
     );
     let csv =

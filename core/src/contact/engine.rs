@@ -74,14 +74,16 @@ pub struct ContactSettings {
     #[serde(default)]
     pub augmentation: Option<Augmentation>,
     /// Detections for new contacts at the end of an increment of a stage whose contact aims
-    /// at the full law (standard or closing contact), most per increment (default 4; 0: none).
+    /// at the full law (standard or closing contact, or a gap reduction that is the
+    /// identity), most per increment (default 4; 0: none).
     /// An increment's elements are detected at its start, for the pairs of filaments closer
     /// than the `margin`; a pair further apart that the increment brings into contact — a
     /// yarn sliding sideways onto its neighbour in a settling fabric — has no element and
     /// would penetrate unseen until the next increment's detection finds it. When a section
     /// has moved more than half the margin over the increment, contacts are detected at the
-    /// converged state; the pairs the increment's elements do not have that carry a force
-    /// there join them, and Newton goes on. The elements already there are kept as they are
+    /// converged state; the zones of contact the increment's elements do not have (pairs
+    /// without elements, or further than (2 + margin) r from the pair's elements) that carry a
+    /// force there join them, and Newton goes on. The elements already there are kept as they are
     /// (detected again, a crossing's sampling shifts and its forces with it, and the two
     /// states can answer each other without end).
     #[serde(default = "d_new_pair_detections")]
@@ -401,7 +403,7 @@ impl<'s> ContactEngine<'s> {
     /// Contacts detected at `q` (a converged state of the current increment, which started
     /// at `q_start`) for the zones the increment's elements do not have: those that carry a
     /// force at `q` join the elements, their relative positions at the start (the friction
-    /// slip's origin) taken at `q_start`. Returns the number of pairs added.
+    /// slip's origin) taken at `q_start`. Returns the number of pairs whose zones joined.
     pub fn add_new_pairs(
         &mut self,
         model: &Model,

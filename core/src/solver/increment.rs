@@ -672,7 +672,7 @@ impl Run {
             if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
                 return Ok(Err(stop));
             }
-            let done = conv.iterations;
+            let (done, joined) = (conv.iterations, conv.new_pairs);
             res = self
                 .solve(
                     cx,
@@ -684,7 +684,7 @@ impl Run {
                 )
                 .map(|mut conv| {
                     conv.iterations += done;
-                    conv.new_pairs += added;
+                    conv.new_pairs = joined + added;
                     conv
                 });
         }

@@ -94,11 +94,7 @@ impl Constraints {
     /// The penalty for constraints measured in lengths: `factor` × E × r_min [force/length],
     /// the stiffness of an element of axial length ≈ π r in the model's material.
     pub fn auto_penalty(model: &Model, factor: f64) -> f64 {
-        let r = model
-            .filaments
-            .iter()
-            .map(|f| f.section.radius)
-            .fold(f64::INFINITY, f64::min);
+        let r = model.smallest_radius();
         factor * model.modulus * r
     }
 

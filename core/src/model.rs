@@ -270,6 +270,13 @@ impl Model {
         format!("node {node} component {k}")
     }
 
+    /// The smallest filament radius (what tolerances and contact settings are relative to).
+    pub fn smallest_radius(&self) -> f64 {
+        self.filaments
+            .iter()
+            .map(|f| f.section.radius)
+            .fold(f64::INFINITY, f64::min)
+    }
     pub fn n_nodes(&self) -> usize {
         self.reference.len() / self.layout.per_node
     }

@@ -919,11 +919,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     }
     let constraints = {
         let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-        let rmin = model
-            .filaments
-            .iter()
-            .map(|f| f.section.radius)
-            .fold(f64::INFINITY, f64::min);
+        let rmin = model.smallest_radius();
         let ls = match last {
             Some(r) => crate::bc::LoadState {
                 stage: r.stage,

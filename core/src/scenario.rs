@@ -101,11 +101,7 @@ fn model_size(model: &Model) -> crate::limits::TopologySize {
                     .sum::<f64>()
             })
             .sum(),
-        min_radius: model
-            .filaments
-            .iter()
-            .map(|f| f.section.radius)
-            .fold(f64::INFINITY, f64::min),
+        min_radius: model.smallest_radius(),
     }
 }
 

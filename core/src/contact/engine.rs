@@ -389,11 +389,7 @@ impl<'s> ContactEngine<'s> {
     /// detection at its start did not see: some node's centroid moved more than half the
     /// detection margin (two sections approaching each other by the margin).
     pub fn may_have_new_pairs(&self, model: &Model, q_start: &[f64], q: &[f64]) -> bool {
-        let r = model
-            .filaments
-            .iter()
-            .map(|f| f.section.radius)
-            .fold(f64::INFINITY, f64::min);
+        let r = model.smallest_radius();
         let reach = 0.5 * self.settings.margin * r;
         (0..model.n_nodes()).any(|n| {
             (model.position(q, n) - model.position(q_start, n)).norm_squared() > reach * reach

@@ -134,7 +134,7 @@ impl<'a> Stabilisation<'a> {
     /// `factor` × E × r_min on the centroids (× r² on the directors); None for 0.
     pub fn new(model: &'a Model, dofs: &DofMap, factor: f64, q_start: &'a [f64]) -> Option<Self> {
         (factor > 0.0).then(|| {
-            let c = factor * model.modulus * smallest_radius(model);
+            let c = factor * model.modulus * model.smallest_radius();
             let p = model.layout.per_node;
             let (mut plain, mut rotations) = (Vec::new(), Vec::new());
             for (d, _, w) in contour_dofs(model, dofs) {
@@ -334,15 +334,6 @@ fn within(
             }
         }
     });
-}
-
-/// The smallest filament radius of the model.
-pub(crate) fn smallest_radius(model: &Model) -> f64 {
-    model
-        .filaments
-        .iter()
-        .map(|f| f.section.radius)
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The free DOFs of the filaments that move a point of a section's contour, as (DOF, free

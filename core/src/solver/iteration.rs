@@ -4,9 +4,7 @@
 
 use super::assembly::DofMap;
 use super::assembly::System;
-use super::contribution::{
-    contour_dofs, smallest_radius, AtConvergence, Contribution, Drag, Forces, Verdict,
-};
+use super::contribution::{contour_dofs, AtConvergence, Contribution, Drag, Forces, Verdict};
 use super::globalisation::{Globaliser, Step};
 use super::increment::{Ctx, IterationInfo, Monitor, Timings};
 use crate::bc::LoadState;
@@ -73,7 +71,7 @@ pub(crate) fn newton(
     let mut forcing = super::forcing::Forcing::new();
     let in_contact = parts.iter().any(|p| p.in_contact());
     let mut glob = Globaliser::new(s.globalisation, in_contact);
-    let max_move = glob.move_limit(smallest_radius(cx.model));
+    let max_move = glob.move_limit(cx.model.smallest_radius());
     let mut node_scratch = Vec::new();
     let mut forces = Forces {
         r_int: work.r_int,

@@ -48,9 +48,8 @@ pub(crate) struct LdltSolver {
 }
 
 impl LdltSolver {
-    /// A solver for one block among many solved in parallel: no threads of its own. (AMD:
-    /// the natural order, which would suit a filament's band, gives wrong solutions through
-    /// faer's symbolic analysis here — `schur::tests` — and is not used.)
+    /// A solver for one block among many solved in parallel: no threads of its own; AMD
+    /// ordering.
     pub(crate) fn sequential() -> Self {
         Self {
             ordering: Ordering::Amd,
@@ -70,9 +69,17 @@ impl LdltSolver {
 impl SystemSolver for LdltSolver {
     fn analyse(&mut self, a: &CscMatrix, _symmetric: bool) -> Result<(), LinearError> {
         let sym = SymbolicSparseColMatRef::new_checked(a.n, a.n, &a.col_ptr, None, &a.row_idx);
+        // The natural order as an explicit identity permutation: with
+        // `SymmetricOrdering::Identity` faer 0.24 hands the matrix to its numeric
+        // factorisation as given, and ours stores both triangles, which that factorisation
+        // reads as one (wrong solutions); a permutation goes through its copy of the `side`
+        // triangle.
+        let identity: Vec<usize> = (0..a.n).collect();
         let ord = match self.ordering {
             Ordering::Amd => SymmetricOrdering::Amd,
-            Ordering::Natural => SymmetricOrdering::Identity,
+            Ordering::Natural => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(
+                &identity, &identity, a.n,
+            )),
         };
         let symbolic =
             factorize_symbolic_cholesky(sym, Side::Lower, ord, CholeskySymbolicParams::default())
@@ -150,5 +157,62 @@ impl SystemSolver for LdltSolver {
 
     fn stats(&self) -> LinearStats {
         self.stats.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric indefinite band with a few long-range couplings, both triangles stored (as
+    /// the assembler stores them): either ordering solves it to round-off.
+    #[test]
+    fn both_orderings_solve_a_matrix_stored_with_both_triangles() {
+        let n = 40;
+        let mut dense = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            dense[i][i] = if i % 7 == 3 {
+                -3.0
+            } else {
+                4.0 + 0.1 * (i % 5) as f64
+            };
+            for (j, v) in [(i + 1, -1.0), (i + 3, 0.4), (i + 17, -0.25)] {
+                if j < n {
+                    dense[i][j] = v;
+                    dense[j][i] = v;
+                }
+            }
+        }
+        let mut a = CscMatrix {
+            n,
+            col_ptr: vec![0],
+            row_idx: Vec::new(),
+            values: Vec::new(),
+        };
+        for j in 0..n {
+            for (i, row) in dense.iter().enumerate() {
+                if row[j] != 0.0 {
+                    a.row_idx.push(i);
+                    a.values.push(row[j]);
+                }
+            }
+            a.col_ptr.push(a.row_idx.len());
+        }
+        let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 3.0).collect();
+        for ordering in [Ordering::Amd, Ordering::Natural] {
+            let mut s = SparseLdlt { ordering }.instantiate();
+            s.analyse(&a, true).unwrap();
+            s.factorize(&a).unwrap();
+            let mut x = b.clone();
+            s.solve(&mut x).unwrap();
+            let mut ax = vec![0.0; n];
+            a.mul_vec(&x, &mut ax);
+            let err = ax
+                .iter()
+                .zip(&b)
+                .map(|(u, v)| (u - v).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-12, "{ordering:?}: |Ax − b| = {err:e}");
+        }
     }
 }

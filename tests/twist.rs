@@ -39,8 +39,9 @@ fn twist_keeps_each_yarns_macro_filaments_apart_and_ignores_the_other_yarns() {
     let rad = m.filaments[0].section.radius;
     // Only a yarn's own macro-filaments meet: the yarns of a column, superimposed, lie inside
     // one another (their macro-filaments up to 2 r deep), so any pair between yarns would show
-    // as a penetration of the order of r; the yarns' own pairs reach 0.33 r under the
-    // separation's soft penalty (5·10⁻⁴ E, measured).
+    // as a penetration of the order of r; the yarns' own pairs reach 0.075 r under the
+    // separation's soft penalty (5·10⁻⁴ E, measured; 0.33 r when the twist wound up at the
+    // ends, below).
     let deepest = r
         .summary
         .contact
@@ -61,12 +62,20 @@ fn twist_keeps_each_yarns_macro_filaments_apart_and_ignores_the_other_yarns() {
         let i = (m.filaments[f].first_node + k) * m.layout.per_node;
         nalgebra::Vector3::new(r.q[i], r.q[i + 1], r.q[i + 2])
     };
+    let half_turn = std::f64::consts::PI;
     let mut yarns: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
     for (f, fil) in m.filaments.iter().enumerate() {
         yarns.entry(fil.yarn.unwrap()).or_default().push(f);
     }
     let mut overlap: f64 = 0.0;
     let mut turned: f64 = 0.0;
+    // The turn of the outer macro-filaments about the yarn's axis, accumulated node by node
+    // from the start, over the turn end to end: for a uniform twist the node's share of the
+    // yarn's length. Before the twist's first guess turned the sections with their ends and
+    // the stabilisation was anchored at it, the stabilisation held each yarn's interior in
+    // place and the turn was taken within 1.25 mm of the ends (0.38 of it by a fifth of the
+    // length).
+    let mut nonuniform: f64 = 0.0;
     for fs in yarns.values() {
         assert_eq!(fs.len(), 7);
         let n = m.filaments[fs[0]].n_nodes;
@@ -80,10 +89,26 @@ fn twist_keeps_each_yarns_macro_filaments_apart_and_ignores_the_other_yarns() {
         // The twist is there: the outer macro-filaments' offsets from the bundle's centre
         // turn between the yarn's ends.
         let centre = |k: usize| fs.iter().map(|&f| x(f, k)).sum::<nalgebra::Vector3<f64>>() / 7.0;
+        let axis = (centre(n - 1) - centre(0)).normalize();
+        let about = |k: usize, f: usize| {
+            let u = x(f, k) - centre(k);
+            u - axis * axis.dot(&u)
+        };
+        let signed = |a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>| {
+            a.cross(b).dot(&axis).atan2(a.dot(b))
+        };
         for &f in fs {
-            let (u, v) = (x(f, 0) - centre(0), x(f, n - 1) - centre(n - 1));
+            let (u, v) = (about(0, f), about(n - 1, f));
             if u.norm() > rad && v.norm() > rad {
                 turned = turned.max(u.angle(&v));
+                let mut acc = vec![0.0];
+                for k in 1..n {
+                    acc.push(acc[k - 1] + signed(&about(k - 1, f), &about(k, f)));
+                }
+                for (k, a) in acc.iter().enumerate() {
+                    let share = a / acc[n - 1];
+                    nonuniform = nonuniform.max((share - k as f64 / (n - 1) as f64).abs());
+                }
             }
         }
     }
@@ -92,9 +117,12 @@ fn twist_keeps_each_yarns_macro_filaments_apart_and_ignores_the_other_yarns() {
         "macro-filaments of one yarn {:.3} r into each other",
         overlap / rad
     );
-    let half_turn = std::f64::consts::PI;
     assert!(
         (turned - half_turn).abs() < 0.05 * half_turn,
         "ends turned {turned} rad apart, half a turn expected"
+    );
+    assert!(
+        nonuniform < 0.03,
+        "the sections' turn departs by {nonuniform:.3} of the end-to-end turn from a uniform twist"
     );
 }

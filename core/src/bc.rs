@@ -77,6 +77,13 @@ pub trait BoundaryCondition: PluginObject {
     }
     /// Appends `(dof, value)` for every DOF this condition prescribes, valued at `ls`.
     fn prescribed(&self, _cx: &BcContext, _ls: &LoadState, _out: &mut Vec<(usize, f64)>) {}
+    /// A kinematic first guess for the increment from `from` to `to`: moves the free DOFs of
+    /// `q` (the last converged state) the way the condition's change of prescribed motion
+    /// carries the sections it drives — e.g. a twist turns every section of a yarn by its
+    /// share of the ends' turn, so that Newton does not start from ends turned by a quarter of
+    /// a turn against an untouched interior. Nothing by default; the prescribed values are
+    /// set after it.
+    fn predict(&self, _cx: &BcContext, _from: &LoadState, _to: &LoadState, _q: &mut [f64]) {}
     /// Adds the external forces at configuration `q` to `f_ext`, and, if `tangent` is given,
     /// −∂f_ext/∂q to the tangent.
     fn loads(

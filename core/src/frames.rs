@@ -85,6 +85,32 @@ impl Model {
         }
     }
 
+    /// Turns node `n` of state `q` rigidly by the rotation vector `turn` about the point
+    /// `centre`: its centroid x → c + R (x − c), and its section — d_α → R d_α on director
+    /// DOFs; on rotational DOFs θ → R θ and R_c → R R_c, so that exp((Rθ)^) R R_c =
+    /// R exp(θ̂) R_c. Other DOFs of the node (frame-invariant by the layout's contract) are
+    /// left. What a kinematic first guess uses to carry sections along a prescribed turn
+    /// ([`crate::bc::BoundaryCondition::predict`]).
+    pub fn turn_node(&self, q: &mut [f64], n: usize, centre: &Vector3<f64>, turn: &Vector3<f64>) {
+        let r = nalgebra::Rotation3::from_scaled_axis(*turn);
+        let x = centre + r * (self.position(q, n) - centre);
+        let p = self.dof(n, self.layout.position);
+        q[p..p + 3].copy_from_slice(x.as_slice());
+        if let Some((t, o)) = self.rotation_slots() {
+            let th = r * self.theta(q, n);
+            let (t, o) = (self.dof(n, t), self.dof(n, o));
+            q[t..t + 3].copy_from_slice(th.as_slice());
+            let c = crate::rotation::compose(turn, &q[o..o + 4]);
+            q[o..o + 4].copy_from_slice(&c);
+            return;
+        }
+        for &off in &self.layout.directors {
+            let at = self.dof(n, off);
+            let d = r * Vector3::new(q[at], q[at + 1], q[at + 2]);
+            q[at..at + 3].copy_from_slice(d.as_slice());
+        }
+    }
+
     /// The row c = scale · dᵢ·g (director `i` of node `n` along the fixed vector `g`): linear
     /// on director DOFs; on rotational DOFs ∂c/∂θ = scale T(θ)ᵀ (dᵢ × g) and, at θ = 0,
     /// ∂²c/∂θ∂θ = scale (sym(g dᵢᵀ) − (g·dᵢ) I).

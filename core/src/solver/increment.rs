@@ -639,7 +639,7 @@ impl Run {
         // The secant predictor would move contacts away from the state they were detected in
         // (possibly out of contact, leaving the first iteration unsupported): not with contact.
         let predictor = cx.settings.predictor && contact.is_none();
-        let mut q = self.first_guess(cx, inc, &ls, predictor);
+        let (mut q, anchor) = self.first_guess(cx, inc, &ls, predictor);
         let stabilisation = inc
             .stabilisation(stage, target)
             .unwrap_or(cx.settings.stabilisation);
@@ -647,6 +647,7 @@ impl Run {
             cx,
             &ls,
             &mut q,
+            anchor.as_deref(),
             contact.as_deref_mut(),
             stabilisation,
             monitor,
@@ -678,6 +679,7 @@ impl Run {
                     cx,
                     &ls,
                     &mut q,
+                    anchor.as_deref(),
                     contact.as_deref_mut(),
                     stabilisation,
                     monitor,
@@ -709,15 +711,23 @@ impl Run {
     }
 
     /// The increment's first iterate: the last converged state, moved along the last
-    /// increment (the secant predictor) when `predictor`, with the load's prescribed values.
+    /// increment (the secant predictor) when `predictor`, else by the conditions' kinematic
+    /// predictions ([`crate::bc::BoundaryCondition::predict`]), with the load's prescribed
+    /// values; and, when the conditions predicted a motion, that predicted state as the
+    /// stabilisation's anchor. A twist turns the yarns' ends by a quarter of a turn per
+    /// increment: anchored at the last state the stabilisation holds the yarns' interiors
+    /// where they were, and the twist ends wound up within a millimetre of the ends (the
+    /// 2 × 2 × 7 cell: its sections' turn at mid-length 0°, a drag of 56 % of the reactions),
+    /// where anchored at the prediction it holds only the departure from the uniform twist.
     fn first_guess(
         &self,
         cx: &Ctx,
         inc: &IncrementControl,
         ls: &LoadState,
         predictor: bool,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Option<Vec<f64>>) {
         let mut q = self.outcome.q.clone();
+        let mut anchor = None;
         if let (true, Some((dq, dl_prev))) = (predictor, &inc.last_step) {
             let f = (ls.lambda - inc.lambda) / dl_prev;
             // The free DOFs, and the stored orientations of rotational DOFs (which are
@@ -725,18 +735,32 @@ impl Run {
             for &d in self.system.dofs.free.iter().chain(&cx.model.state_dofs()) {
                 q[d] += f * dq[d];
             }
+        } else {
+            // The conditions' own kinematics of the increment (a twist turns the yarns'
+            // sections with their ends): a first guess that a contact detected at the start
+            // follows, since it moves the sections it carries rigidly.
+            let from = cx.load_state(ls.stage, inc.lambda);
+            for c in cx.conditions {
+                c.predict(&cx.bcx(), &from, ls, &mut q);
+            }
+            if q != self.outcome.q {
+                anchor = Some(q.clone());
+            }
         }
         cx.prescribe(ls, &mut q);
-        q
+        (q, anchor)
     }
 
     /// Newton on the increment's contributions — elements, contact, conditions and the
-    /// stabilisation `stabilisation` anchored at the last converged state — from `q`.
+    /// stabilisation `stabilisation` anchored at `anchor` (the last converged state by
+    /// default) — from `q`.
+    #[allow(clippy::too_many_arguments)]
     fn solve(
         &mut self,
         cx: &Ctx,
         ls: &LoadState,
         q: &mut [f64],
+        anchor: Option<&[f64]>,
         contact: Option<&mut ContactEngine>,
         stabilisation: f64,
         monitor: &mut dyn Monitor,
@@ -748,7 +772,7 @@ impl Run {
             contact,
             self.split.as_ref(),
             stabilisation,
-            &self.outcome.q,
+            anchor.unwrap_or(&self.outcome.q),
         );
         newton(
             cx,

@@ -338,6 +338,31 @@ impl BoundaryCondition for RigidBodies {
         }
         Ok(out)
     }
+    fn predict(&self, cx: &BcContext, from: &LoadState, to: &LoadState, q: &mut [f64]) {
+        let Some(t) = self
+            .twist
+            .as_ref()
+            .filter(|_| self.levels.contains(&Level::Yarn))
+        else {
+            return;
+        };
+        let da = to.ramp(t.stage.as_deref(), cx.stages) - from.ramp(t.stage.as_deref(), cx.stages);
+        if da == 0.0 {
+            return;
+        }
+        let m = cx.model;
+        let tree = Tree::of(m).expect("checked");
+        for c in tree.level(Level::Yarn) {
+            // The bodies turn about D₃ and the conditions hold the sections' ends about the
+            // bodies' positions: the turn's axis is D₃ through them.
+            let (ends, d) = reference_frame(m, c);
+            let len = (ends[1] - ends[0]).norm();
+            let dphi = da * std::f64::consts::TAU * t.turns_per_length * len;
+            let at = |e: usize| m.position(q, m.body(&body_name(&c.key, e)).expect("created"));
+            let bodies = [at(0), at(1)];
+            super::yarn_twist::turn_yarn(m, q, &c.filaments, &d[2], bodies, dphi);
+        }
+    }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
         let m = cx.model;
         let tree = Tree::of(m).expect("checked");

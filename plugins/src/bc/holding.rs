@@ -139,6 +139,11 @@ impl BoundaryCondition for HierarchicalHolding {
             c.prescribed(cx, ls, out);
         }
     }
+    fn predict(&self, cx: &BcContext, from: &LoadState, to: &LoadState, q: &mut [f64]) {
+        for c in self.parts() {
+            c.predict(cx, from, to, q);
+        }
+    }
     fn loads(
         &self,
         cx: &BcContext,

@@ -51,6 +51,74 @@ fn yarn_ends(m: &Model) -> BTreeMap<usize, Vec<(usize, usize)>> {
     y
 }
 
+/// The twist's kinematic first guess ([`BoundaryCondition::predict`]): every node of the
+/// filaments `fils` (one yarn's) turned by (s − ½) Δφ about the axis `t` through the point
+/// c(s) = c₀ + s (c₁ − c₀), with s ∈ [0, 1] the node's share of its filament's reference
+/// length and `ends` = (c₀, c₁) the points about which the condition turns the yarn's ends —
+/// the end sections by exactly ∓Δφ/2, as the condition turns them, wherever the increments
+/// before have drawn them along the yarn. For a straight bundle of filaments twisted at its
+/// ends this is the twist's kinematics (each filament a helix); Newton is left the filaments'
+/// axial accommodation and their contacts, instead of ends turned by Δφ against an untouched
+/// interior (which diverges at a quarter of a turn per increment on the paper's 20 mm yarns).
+pub(crate) fn turn_yarn(
+    m: &Model,
+    q: &mut [f64],
+    fils: &[usize],
+    t: &Vector3<f64>,
+    ends: [Vector3<f64>; 2],
+    dphi: f64,
+) {
+    if dphi == 0.0 {
+        return;
+    }
+    for &f in fils {
+        let fil = &m.filaments[f];
+        let nodes = fil.first_node..fil.first_node + fil.n_nodes;
+        let mut along = vec![0.0];
+        for n in nodes.clone().skip(1) {
+            let step = (m.position(&m.reference, n) - m.position(&m.reference, n - 1)).norm();
+            along.push(along.last().unwrap() + step);
+        }
+        let len = along.last().copied().unwrap_or(0.0);
+        if len == 0.0 {
+            continue;
+        }
+        // The old tangents (central differences, one-sided at the ends).
+        let ids: Vec<usize> = nodes.collect();
+        let tangents = |q: &[f64]| -> Vec<Vector3<f64>> {
+            let k = ids.len();
+            (0..k)
+                .map(|i| {
+                    let (a, b) = (i.saturating_sub(1), (i + 1).min(k - 1));
+                    (m.position(q, ids[b]) - m.position(q, ids[a])).normalize()
+                })
+                .collect()
+        };
+        let before = tangents(q);
+        let mut carried = Vec::with_capacity(ids.len());
+        for ((&n, a), t0) in ids.iter().zip(along).zip(&before) {
+            let s = a / len;
+            let centre = ends[0] + (ends[1] - ends[0]) * s;
+            let turn = t * ((s - 0.5) * dphi);
+            m.turn_node(q, n, &centre, &turn);
+            carried.push(nalgebra::Rotation3::from_scaled_axis(turn) * t0);
+        }
+        // Each section then tilted with its centreline (the minimal rotation from its turned
+        // tangent to the helix's), so that the shear of the sections is not changed: the
+        // sections turned about the yarn's axis alone would stand oblique on the helix, at a
+        // shear of sin α across the full section's shear stiffness (190 N per macro-filament
+        // on the paper's yarns in the twist's first increment).
+        for ((&n, u), v) in ids.iter().zip(&carried).zip(&tangents(q)) {
+            let axis = u.cross(v);
+            let sin = axis.norm();
+            if sin > 1e-12 {
+                let x = m.position(q, n);
+                m.turn_node(q, n, &x, &(axis / sin * sin.atan2(u.dot(v))));
+            }
+        }
+    }
+}
+
 impl BoundaryCondition for YarnTwist {
     fn label(&self) -> Option<&str> {
         self.name.as_deref()
@@ -62,6 +130,38 @@ impl BoundaryCondition for YarnTwist {
             return Err(Error::model("YarnTwist: the topology defines no yarns"));
         }
         Ok(())
+    }
+    fn predict(&self, cx: &BcContext, from: &LoadState, to: &LoadState, q: &mut [f64]) {
+        let m = cx.model;
+        let da =
+            to.ramp(self.stage.as_deref(), cx.stages) - from.ramp(self.stage.as_deref(), cx.stages);
+        if da == 0.0 {
+            return;
+        }
+        let mut yarns: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+        for (i, f) in m.filaments.iter().enumerate() {
+            if let Some(k) = f.yarn {
+                yarns.entry(k).or_default().push(i);
+            }
+        }
+        for fils in yarns.values() {
+            let ends = |pick: fn(&tela_core::model::Filament) -> usize| {
+                fils.iter()
+                    .map(|&f| m.position(&m.reference, pick(&m.filaments[f])))
+                    .sum::<Vector3<f64>>()
+                    / fils.len() as f64
+            };
+            // The ends turn about the reference barycentres of their sections (`prescribed`).
+            let (cs, ce) = (
+                ends(|f| f.first_node),
+                ends(|f| f.first_node + f.n_nodes - 1),
+            );
+            let len = (ce - cs).norm();
+            if len > 0.0 {
+                let dphi = da * std::f64::consts::TAU * self.turns_per_length * len;
+                turn_yarn(m, q, fils, &((ce - cs) / len), [cs, ce], dphi);
+            }
+        }
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
         let m = cx.model;

@@ -1,6 +1,8 @@
 //! The 2 × 2-column angle-interlock cell with 7 macro-filaments per yarn in hexagonal bundles
 //! (16 yarns, 112 macro-filaments, 11 220 free DOFs): the issue's reduced variant. Its own test
 //! binary, so that it has the two cores to itself (it takes minutes; docs/PERFORMANCE.md).
+//! Its transverse compression to half its thickness runs from the finished initial
+//! configuration in the same test.
 
 mod common;
 use common::interlock::*;
@@ -10,7 +12,8 @@ use common::*;
 /// penetrations below 2 % r_M, constraints satisfied, the thickness between the tallest stack
 /// of single filaments and of unflattened bundles), and its gold values; its yarn envelopes
 /// (roller 15 r_M) at every station hold the yarn's 7 filaments in one contour, with a fibre
-/// volume fraction of their area over the contour's.
+/// volume fraction of their area over the contour's. Then
+/// `scenarios/paper/angle_interlock_cell_7_compression.ron` from that run (below).
 #[test]
 fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
     interlock_cell_reaches_equilibrium(
@@ -52,4 +55,88 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
             "{row:?}"
         );
     }
+    compression_to_half_thickness();
+}
+
+/// `scenarios/paper/angle_interlock_cell_7_compression.ron` (issue 12) from the run above: the
+/// planes close to half the initial thickness in its 20 increments and the stage settles at rest
+/// (drag below 10⁻³ of the reactions), where the two planes balance to 10⁻⁴; at every step the
+/// thickness falls, the fibre volume fraction rises, the penetrations stay below 2 % r_M and the
+/// planes' forces differ by no more than the residual and the drag leave; the pressure at rest
+/// at half thickness is many times the first step's. What it does not show yet: a monotonic,
+/// stiffening equilibrium curve — the steps before the settling carry the stabilisation's drag
+/// (up to 19 % of the reactions), which is what holds the macro-filaments freed across at the
+/// yarns' ends (docs/PERFORMANCE.md, "The 2 × 2 × 7 cell's compression").
+fn compression_to_half_thickness() {
+    use tela::plugins::load::transverse_compression::read_curve;
+    let start = root().join("target/test-out/interlock_cell_7");
+    let dir = out_dir("interlock_cell_7_compression");
+    let mut text = std::fs::read_to_string(path(
+        "scenarios/paper/angle_interlock_cell_7_compression.ron",
+    ))
+    .unwrap();
+    let from = "start_from: (run: \"../../out/angle_interlock_cell_7\", scenario: \"angle_interlock_cell_7.ron\")";
+    assert!(text.contains(from));
+    text = text.replace(
+        from,
+        &format!(
+            "start_from: (run: \"{}\", scenario: \"{}\")",
+            start.display(),
+            path("scenarios/paper/angle_interlock_cell_7.ron").display()
+        ),
+    );
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("compression.ron");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("out");
+    let r = tela::run_file(&scenario, &out, &Default::default()).unwrap();
+    assert!(r.converged(), "{:?}", r.summary.message);
+    let curve = read_curve(&out.join("compression.csv")).unwrap();
+    assert_eq!(curve.len(), r.records.len());
+    let n = (r.model.n_dofs() as f64).sqrt();
+    for (i, (row, rec)) in curve.iter().zip(&r.records).enumerate() {
+        println!(
+            "compaction {:.4}: pressure {:.4e}, top {:.4e}, bottom {:.4e}, Vf {:.4}, penetration {:.4} r, drag {:.2e}",
+            row.compaction, row.pressure, row.top_force, row.bottom_force,
+            row.fibre_volume_fraction, row.max_penetration, row.drag
+        );
+        assert!(
+            (row.top_force + row.bottom_force).abs() <= n * (rec.residual + rec.drag) + 1e-12,
+            "step {}: planes {} and {}",
+            row.step,
+            row.top_force,
+            row.bottom_force
+        );
+        assert!(
+            row.max_penetration < 0.02,
+            "step {}: {} r",
+            row.step,
+            row.max_penetration
+        );
+        if i > 0 && row.lambda > curve[i - 1].lambda {
+            assert!(row.thickness < curve[i - 1].thickness, "step {}", row.step);
+            assert!(
+                row.fibre_volume_fraction > curve[i - 1].fibre_volume_fraction,
+                "step {}",
+                row.step
+            );
+        }
+    }
+    let (first, last) = (&curve[0], curve.last().unwrap());
+    assert!((last.compaction - 0.5).abs() < 1e-12, "{}", last.compaction);
+    let drag = r.summary.final_drag_ratio.unwrap_or(0.0);
+    assert!(drag < 1e-3, "not at rest: drag {drag} of the reactions");
+    assert!(
+        (last.top_force + last.bottom_force).abs() < 1e-4 * last.top_force,
+        "planes {} and {}",
+        last.top_force,
+        last.bottom_force
+    );
+    assert!(
+        last.pressure > 5.0 * first.pressure,
+        "{} against {}",
+        last.pressure,
+        first.pressure
+    );
+    assert!(last.fibre_volume_fraction > 1.8 * first.fibre_volume_fraction);
 }

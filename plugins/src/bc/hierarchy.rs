@@ -242,18 +242,6 @@ pub struct Twist {
     /// Stage during which it ramps (the first stage by default).
     #[serde(default)]
     pub stage: Option<String>,
-    /// How each increment's first guess lets the macro-filaments take the twist: `true`
-    /// (default) draws each of them in along the yarn so that it keeps its length, and the
-    /// yarn's end body with their mean — the default holding's kinematics, each macro-filament's
-    /// end free along the yarn; `false` keeps them at their axial places, for holdings that tie
-    /// each macro-filament along the yarn (`Periodic(level: Filament, directions: [...,
-    /// Longitudinal])`), where the helices must stretch.
-    #[serde(default = "d_draw_in")]
-    pub draw_in: bool,
-}
-
-fn d_draw_in() -> bool {
-    true
 }
 
 /// Rigid bodies at both ends of every component of the chosen levels (paper §2.4.2), each
@@ -372,18 +360,7 @@ impl BoundaryCondition for RigidBodies {
             let dphi = da * std::f64::consts::TAU * t.turns_per_length * len;
             let at = |e: usize| m.position(q, m.body(&body_name(&c.key, e)).expect("created"));
             let bodies = [at(0), at(1)];
-            // Each macro-filament's end draws in on its own and their mean is held at the end
-            // body, which is free along the yarn: the filaments keep their lengths and the
-            // body follows their mean (the yarn shortens as it twists).
-            let drawn =
-                super::yarn_twist::turn_yarn(m, q, &c.filaments, &d[2], bodies, dphi, t.draw_in);
-            let p = m.dof(
-                m.body(&body_name(&c.key, 1)).expect("created"),
-                m.layout.position,
-            );
-            for k in 0..3 {
-                q[p + k] += d[2][k] * drawn;
-            }
+            super::yarn_twist::turn_yarn(m, q, &c.filaments, &d[2], bodies, dphi);
         }
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {

@@ -92,46 +92,9 @@ fn compression_to_half_thickness() {
     let r = tela::run_file(&scenario, &out, &Default::default()).unwrap();
     assert!(r.converged(), "{:?}", r.summary.message);
     let curve = read_curve(&out.join("compression.csv")).unwrap();
-    assert_eq!(curve.len(), r.records.len());
-    let n = (r.model.n_dofs() as f64).sqrt();
-    for (i, (row, rec)) in curve.iter().zip(&r.records).enumerate() {
-        println!(
-            "compaction {:.4}: pressure {:.4e}, top {:.4e}, bottom {:.4e}, Vf {:.4}, penetration {:.4} r, drag {:.2e}",
-            row.compaction, row.pressure, row.top_force, row.bottom_force,
-            row.fibre_volume_fraction, row.max_penetration, row.drag
-        );
-        assert!(
-            (row.top_force + row.bottom_force).abs() <= n * (rec.residual + rec.drag) + 1e-12,
-            "step {}: planes {} and {}",
-            row.step,
-            row.top_force,
-            row.bottom_force
-        );
-        assert!(
-            row.max_penetration < 0.02,
-            "step {}: {} r",
-            row.step,
-            row.max_penetration
-        );
-        if i > 0 && row.lambda > curve[i - 1].lambda {
-            assert!(row.thickness < curve[i - 1].thickness, "step {}", row.step);
-            assert!(
-                row.fibre_volume_fraction > curve[i - 1].fibre_volume_fraction,
-                "step {}",
-                row.step
-            );
-        }
-    }
+    common::compression::check_curve(&r, &curve, 0.02, true);
+    common::compression::check_half_thickness_at_rest(&r, &curve, 1e-4);
     let (first, last) = (&curve[0], curve.last().unwrap());
-    assert!((last.compaction - 0.5).abs() < 1e-12, "{}", last.compaction);
-    let drag = r.summary.final_drag_ratio.unwrap_or(0.0);
-    assert!(drag < 1e-3, "not at rest: drag {drag} of the reactions");
-    assert!(
-        (last.top_force + last.bottom_force).abs() < 1e-4 * last.top_force,
-        "planes {} and {}",
-        last.top_force,
-        last.bottom_force
-    );
     assert!(
         last.pressure > 5.0 * first.pressure,
         "{} against {}",

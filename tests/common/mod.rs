@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests: running scenarios and the analytic oracles.
 #![allow(dead_code)]
 
+pub mod compression;
 pub mod interlock;
 
 use std::collections::BTreeMap;

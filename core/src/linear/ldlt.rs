@@ -183,21 +183,7 @@ mod tests {
                 }
             }
         }
-        let mut a = CscMatrix {
-            n,
-            col_ptr: vec![0],
-            row_idx: Vec::new(),
-            values: Vec::new(),
-        };
-        for j in 0..n {
-            for (i, row) in dense.iter().enumerate() {
-                if row[j] != 0.0 {
-                    a.row_idx.push(i);
-                    a.values.push(row[j]);
-                }
-            }
-            a.col_ptr.push(a.row_idx.len());
-        }
+        let a = CscMatrix::from_dense(&dense);
         let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 3.0).collect();
         for ordering in [Ordering::Amd, Ordering::Natural] {
             let mut s = SparseLdlt { ordering }.instantiate();

@@ -72,6 +72,27 @@ pub struct CscMatrix {
 }
 
 impl CscMatrix {
+    /// The nonzeros of a dense square matrix given by rows, column by column (for tests).
+    #[cfg(test)]
+    pub(crate) fn from_dense(dense: &[Vec<f64>]) -> Self {
+        let n = dense.len();
+        let mut a = CscMatrix {
+            n,
+            col_ptr: vec![0],
+            row_idx: Vec::new(),
+            values: Vec::new(),
+        };
+        for j in 0..n {
+            for (i, row) in dense.iter().enumerate() {
+                if row[j] != 0.0 {
+                    a.row_idx.push(i);
+                    a.values.push(row[j]);
+                }
+            }
+            a.col_ptr.push(a.row_idx.len());
+        }
+        a
+    }
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
     }

@@ -404,21 +404,7 @@ mod tests {
                 add(last, last + 1, -0.2);
             }
         }
-        let mut a = CscMatrix {
-            n,
-            col_ptr: vec![0],
-            row_idx: Vec::new(),
-            values: Vec::new(),
-        };
-        for j in 0..n {
-            for (i, row) in dense.iter().enumerate() {
-                if row[j] != 0.0 {
-                    a.row_idx.push(i);
-                    a.values.push(row[j]);
-                }
-            }
-            a.col_ptr.push(a.row_idx.len());
-        }
+        let a = CscMatrix::from_dense(&dense);
         let ranges = (0..blocks).map(|b| b * size..(b + 1) * size).collect();
         (a, ranges)
     }

@@ -50,7 +50,19 @@ fn transverse_compression_of_a_filament_follows_the_contact_law() {
     let bottom = r.probe("bottom.Fz").unwrap();
     let n_nodes = r.model.n_nodes() as f64;
     let mut previous = 0.0;
-    for (i, (row, rec)) in curve.iter().zip(&r.records).enumerate() {
+    // The release before the planes move (`release`, default 2 increments): the filament
+    // placed between them is at rest already, the curve's first rows at compaction 0.
+    let released = r
+        .records
+        .iter()
+        .take_while(|rec| rec.stage_name == "compression release")
+        .count();
+    assert_eq!(released, 2);
+    for row in &curve[..released] {
+        assert!(row.compaction == 0.0 && row.gap == h0 && row.top_force.abs() < 1e-9);
+    }
+    for (i, (row, rec)) in curve.iter().zip(&r.records).enumerate().skip(released) {
+        assert_eq!(rec.stage_name, "compression");
         let f = flattening_force(closure * rec.lambda, len, e, 10.0 * e, 0.01 * radius);
         println!(
             "λ = {:.2}: F = {:.3} (oracle {f:.3})",
@@ -67,12 +79,20 @@ fn transverse_compression_of_a_filament_follows_the_contact_law() {
         assert!((row.bottom_force / bottom[i] - 1.0).abs() < 1e-11);
         // Every centroid z is free: the z-forces on the filament sum to the residual's z
         // components, |Σ r_z| ≤ √n ‖r‖ (Cauchy–Schwarz), and ‖r‖ met the force tolerance.
+        // (The stabilisation's drag is the rest of the residual: below 10⁻³ of the reactions
+        // at rest.)
         assert!(
-            (row.top_force + row.bottom_force).abs() <= n_nodes.sqrt() * rec.residual,
-            "planes out of balance: {} + {} (residual {})",
+            (row.top_force + row.bottom_force).abs() <= n_nodes.sqrt() * (rec.residual + rec.drag),
+            "planes out of balance: {} + {} (residual {}, drag {})",
             row.top_force,
             row.bottom_force,
-            rec.residual
+            rec.residual,
+            rec.drag
+        );
+        assert!(
+            rec.drag <= 1e-3 * rec.reference,
+            "step {} not at rest",
+            rec.step
         );
         assert!(
             row.top_force > previous,
@@ -342,8 +362,8 @@ fn quick_start_holding_stiffens_towards_its_maximum_compaction() {
                 "HierarchicalHolding(layer: [",
             ),
             (
-                "TransverseCompression(final_thickness: 0.5, increments: 20, stabilisation: (1e-7, 1e-7))",
-                "TransverseCompression(final_thickness: 0.55, increments: 20)",
+                "TransverseCompression(final_thickness: 0.5, increments: 20)",
+                "TransverseCompression(final_thickness: 0.55, increments: 20, stabilisation: (0, 0), release: 0)",
             ),
         ],
     );

@@ -49,6 +49,12 @@ pub struct Stage {
     /// pseudo-transient continuation at rest), so that the unstabilised residual meets the
     /// tolerance.
     pub ends_in_equilibrium: bool,
+    /// Whether every increment is an equilibrium (a loading curve): after each converged
+    /// increment of a stabilised stage, passes at the same load anchored each at the one
+    /// before bring the drag below 10⁻³ of the reactions (`come_to_rest` in
+    /// `solver/increment.rs`), so that the history's forces are those of equilibrium and the
+    /// drag only holds what floats while Newton looks for it.
+    pub increments_at_rest: bool,
     /// Largest error, × the smaller radius, of the gap the contact elements sample at a
     /// crossing of two filaments (`contact::beams::crossing_spacing`): None keeps the contact's
     /// `spacing` everywhere (the paper's elements, one per radius along the intermediate
@@ -109,6 +115,7 @@ impl Stage {
             friction: true,
             stabilisation: None,
             ends_in_equilibrium: true,
+            increments_at_rest: false,
             crossing_sampling: None,
         }
     }

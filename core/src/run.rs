@@ -487,6 +487,14 @@ impl Monitor for RunMonitor<'_> {
             "  '{stage}' ends with a stabilisation drag of {ratio:.2e} of the reactions: settling at λ = 1"
         ));
     }
+    fn rested(&mut self, stage: &str, step: usize, passes: usize, ratio: f64) {
+        if self.verbose {
+            self.log(format!(
+                "  step {step} of '{stage}': {passes} passes at its load, drag {ratio:.2e} of the reactions{}",
+                if ratio > 1e-3 { " (not at rest)" } else { "" }
+            ));
+        }
+    }
     fn new_pairs(&mut self, stage: &str, step: usize, pairs: usize) {
         self.log(format!(
             "  step {step} of '{stage}' brought {pairs} pairs into contact where its elements did not look: joined, Newton goes on"

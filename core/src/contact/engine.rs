@@ -205,6 +205,14 @@ impl GapReduction for Allowance {
     }
 }
 
+/// A contact engine's elements and their last evaluation ([`ContactEngine::keep`]).
+pub struct Evaluated {
+    elements: Vec<ContactElement>,
+    pending: Vec<FrictionState>,
+    touching: Vec<Vec<(u32, u8)>>,
+    ratchet_pending: HashMap<(Pair, i8), f64>,
+}
+
 pub struct ContactEngine<'s> {
     pub settings: &'s ContactSettings,
     /// Standard normals (from the sections) instead of the scenario's policy, and no gap
@@ -733,6 +741,24 @@ impl<'s> ContactEngine<'s> {
     }
 
     /// The increment converged: its friction states become the history.
+    /// The increment's elements with their last evaluation, to put back when a trial solve
+    /// from the state they were evaluated at is dropped (`Evaluated`).
+    pub fn keep(&self) -> Evaluated {
+        Evaluated {
+            elements: self.elements.clone(),
+            pending: self.pending.clone(),
+            touching: self.touching.clone(),
+            ratchet_pending: self.ratchet_pending.clone(),
+        }
+    }
+    /// Puts back what [`keep`](Self::keep) kept: the engine is as it was then.
+    pub fn put_back(&mut self, kept: Evaluated) {
+        self.elements = kept.elements;
+        self.pending = kept.pending;
+        self.touching = kept.touching;
+        self.ratchet_pending = kept.ratchet_pending;
+    }
+
     pub fn commit(&mut self) {
         self.ratchet = std::mem::take(&mut self.ratchet_pending);
         for (el, st) in self.elements.iter().zip(&self.pending) {

@@ -129,6 +129,9 @@ pub trait Monitor {
     /// Settling ended: at rest, or not (`failed`: a settling increment did not converge, the
     /// stage ends with the last equilibrium; neither: the increments allowed are spent).
     fn settled(&mut self, _stage: &str, _at_rest: bool, _failed: Option<&str>) {}
+    /// Step `step` of a loading curve took `passes` passes at its load to come to rest, and
+    /// ends with a drag of `ratio` × the reactions.
+    fn rested(&mut self, _stage: &str, _step: usize, _passes: usize, _ratio: f64) {}
     /// An augmented-Lagrangian pass: its number, the deepest penetration (× r) it starts from,
     /// the elements with a shift; `failed`: the pass did not converge (its shifts are undone and
     /// the stage ends with the last converged state).
@@ -450,6 +453,8 @@ const MAX_SETTLING: usize = 3;
 const MAX_RAISE: f64 = 1e3;
 /// The drag at rest, relative to the reactions.
 const REST: f64 = 1e-3;
+/// Passes at one load a loading curve's increment may take to come to rest.
+const MAX_REST_PASSES: usize = 8;
 
 /// A solve in progress: the system and its solver, the contact pattern of a direct solve, the
 /// outcome so far.
@@ -690,6 +695,20 @@ impl Run {
                     conv
                 });
         }
+        if let (Ok(conv), true) = (&mut res, stage.increments_at_rest && !inc.augmenting) {
+            if let Err(stop) = self.come_to_rest(
+                cx,
+                stage,
+                &ls,
+                &mut q,
+                conv,
+                stabilisation,
+                contact.as_deref_mut(),
+                monitor,
+            ) {
+                return Ok(Err(stop));
+            }
+        }
         match res {
             Ok(conv) => self.accept(
                 cx, si, stage, inc, &ls, q, conv, predictor, contact, monitor,
@@ -789,6 +808,97 @@ impl Run {
             monitor,
             &mut self.timings,
         )
+    }
+
+    /// A loading curve's increment brought to rest (`Stage::increments_at_rest`): after the
+    /// Newton solve whose drag is anchored at the increment's start, passes at the same load,
+    /// each anchored at the one before and with its contact detected where the one before
+    /// ended, while the drag — the unstabilised residual at the converged state — is above
+    /// [`REST`] of the reactions. A proximal-point iteration: at its fixed point the drag
+    /// vanishes, and along a mode with no stiffness (a macro-filament floating at zero gap in
+    /// its bundle) a pass moves by the force over c, as far as the force drives it, so the
+    /// state reached is an equilibrium of the loads and of the contact found, not of the drag.
+    /// Each pass tries a tenth of the last factor that converged (a stiff mode then comes to
+    /// rest in one pass); a pass that fails is dropped and the next one keeps that factor (a
+    /// proximal step of the size that worked); two failures in a row, or [`MAX_REST_PASSES`],
+    /// end the passes, and the increment keeps the last converged state with its drag in the
+    /// record.
+    #[allow(clippy::too_many_arguments)]
+    fn come_to_rest(
+        &mut self,
+        cx: &Ctx,
+        stage: &Stage,
+        ls: &LoadState,
+        q: &mut Vec<f64>,
+        conv: &mut Converged,
+        stabilisation: f64,
+        mut contact: Option<&mut ContactEngine>,
+        monitor: &mut dyn Monitor,
+    ) -> std::result::Result<(), Error> {
+        let (mut c, mut passes, mut failed) = (stabilisation, 0, 0);
+        while c > 0.0 && conv.drag.norm > REST * conv.reference && passes < MAX_REST_PASSES {
+            passes += 1;
+            let trying = if failed > 0 { c } else { c / 10.0 };
+            let anchor = q.clone();
+            let mut trial = q.clone();
+            let kept = contact.as_deref().map(|ce| ce.keep());
+            if let Some(ce) = contact.as_deref_mut() {
+                ce.increment_share = 0.0;
+                ce.detect(cx.model, q, ls, ls, &cx.stage_names);
+                self.fit_pattern(cx, stage, ls, ce)?;
+            }
+            match self.solve(
+                cx,
+                ls,
+                &mut trial,
+                Some(&anchor),
+                contact.as_deref_mut(),
+                trying,
+                monitor,
+            ) {
+                Ok(next) => {
+                    let (done, joined) = (conv.iterations, conv.new_pairs);
+                    *conv = next;
+                    conv.iterations += done;
+                    conv.new_pairs = joined;
+                    *q = trial;
+                    (c, failed) = (trying, 0);
+                }
+                Err(StepError::Failed(_)) => {
+                    // The elements of the last converged state, as they were evaluated there.
+                    if let (Some(ce), Some(kept)) = (contact.as_deref_mut(), kept) {
+                        ce.put_back(kept);
+                    }
+                    failed += 1;
+                    if failed == 2 {
+                        break;
+                    }
+                }
+                Err(StepError::Fatal(message)) => {
+                    return Err(Error::Solver {
+                        stage: stage.name.clone(),
+                        step: self.step + 1,
+                        lambda: ls.lambda,
+                        message,
+                    })
+                }
+                Err(StepError::Interrupted) => {
+                    return Err(Error::Interrupted {
+                        stage: stage.name.clone(),
+                        step: self.step,
+                    })
+                }
+            }
+        }
+        if passes > 0 {
+            monitor.rested(
+                &stage.name,
+                self.step + 1,
+                passes,
+                conv.drag.norm / conv.reference.max(f64::MIN_POSITIVE),
+            );
+        }
+        Ok(())
     }
 
     /// An increment that did not converge: an augmented pass ends the stage with its shifts

@@ -132,6 +132,9 @@ impl LoadCase for Forming {
         .stages();
         for s in &mut stages {
             s.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
+            // The tools' forces are a curve of equilibria: a stage's drag, if it has one,
+            // holds only what floats while Newton looks for the step's equilibrium.
+            s.increments_at_rest = true;
         }
         stages
     }

@@ -65,6 +65,7 @@ impl LoadCase for Ramp {
             friction: true,
             stabilisation: None,
             ends_in_equilibrium: true,
+            increments_at_rest: false,
             crossing_sampling: None,
         }]
     }
@@ -137,6 +138,7 @@ impl LoadCase for Sequence {
                 friction: true,
                 stabilisation: None,
                 ends_in_equilibrium: true,
+                increments_at_rest: false,
                 crossing_sampling: None,
             })
             .collect()

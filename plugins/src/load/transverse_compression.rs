@@ -47,7 +47,13 @@ fn stage_name() -> String {
     "compression".into()
 }
 fn d_stabilisation() -> (f64, f64) {
-    (0.0, 0.0)
+    (1e-6, 1e-7)
+}
+fn d_release() -> usize {
+    2
+}
+fn d_rest() -> bool {
+    true
 }
 
 /// Which plane moves.
@@ -85,15 +91,32 @@ pub struct TransverseCompression {
     #[serde(default)]
     pub area: Option<f64>,
     /// Numerical stabilisation of the stage at its start and its end (× E r_min, as
-    /// `Newton(stabilisation)`; geometric in between; default (0, 0): none, every step an
-    /// equilibrium): a drag −c (x − xₙ) on the free centroids for what only contact holds —
-    /// yarns free to slide across their column (`Averaged(level: Column, directions:
-    /// [Transverse])`) have no stiffness across until they touch a neighbour. The schedule is
-    /// a floor that hard increments raise up to the first value; the stage then settles at
-    /// rest at λ = 1. The steps before carry the drag (`compression.csv`: `drag`), and their
-    /// forces are not those of equilibrium.
+    /// `Newton(stabilisation)`; geometric in between; default (10⁻⁶, 10⁻⁷); (0, 0): none): a
+    /// drag −c (x − xₙ) for what only contact holds — macro-filaments floating at zero gap in
+    /// their bundle, yarns free to slide across their column — while Newton looks for each
+    /// step's equilibrium. Every step then comes to rest at its load (passes anchored each at
+    /// the one before, `Stage::increments_at_rest`), so that the curve's forces are those of
+    /// equilibrium: `compression.csv`'s `drag` is what is left of it, below 10⁻³ of the
+    /// reactions at rest. The schedule is a floor that hard increments raise up to the first
+    /// value.
     #[serde(default = "d_stabilisation")]
     pub stabilisation: (f64, f64),
+    /// Increments of a release before the planes move (default 2; 0: none): the start
+    /// state is another run's end, an equilibrium of that run's conditions, not of these (the
+    /// holding a compression keeps frees what the initial configuration holds: the 2 × 2 × 7
+    /// cell gives up a fifth of its strain energy); the planes in place, it comes to rest
+    /// under this scenario's conditions, and the loading curve starts from there
+    /// (compaction 0).
+    #[serde(default = "d_release")]
+    pub release: usize,
+    /// Whether every step comes to rest at its load (default true): the loading curve is a
+    /// curve of equilibria, each step's drag below 10⁻³ of the reactions. `false` keeps each
+    /// step as its one Newton solve with the drag anchored at the step's start left it (the
+    /// curve then carries the drag, `compression.csv`: `drag`), for a cell whose parts float
+    /// at zero gap and never come to rest at a step: the 2 × 2 × 7 cell's macro-filaments in
+    /// their bundles (docs/PERFORMANCE.md, "The 2 × 2 × 7 cell's compression").
+    #[serde(default = "d_rest")]
+    pub rest: bool,
     /// Name of the stage.
     #[serde(default = "stage_name")]
     pub name: String,
@@ -184,12 +207,28 @@ impl TransverseCompression {
 
 impl LoadCase for TransverseCompression {
     fn stages(&self) -> Vec<Stage> {
-        let mut stage = Stage::fixed(&self.name, self.increments, StageContact::Standard);
-        stage.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
-        if self.stabilisation.0 > 0.0 {
-            stage.stabilisation = Some(self.stabilisation);
+        let stage = |name: &str, increments: usize, stabilisation: (f64, f64)| {
+            let mut stage = Stage::fixed(name, increments, StageContact::Standard);
+            stage.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
+            stage.increments_at_rest = self.rest;
+            if stabilisation.0 > 0.0 {
+                stage.stabilisation = Some(stabilisation);
+            }
+            stage
+        };
+        let mut stages = Vec::new();
+        if self.release > 0 {
+            // The planes are the compression stage's tools: they stay where they were
+            // placed while the cell comes to rest against them.
+            let c = self.stabilisation.0;
+            stages.push(stage(
+                &format!("{} release", self.name),
+                self.release,
+                (c, c),
+            ));
         }
-        vec![stage]
+        stages.push(stage(&self.name, self.increments, self.stabilisation));
+        stages
     }
     fn tools(&self, cx: &LoadContext) -> Result<Vec<Box<dyn RigidTool>>> {
         let (lo, hi) = extreme_heights(cx.model, cx.q);

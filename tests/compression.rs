@@ -386,3 +386,75 @@ fn quick_start_holding_stiffens_towards_its_maximum_compaction() {
     );
     assert!(last.pressure > 100.0 * curve[0].pressure);
 }
+
+/// A run started from another whose `HierarchicalHolding` is written differently keeps the
+/// history of the parts written alike (`BoundaryCondition::part_fragments`). Written part by
+/// part as the quick start's defaults are, every part's multipliers come from the quick start
+/// and the run is the one that starts from the identical condition, to round-off; with the
+/// layers' bodies freed along their normal, every other part keeps its multipliers. Started
+/// afresh, the ties' multipliers — the filaments' internal forces across the cell's faces —
+/// would leave the start out of balance (the 2 × 2 × 7 cell's by 2.3·10³ N, its reactions
+/// 0.5 N).
+#[test]
+fn a_holding_changed_in_one_part_keeps_the_other_parts_history() {
+    let dir = out_dir("compression_parts_restored");
+    let qs = root().join("scenarios/quickstart.ron");
+    let start = format!(
+        "(run: \"{}\", scenario: \"{}\")",
+        shared_quickstart().display(),
+        qs.display()
+    );
+    let layer = |normal: &str| {
+        format!(
+            "HierarchicalHolding(layer: [
+        Averaged(level: Layer, directions: [Normal]),
+        Averaged(level: Layer, directions: [Transverse], each: true),
+        Periodic(level: Column, directions: [Transverse, Normal]),
+        BodyConditions(level: Layer, fixed: [Transverse, {normal}Longitudinal]),
+        BodyConditions(level: Column, fixed: [Longitudinal]),
+    ])"
+        )
+    };
+    let hold = |tag: &str, holding: &str| {
+        let text = quickstart_with(
+            &start,
+            "load: Ramp(increments: 1, name: \"hold\"),",
+            "element_length",
+            "element_length",
+        )
+        .replace("HierarchicalHolding()", holding);
+        let i = text.find("contact: (").unwrap();
+        let j = i + text[i..].find("\n    ),").unwrap() + "\n    ),".len();
+        let text = format!(
+            "{}contact: (law: PenaltyCoulomb(penalty: Relative(2e-2), regularisation: 0.01)),{}",
+            &text[..i],
+            &text[j..]
+        );
+        let p = write_scenario(&dir, &format!("{tag}.ron"), &text);
+        let r = tela::run_file(&p, &dir.join(tag), &RunOptions::default()).unwrap();
+        assert!(r.converged(), "{tag}: {:?}", r.summary.message);
+        r
+    };
+    let same = hold("same", "HierarchicalHolding()");
+    let written = hold("written", &layer("Normal, "));
+    let freed = hold("freed", &layer(""));
+    let from = |r: &tela::core::run::RunResult| r.summary.started_from.clone().unwrap();
+    assert_eq!(from(&same).conditions_restored, vec![0]);
+    assert!(from(&written).conditions_restored.is_empty());
+    assert_eq!(
+        from(&written).condition_parts_restored,
+        vec![(0, (0..16).collect::<Vec<_>>())]
+    );
+    let mut kept: Vec<usize> = (0..16).collect();
+    kept.retain(|&k| k != 11);
+    assert_eq!(from(&freed).condition_parts_restored, vec![(0, kept)]);
+    let radius = same.model.filaments[0].section.radius;
+    let apart = (0..same.model.n_filament_nodes())
+        .map(|n| (same.model.position(&same.q, n) - written.model.position(&written.q, n)).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "the same holding written part by part ends {:.3e} r from it",
+        apart / radius
+    );
+    assert!(apart < 1e-9 * radius);
+}

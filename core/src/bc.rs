@@ -115,6 +115,16 @@ pub trait BoundaryCondition: PluginObject {
     fn state(&self) -> Vec<f64> {
         Vec::new()
     }
+    /// A condition made of parts (`HierarchicalHolding`): each part as RON, in the order of
+    /// its [`state`](BoundaryCondition::state), which is then each part's state preceded by its
+    /// length. A run started from another (`start_from`) whose condition changed in some parts
+    /// only keeps the history of the parts written alike there: the multipliers of the ties
+    /// carry the filaments' internal forces across the cell's faces, and started afresh they
+    /// leave the start out of balance by far more than its reactions (the 2 × 2 × 7 cell's by
+    /// 2.3·10³ N against 0.5 N). None (the default): one whole.
+    fn part_fragments(&self) -> Option<Vec<String>> {
+        None
+    }
     /// Restores a checkpoint's [`BoundaryCondition::state`], `q` the converged state it was
     /// taken at (what `commit` was last told).
     fn restore(&self, state: &[f64], _q: &[f64]) -> Result<()> {

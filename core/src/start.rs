@@ -210,6 +210,55 @@ pub struct StartedFrom {
     /// Conditions whose history (multipliers) came from the run started from, by index; the
     /// others started theirs at the start state.
     pub conditions_restored: Vec<usize>,
+    /// Conditions of parts (`BoundaryCondition::part_fragments`) changed in some parts: by
+    /// index, the parts whose history came from the run started from.
+    pub condition_parts_restored: Vec<(usize, Vec<usize>)>,
+}
+
+/// The state of a condition of parts started from another's: each part's state preceded by its
+/// length (`BoundaryCondition::part_fragments`), `fresh` (committed at the start state) for the
+/// parts that changed, and theirs for each part written alike there (each of theirs used once,
+/// in order). Returns the state and the parts kept. A state that does not split into its
+/// parts is left fresh.
+fn merge_parts(
+    mine: &[String],
+    fresh: &[f64],
+    theirs: &[String],
+    their_state: &[f64],
+) -> (Vec<f64>, Vec<usize>) {
+    let split = |state: &[f64], n: usize| -> Option<Vec<Vec<f64>>> {
+        let (mut out, mut rest) = (Vec::with_capacity(n), state);
+        for _ in 0..n {
+            let (&len, tail) = rest.split_first()?;
+            let len = len as usize;
+            if len > tail.len() {
+                return None;
+            }
+            out.push(tail[..len].to_vec());
+            rest = &tail[len..];
+        }
+        rest.is_empty().then_some(out)
+    };
+    let (Some(mut parts), Some(others)) =
+        (split(fresh, mine.len()), split(their_state, theirs.len()))
+    else {
+        return (fresh.to_vec(), Vec::new());
+    };
+    let mut used = vec![false; theirs.len()];
+    let mut kept = Vec::new();
+    for (k, part) in mine.iter().enumerate() {
+        if let Some(j) = (0..theirs.len()).find(|&j| !used[j] && theirs[j] == *part) {
+            used[j] = true;
+            parts[k] = others[j].clone();
+            kept.push(k);
+        }
+    }
+    let mut state = Vec::with_capacity(fresh.len());
+    for p in parts {
+        state.push(p.len() as f64);
+        state.extend(p);
+    }
+    (state, kept)
 }
 
 /// What the solver starts from: the finished run's state as a checkpoint at λ = 0 of the
@@ -328,6 +377,7 @@ pub fn read_start(
     let mut used = vec![false; theirs.len()];
     let mut conditions = Vec::with_capacity(scenario.conditions.len());
     let mut restored = Vec::new();
+    let mut parts_restored = Vec::new();
     for (i, cond) in scenario.conditions.iter().enumerate() {
         let ron = fragment_to_ron(cond);
         match (0..theirs.len()).find(|&j| !used[j] && theirs[j] == ron) {
@@ -338,7 +388,34 @@ pub fn read_start(
             }
             None => {
                 cond.commit(&bcx, &ls, &s.q);
-                conditions.push(cond.state());
+                let fresh = cond.state();
+                // A condition of parts keeps the history of the parts written alike in a
+                // condition of parts there (the first one not used).
+                let mine = cond.part_fragments();
+                let other = mine.as_ref().and_then(|_| {
+                    (0..theirs.len()).find(|&j| {
+                        !used[j]
+                            && start.scenario.conditions.get(j).is_some_and(|c| {
+                                c.plugin_name() == cond.plugin_name()
+                                    && c.part_fragments().is_some()
+                            })
+                    })
+                });
+                match (mine, other) {
+                    (Some(mine), Some(j)) => {
+                        used[j] = true;
+                        let their_parts = start.scenario.conditions[j]
+                            .part_fragments()
+                            .expect("a condition of parts");
+                        let (state, kept) =
+                            merge_parts(&mine, &fresh, &their_parts, &s.conditions[j]);
+                        if !kept.is_empty() {
+                            parts_restored.push((i, kept));
+                        }
+                        conditions.push(state);
+                    }
+                    _ => conditions.push(fresh),
+                }
             }
         }
     }
@@ -380,6 +457,7 @@ pub fn read_start(
         lambda: s.lambda,
         scenario_sha256: c.scenario_sha256.clone(),
         conditions_restored: restored,
+        condition_parts_restored: parts_restored,
     };
     let state = crate::solver::SolverState {
         step: 0,
@@ -407,6 +485,22 @@ pub fn read_start(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Parts written alike take their state from there, each of theirs once and in order; the
+    /// others keep the fresh one; a state that does not split into its parts stays fresh.
+    #[test]
+    fn parts_written_alike_keep_their_state() {
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        let mine = s(&["A", "B", "A", "C"]);
+        let fresh = [1.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        let theirs = s(&["B", "A", "D"]);
+        let their_state = [2.0, 5.0, 6.0, 1.0, 7.0, 1.0, 9.0];
+        let (state, kept) = merge_parts(&mine, &fresh, &theirs, &their_state);
+        assert_eq!(kept, vec![0, 1]);
+        assert_eq!(state, vec![1.0, 7.0, 2.0, 5.0, 6.0, 0.0, 1.0, 0.0]);
+        let (state, kept) = merge_parts(&mine, &fresh, &theirs, &[2.0, 5.0]);
+        assert!(kept.is_empty() && state == fresh);
+    }
 
     #[test]
     fn paths_normalise_as_typed() {

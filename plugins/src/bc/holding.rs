@@ -108,6 +108,10 @@ register_plugin!(tela_core::bc::BoundaryCondition, HierarchicalHolding);
 impl HierarchicalHolding {
     /// Every part, in order: bodies, yarn, column, layer, along.
     fn parts(&self) -> Vec<&dyn BoundaryCondition> {
+        self.part_boxes().into_iter().map(|c| &**c).collect()
+    }
+    /// The parts as they are held.
+    fn part_boxes(&self) -> Vec<&Box<dyn BoundaryCondition>> {
         let defaults = self.defaults.get_or_init(|| {
             let read = |text: &str| -> Group {
                 tela_core::scenario::parse_fragment(text).expect("the default groups parse")
@@ -119,12 +123,12 @@ impl HierarchicalHolding {
                 read(&along(self.tension)),
             ]
         });
-        let mut out: Vec<&dyn BoundaryCondition> = vec![&*self.bodies];
+        let mut out: Vec<&Box<dyn BoundaryCondition>> = vec![&self.bodies];
         for (given, default) in [&self.yarn, &self.column, &self.layer, &self.along]
             .into_iter()
             .zip(defaults)
         {
-            out.extend(given.as_ref().unwrap_or(default).iter().map(|c| &**c));
+            out.extend(given.as_ref().unwrap_or(default).iter());
         }
         out
     }
@@ -195,6 +199,14 @@ impl BoundaryCondition for HierarchicalHolding {
             v.extend(s);
         }
         v
+    }
+    fn part_fragments(&self) -> Option<Vec<String>> {
+        Some(
+            self.part_boxes()
+                .into_iter()
+                .map(tela_core::scenario::fragment_to_ron)
+                .collect(),
+        )
     }
     fn restore(&self, state: &[f64], q: &[f64]) -> Result<()> {
         let mut rest = state;

@@ -331,17 +331,46 @@ fn pressure_at(curve: &[tela::plugins::load::transverse_compression::CurveRow], 
 /// yarns of one column are 5 × 2 r_M = 53 % of the cell's thickness: held in line by the quick
 /// start's holding, they cannot fit into half of it), the cell reaches half its thickness and
 /// settles at rest: the planes balance, the fibre volume fraction rises, the penetrations stay
-/// below 2 % r_M. Its yarns, one solid macro-filament each and frictionless, slide across
-/// rather than compact: the pressure is not monotonic (stacks give way sideways) and does not
-/// stiffen towards the end (the cell is 12 % fibre at half its thickness); the steep rise of
-/// Figure 11 is the next test's, under the quick start's own holding.
+/// below 2 % r_M. With the load case's defaults (no solver option) every step is an
+/// equilibrium: its drag within 2·10⁻³ of the reactions (`rest`; 18 of the 20 loading steps
+/// below 10⁻³), the curve's forces the fabric's.
+/// Its yarns, one solid macro-filament each and frictionless, slide across rather than
+/// compact: the pressure is not monotonic (stacks give way sideways, 22.5–35 %), but it
+/// stiffens towards the end — the slope over the last quarter of the compaction many times
+/// the first quarter's (33× today) — as the yarns jam.
 #[test]
 fn regression_issue_12_quick_start_cell_compresses_to_half_its_thickness() {
     let (r, curve) = compression_from_quickstart("half", &[]);
     check_curve(&r, &curve, 0.02, true);
     check_half_thickness_at_rest(&r, &curve, 1e-3);
+    // The release's first increment may end short of rest (its start is the quick start's
+    // holding's equilibrium, not this one's: 3.3·10⁻³); the second and every loading step at
+    // rest or within a few 10⁻⁴ of it.
+    for rec in &r.records[1..] {
+        println!(
+            "step {} ({}): drag {:.2e} of the reactions",
+            rec.step,
+            rec.stage_name,
+            rec.drag / rec.reference
+        );
+        // The passes stop at 10⁻³ or when they no longer converge: 1.4·10⁻³ at most today,
+        // at the first loading steps, whose reactions are small.
+        assert!(
+            rec.drag <= 2e-3 * rec.reference,
+            "step {} not at rest",
+            rec.step
+        );
+    }
     let last = curve.last().unwrap();
     assert!(last.pressure > 3.0 * curve[0].pressure && last.fibre_volume_fraction > 0.11);
+    let end = last.compaction;
+    let first = pressure_at(&curve, end / 4.0) / (end / 4.0);
+    let final_quarter = (last.pressure - pressure_at(&curve, 0.75 * end)) / (end / 4.0);
+    println!("slopes: first quarter {first:.3e}, last quarter {final_quarter:.3e}");
+    assert!(
+        final_quarter > 10.0 * first,
+        "{final_quarter} against {first}"
+    );
 }
 
 /// Under the quick start's own holding (each yarn's ends held in line across its column) the

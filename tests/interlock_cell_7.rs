@@ -56,6 +56,7 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         );
     }
     compression_to_half_thickness();
+    forming_by_a_punch_over_a_die();
 }
 
 /// `scenarios/paper/angle_interlock_cell_7_compression.ron` (issue 12) from the run above: the
@@ -69,28 +70,10 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
 /// yarns' ends (docs/PERFORMANCE.md, "The 2 × 2 × 7 cell's compression").
 fn compression_to_half_thickness() {
     use tela::plugins::load::transverse_compression::read_curve;
-    let start = root().join("target/test-out/interlock_cell_7");
-    let dir = out_dir("interlock_cell_7_compression");
-    let mut text = std::fs::read_to_string(path(
+    let (_, out, r) = from_the_initial_configuration(
         "scenarios/paper/angle_interlock_cell_7_compression.ron",
-    ))
-    .unwrap();
-    let from = "start_from: (run: \"../../out/angle_interlock_cell_7\", scenario: \"angle_interlock_cell_7.ron\")";
-    assert!(text.contains(from));
-    text = text.replace(
-        from,
-        &format!(
-            "start_from: (run: \"{}\", scenario: \"{}\")",
-            start.display(),
-            path("scenarios/paper/angle_interlock_cell_7.ron").display()
-        ),
+        "interlock_cell_7_compression",
     );
-    std::fs::create_dir_all(&dir).unwrap();
-    let scenario = dir.join("compression.ron");
-    std::fs::write(&scenario, text).unwrap();
-    let out = dir.join("out");
-    let r = tela::run_file(&scenario, &out, &Default::default()).unwrap();
-    assert!(r.converged(), "{:?}", r.summary.message);
     let curve = read_curve(&out.join("compression.csv")).unwrap();
     common::compression::check_curve(&r, &curve, 0.02, true);
     common::compression::check_half_thickness_at_rest(&r, &curve, 1e-4);
@@ -102,4 +85,81 @@ fn compression_to_half_thickness() {
         first.pressure
     );
     assert!(last.fibre_volume_fraction > 1.8 * first.fibre_volume_fraction);
+}
+
+/// Runs `rel`, a scenario that starts from the finished cell (`start_from:
+/// ../../out/angle_interlock_cell_7`), from the test's run instead: its scenario file, its
+/// output directory and its result, converged.
+fn from_the_initial_configuration(
+    rel: &str,
+    tag: &str,
+) -> (
+    std::path::PathBuf,
+    std::path::PathBuf,
+    tela::core::run::RunResult,
+) {
+    let start = root().join("target/test-out/interlock_cell_7");
+    let dir = out_dir(tag);
+    let mut text = std::fs::read_to_string(path(rel)).unwrap();
+    let from = "start_from: (run: \"../../out/angle_interlock_cell_7\", scenario: \"angle_interlock_cell_7.ron\")";
+    assert!(text.contains(from), "{rel}");
+    text = text.replace(
+        from,
+        &format!(
+            "start_from: (run: \"{}\", scenario: \"{}\")",
+            start.display(),
+            path("scenarios/paper/angle_interlock_cell_7.ron").display()
+        ),
+    );
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("scenario.ron");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("out");
+    let r = tela::run_file(&scenario, &out, &Default::default()).unwrap();
+    assert!(r.converged(), "{rel}: {:?}", r.summary.message);
+    (scenario, out, r)
+}
+
+/// `scenarios/paper/angle_interlock_cell_7_forming.ron` from the run above: the punch's two
+/// noses pressed 0.4 mm into the cell over the die, under the initial configuration's own
+/// holding (its multipliers restored: `conditions_restored`). The run ends in equilibrium with
+/// the tools' z-forces balanced by the conditions' reactions (within 0.1 % of the punch force
+/// and within √n ‖r‖), the filaments pushing the punch up, the penetrations
+/// below 2 % r_M; its history and pictures are written.
+fn forming_by_a_punch_over_a_die() {
+    let (scenario, out, r) = from_the_initial_configuration(
+        "scenarios/paper/angle_interlock_cell_7_forming.ron",
+        "interlock_cell_7_forming",
+    );
+    assert_eq!(
+        r.summary.started_from.as_ref().unwrap().conditions_restored,
+        vec![0]
+    );
+    let (names, rows) =
+        tela::plugins::load::forming::read_history_named(&out.join("forming.csv")).unwrap();
+    assert_eq!(names, ["punch", "die"]);
+    assert!(
+        (rows.last().unwrap().tools[0].0[2] + 0.4).abs() < 1e-12,
+        "punch travel"
+    );
+    let (punch, die) = (last(&r, "punch.Fz"), last(&r, "die.Fz"));
+    // The conditions hold the layers' bodies: the die is barely reached (a pushing die
+    // only).
+    assert!(punch > 0.0 && die <= 0.0, "punch {punch}, die {die}");
+    for f in ["forming.svg", "forming.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let deepest = r
+        .summary
+        .contact
+        .iter()
+        .map(|c| c.max_penetration_ratio)
+        .fold(0.0, f64::max);
+    assert!(deepest < 0.02, "penetration {deepest} r");
+    common::forming::assert_balanced(
+        &r,
+        punch,
+        die,
+        common::forming::conditions_z(&scenario, &out),
+    );
 }

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod compression;
+pub mod forming;
 pub mod interlock;
 
 use std::collections::BTreeMap;

@@ -857,10 +857,10 @@ impl Run {
                 monitor,
             ) {
                 Ok(next) => {
-                    let (done, joined) = (conv.iterations, conv.new_pairs);
+                    let (first, joined) = (conv.iterations, conv.new_pairs);
+                    let rest = conv.rest_iterations + next.iterations;
                     *conv = next;
-                    conv.iterations += done;
-                    conv.new_pairs = joined;
+                    (conv.iterations, conv.new_pairs, conv.rest_iterations) = (first, joined, rest);
                     *q = trial;
                     (c, failed) = (trying, 0);
                 }
@@ -1045,7 +1045,7 @@ impl Run {
         monitor: &mut dyn Monitor,
     ) -> Flow {
         self.step += 1;
-        self.outcome.iterations += conv.iterations;
+        self.outcome.iterations += conv.iterations + conv.rest_iterations;
         let lambda_before = inc.lambda;
         inc.lambda = ls.lambda;
         let rec = StepRecord {
@@ -1053,7 +1053,7 @@ impl Run {
             stage: si,
             stage_name: stage.name.clone(),
             lambda: inc.lambda,
-            iterations: conv.iterations,
+            iterations: conv.iterations + conv.rest_iterations,
             residual: conv.residual,
             energy: conv.energy,
             cutbacks: inc.cut_here,
@@ -1368,6 +1368,7 @@ mod tests {
             },
             reference: 1.0,
             new_pairs: 0,
+            rest_iterations: 0,
         }
     }
 

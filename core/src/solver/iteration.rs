@@ -32,6 +32,9 @@ pub(crate) struct Converged {
     pub reference: f64,
     /// Contact pairs joined at the increment's end (set by the increment).
     pub new_pairs: usize,
+    /// Newton iterations of the passes that brought the increment to rest at its load (set
+    /// by the increment; not counted in `iterations`, which say how hard the increment was).
+    pub rest_iterations: usize,
 }
 
 /// The residual of an evaluation over the free DOFs.
@@ -211,6 +214,7 @@ fn accept(parts: &mut [Box<dyn Contribution + '_>], it: usize, bal: &Balance) ->
         drag: parts.iter().find_map(|p| p.drag()).unwrap_or_default(),
         reference: bal.reference,
         new_pairs: 0,
+        rest_iterations: 0,
     })
 }
 

@@ -121,11 +121,11 @@ fn from_the_initial_configuration(
 }
 
 /// `scenarios/paper/angle_interlock_cell_7_forming.ron` from the run above: the punch's two
-/// noses pressed 0.4 mm into the cell over the die, under the initial configuration's own
+/// noses pressed 0.25 mm into the cell over the die, under the initial configuration's own
 /// holding (its multipliers restored: `conditions_restored`). The run ends in equilibrium with
 /// the tools' z-forces balanced by the conditions' reactions (within 0.1 % of the punch force
-/// and within √n ‖r‖), the filaments pushing the punch up, the penetrations
-/// below 2 % r_M; its history and pictures are written.
+/// and within √n ‖r‖), the filaments pushing the punch up, the penetrations below 2 % r_M; its
+/// history and pictures are written.
 fn forming_by_a_punch_over_a_die() {
     let (scenario, out, r) = from_the_initial_configuration(
         "scenarios/paper/angle_interlock_cell_7_forming.ron",
@@ -139,12 +139,11 @@ fn forming_by_a_punch_over_a_die() {
         tela::plugins::load::forming::read_history_named(&out.join("forming.csv")).unwrap();
     assert_eq!(names, ["punch", "die"]);
     assert!(
-        (rows.last().unwrap().tools[0].0[2] + 0.4).abs() < 1e-12,
+        (rows.last().unwrap().tools[0].0[2] + 0.25).abs() < 1e-12,
         "punch travel"
     );
     let (punch, die) = (last(&r, "punch.Fz"), last(&r, "die.Fz"));
-    // The conditions hold the layers' bodies: the die is barely reached (a pushing die
-    // only).
+    // The conditions hold the layers' bodies: the die stays clear (it can only push).
     assert!(punch > 0.0 && die <= 0.0, "punch {punch}, die {die}");
     for f in ["forming.svg", "forming.png"] {
         assert!(out.join(f).is_file(), "{f}");

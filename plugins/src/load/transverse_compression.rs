@@ -102,11 +102,11 @@ pub struct TransverseCompression {
     #[serde(default = "d_stabilisation")]
     pub stabilisation: (f64, f64),
     /// Increments of a release before the planes move (default 2; 0: none): the start
-    /// state is another run's end, an equilibrium of that run's conditions, not of these (the
-    /// holding a compression keeps frees what the initial configuration holds: the 2 × 2 × 7
-    /// cell gives up a fifth of its strain energy); the planes in place, it comes to rest
-    /// under this scenario's conditions, and the loading curve starts from there
-    /// (compaction 0).
+    /// state is another run's end, an equilibrium of that run's conditions and contact
+    /// elements, not of these (a compression frees the layers' bodies along their normal, and
+    /// the contact detected again at the same state is out of balance by a few percent of the
+    /// reactions or more); the planes in place, it comes to rest under this scenario's
+    /// conditions, and the loading curve starts from there (compaction 0).
     #[serde(default = "d_release")]
     pub release: usize,
     /// Whether every step comes to rest at its load (default true): the loading curve is a

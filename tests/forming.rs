@@ -91,29 +91,13 @@ fn formed(
     std::path::PathBuf,
     tela::core::run::RunResult,
 ) {
-    use tela::core::run::RunOptions;
-    let dir = out_dir(tag);
-    std::fs::create_dir_all(&dir).unwrap();
-    let qs = root().join("scenarios/quickstart.ron");
-    let text = std::fs::read_to_string(root().join(rel)).unwrap().replace(
+    run_started_from(
+        rel,
         "start_from: (run: \"../out/quickstart\", scenario: \"quickstart.ron\")",
-        &format!(
-            "start_from: (run: \"{}\", scenario: \"{}\")",
-            shared_quickstart().display(),
-            qs.display()
-        ),
-    );
-    assert!(text.contains("forming_shared_quickstart"));
-    let path = dir.join("forming.ron");
-    std::fs::write(&path, &text).unwrap();
-    let out = dir.join("forming");
-    let r = tela::run_file(&path, &out, &RunOptions::default()).unwrap();
-    assert!(
-        r.converged(),
-        "{rel}: the forming did not converge: {:?}",
-        r.summary.message
-    );
-    (path, out, r)
+        shared_quickstart(),
+        &root().join("scenarios/quickstart.ron"),
+        tag,
+    )
 }
 
 /// The forming of the quick start's cell (`scenarios/quickstart_forming.ron`, from a fresh

@@ -98,26 +98,13 @@ fn from_the_initial_configuration(
     std::path::PathBuf,
     tela::core::run::RunResult,
 ) {
-    let start = root().join("target/test-out/interlock_cell_7");
-    let dir = out_dir(tag);
-    let mut text = std::fs::read_to_string(path(rel)).unwrap();
-    let from = "start_from: (run: \"../../out/angle_interlock_cell_7\", scenario: \"angle_interlock_cell_7.ron\")";
-    assert!(text.contains(from), "{rel}");
-    text = text.replace(
-        from,
-        &format!(
-            "start_from: (run: \"{}\", scenario: \"{}\")",
-            start.display(),
-            path("scenarios/paper/angle_interlock_cell_7.ron").display()
-        ),
-    );
-    std::fs::create_dir_all(&dir).unwrap();
-    let scenario = dir.join("scenario.ron");
-    std::fs::write(&scenario, text).unwrap();
-    let out = dir.join("out");
-    let r = tela::run_file(&scenario, &out, &Default::default()).unwrap();
-    assert!(r.converged(), "{rel}: {:?}", r.summary.message);
-    (scenario, out, r)
+    run_started_from(
+        rel,
+        "start_from: (run: \"../../out/angle_interlock_cell_7\", scenario: \"angle_interlock_cell_7.ron\")",
+        &root().join("target/test-out/interlock_cell_7"),
+        &path("scenarios/paper/angle_interlock_cell_7.ron"),
+        tag,
+    )
 }
 
 /// `scenarios/paper/angle_interlock_cell_7_forming.ron` from the run above: the punch's two
@@ -148,12 +135,7 @@ fn forming_by_a_punch_over_a_die() {
     for f in ["forming.svg", "forming.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    let deepest = r
-        .summary
-        .contact
-        .iter()
-        .map(|c| c.max_penetration_ratio)
-        .fold(0.0, f64::max);
+    let deepest = deepest_penetration(&r);
     assert!(deepest < 0.02, "penetration {deepest} r");
     common::forming::assert_balanced(
         &r,

@@ -42,12 +42,7 @@ fn twist_keeps_each_yarns_macro_filaments_apart_and_ignores_the_other_yarns() {
     // as a penetration of the order of r; the yarns' own pairs reach 0.075 r under the
     // separation's soft penalty (5·10⁻⁴ E, measured; 0.33 r when the twist wound up at the
     // ends, below).
-    let deepest = r
-        .summary
-        .contact
-        .iter()
-        .map(|c| c.max_penetration_ratio)
-        .fold(0.0, f64::max);
+    let deepest = deepest_penetration(&r);
     let touching = r.summary.contact.iter().map(|c| c.active).max().unwrap();
     assert!(touching > 0, "no contact inside the yarns");
     assert!(

@@ -160,3 +160,46 @@ pub fn snapshot(d: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     }
     m
 }
+
+/// Runs the repository's scenario `rel`, whose `start_from` is `from`, from the finished run in
+/// `start_dir` (made by the scenario `start_scenario`) instead: its scenario file (written in
+/// the test's directory `tag`), its output directory and its result, converged.
+pub fn run_started_from(
+    rel: &str,
+    from: &str,
+    start_dir: &std::path::Path,
+    start_scenario: &std::path::Path,
+    tag: &str,
+) -> (
+    std::path::PathBuf,
+    std::path::PathBuf,
+    tela::core::run::RunResult,
+) {
+    let dir = out_dir(tag);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root().join(rel)).unwrap();
+    assert!(text.contains(from), "{rel} does not start from {from}");
+    let text = text.replace(
+        from,
+        &format!(
+            "start_from: (run: \"{}\", scenario: \"{}\")",
+            start_dir.display(),
+            start_scenario.display()
+        ),
+    );
+    let scenario = dir.join("scenario.ron");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("out");
+    let r = tela::run_file(&scenario, &out, &Default::default()).unwrap();
+    assert!(r.converged(), "{rel}: {:?}", r.summary.message);
+    (scenario, out, r)
+}
+
+/// The deepest penetration −g/r of any contact element over a run's steps.
+pub fn deepest_penetration(r: &tela::core::run::RunResult) -> f64 {
+    r.summary
+        .contact
+        .iter()
+        .map(|c| c.max_penetration_ratio)
+        .fold(0.0, f64::max)
+}

@@ -37,6 +37,8 @@ pub(crate) enum AtConvergence {
 
 /// A part of the discrete problem, as the Newton iteration sees it.
 pub(crate) trait Contribution {
+    /// What it is, for diagnostics ("elements", "contact", …).
+    fn name(&self) -> &'static str;
     /// Adds its forces at `q` to `forces` and, with `tangent`, its assembled stiffness to
     /// `system` (the beam elements start both from zero). Returns its stored energy (the
     /// strain energy of the elements; 0 for the others).
@@ -75,6 +77,9 @@ pub(crate) struct Elements<'a> {
 }
 
 impl Contribution for Elements<'_> {
+    fn name(&self) -> &'static str {
+        "elements"
+    }
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
         f.f_ext.iter_mut().for_each(|v| *v = 0.0);
         system.assemble(self.model, q, f.r_int, tangent)
@@ -89,6 +94,9 @@ pub(crate) struct Conditions<'a> {
 }
 
 impl Contribution for Conditions<'_> {
+    fn name(&self) -> &'static str {
+        "conditions"
+    }
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
         if tangent {
             let mut sink = system.sink();
@@ -177,6 +185,9 @@ impl<'a> Stabilisation<'a> {
 /// its first separation increment as without stabilisation (26 iterations at ‖r‖ ≈ 3 N), where
 /// the anchored form converges it in 5.
 impl Contribution for Stabilisation<'_> {
+    fn name(&self) -> &'static str {
+        "stabilisation"
+    }
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
         let (mut largest, mut squares) = (0.0f64, 0.0);
         let mut sink = tangent.then(|| system.sink());
@@ -251,6 +262,9 @@ impl<'a, 'e> Contact<'a, 'e> {
 }
 
 impl Contribution for Contact<'_, '_> {
+    fn name(&self) -> &'static str {
+        "contact"
+    }
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
         if self.split.is_some() {
             within(self.model, self.engine, q, system, f.r_int, tangent);

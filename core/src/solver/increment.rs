@@ -636,15 +636,26 @@ impl Run {
     ) -> Flow {
         let target = inc.target();
         let ls = cx.load_state(si, target);
-        if let Some(c) = contact.as_deref_mut() {
-            if let Err(stop) = self.detect(cx, si, stage, inc, &ls, c) {
-                return Ok(Err(stop));
-            }
-        }
         // The secant predictor would move contacts away from the state they were detected in
         // (possibly out of contact, leaving the first iteration unsupported): not with contact.
         let predictor = cx.settings.predictor && contact.is_none();
         let (mut q, anchor) = self.first_guess(cx, inc, &ls, predictor);
+        if let Some(c) = contact.as_deref_mut() {
+            // Detected at the last converged state, or, when the conditions predicted the
+            // increment's motion (the twist's helices), at that prediction: an element's normal
+            // is fixed for the increment, and a pair turned with its section by a quarter turn
+            // (the paper's twist increment at the 20 mm yarns' ends) would measure its gap along
+            // a normal 45° off; pairs of macro-filaments drawn in along a helix by different
+            // amounts would pair material points that have moved apart.
+            let at = if anchor.is_some() {
+                q.clone()
+            } else {
+                self.outcome.q.clone()
+            };
+            if let Err(stop) = self.detect(cx, si, stage, inc, &ls, c, &at) {
+                return Ok(Err(stop));
+            }
+        }
         let stabilisation = inc
             .stabilisation(stage, target)
             .unwrap_or(cx.settings.stabilisation);
@@ -952,7 +963,8 @@ impl Run {
         }
     }
 
-    /// The increment's contact elements, detected at the last converged state; with a direct
+    /// The increment's contact elements, detected at `state` (the last converged state, or the
+    /// conditions' prediction of the increment); with a direct
     /// solver, the tangent's pattern rebuilt when it no longer holds their couplings.
     fn detect(
         &mut self,
@@ -962,6 +974,7 @@ impl Run {
         inc: &IncrementControl,
         ls: &LoadState,
         c: &mut ContactEngine,
+        state: &[f64],
     ) -> std::result::Result<(), Error> {
         c.set_stage_contact(stage.contact);
         c.increment_share = (ls.lambda - inc.lambda) * stage.increments.max(1) as f64;
@@ -970,7 +983,7 @@ impl Run {
         c.friction_factor = if stage.friction { 1.0 } else { 0.0 };
         c.crossing_sampling = stage.crossing_sampling;
         let start = cx.load_state(si, inc.lambda);
-        c.detect(cx.model, &self.outcome.q, &start, ls, &cx.stage_names);
+        c.detect(cx.model, state, &start, ls, &cx.stage_names);
         self.fit_pattern(cx, stage, ls, c)
     }
 

@@ -135,6 +135,10 @@ pub(crate) fn newton(
         last_solve = correction(
             cx, parts, system, linear, &glob, &mut rhs, tolerance, timings,
         )?;
+        if super::diagnostics::enabled() {
+            let check = super::diagnostics::Check { cx, ls, step, it };
+            check.report(parts, system, q, &rhs, &r_copy);
+        }
         // The correction's work against the residual: the energy criterion's measure.
         let e = dot(&rhs, &r_copy).abs();
         if it == 0 {
@@ -272,7 +276,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Every contribution's forces (and, with `tangent`, stiffness) at `q`; the energy.
-fn evaluate(
+pub(super) fn evaluate(
     parts: &mut [Box<dyn Contribution + '_>],
     q: &[f64],
     forces: &mut Forces,
@@ -319,7 +323,7 @@ fn round_off_floor(system: &System, q: &[f64]) -> f64 {
 }
 
 /// The free DOF with the largest out-of-balance force (global index) and that force.
-fn largest(system: &System, rhs: &[f64]) -> (usize, f64) {
+pub(super) fn largest(system: &System, rhs: &[f64]) -> (usize, f64) {
     let (i, v) =
         rhs.iter().enumerate().fold(
             (0, 0.0f64),
@@ -414,7 +418,7 @@ impl Operator for Operators<'_> {
 }
 
 /// Applies a correction: through the beam model's node update, or added.
-fn apply(cx: &Ctx, system: &System, q: &mut [f64], dq: &[f64], scratch: &mut Vec<f64>) {
+pub(super) fn apply(cx: &Ctx, system: &System, q: &mut [f64], dq: &[f64], scratch: &mut Vec<f64>) {
     if cx.rotational {
         apply_correction(cx.model, &system.dofs, q, dq, scratch);
     } else {

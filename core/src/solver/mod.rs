@@ -3,6 +3,7 @@
 
 pub mod assembly;
 mod contribution;
+mod diagnostics;
 pub mod forcing;
 mod globalisation;
 mod increment;

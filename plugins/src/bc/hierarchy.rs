@@ -300,6 +300,50 @@ fn reference_frame(m: &Model, c: &Component) -> ([Vector3<f64>; 2], [Vector3<f64
     (ends, [d1, d2, t])
 }
 
+/// Spins every section of filament `f` about its own normal by one angle ψ, so that its start
+/// section's spin follows the yarn's start body (turned by `start_turn` from the reference,
+/// about the yarn's axis `axis`): d₁ˢ·g = 0 with g = D₃ × (start_turn d₁⁰), the spin the
+/// periodic section frames hold (`Periodic(directors)`, periodic.rs). The twist's guess tilts
+/// each section with its helix by the minimal rotation about its radius, which keeps that
+/// spin to first order only: at a tilt α a section's d₁ leaves the plane of D₃ and the carried
+/// d₁⁰ by (1 − cos α) cos θ sin θ (θ its azimuth in the yarn), so the guess violated the hold by
+/// an amount growing with λ·Δλ — on the 2 × 2 cell with 25 macro-filaments per yarn, all of
+/// the conditions' 1.9·10² … 1.3·10³ N on the end sections' directors at the first four twist increments' first iterates. One ψ for the
+/// whole filament changes neither its torsion nor the tie of its end frames.
+fn spin_with_body(
+    m: &Model,
+    q: &mut [f64],
+    f: usize,
+    axis: &Vector3<f64>,
+    start_turn: &nalgebra::Rotation3<f64>,
+) {
+    let fil = &m.filaments[f];
+    let normal = |q: &[f64], n: usize| -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let d1 = m.director(q, n, 0)?;
+        let t = d1.cross(&m.director(q, n, 1)?).try_normalize(1e-300)?;
+        Some((d1, t))
+    };
+    let s = fil.first_node;
+    let (Some(d10), Some((d1, t))) = (m.director(&m.reference, s, 0), normal(q, s)) else {
+        return;
+    };
+    let g = axis.cross(&(start_turn * d10));
+    let (a, b) = (d1.dot(&g), t.cross(&d1).dot(&g));
+    if b.abs() < 1e-12 {
+        return;
+    }
+    let psi = (-a / b).atan();
+    if psi == 0.0 {
+        return;
+    }
+    for n in s..s + fil.n_nodes {
+        if let Some((_, t)) = normal(q, n) {
+            let x = m.position(q, n);
+            m.turn_node(q, n, &x, &(t * psi));
+        }
+    }
+}
+
 impl RigidBodies {
     fn levels(&self) -> impl Iterator<Item = Level> + '_ {
         [Level::Yarn, Level::Column, Level::Layer]
@@ -361,6 +405,15 @@ impl BoundaryCondition for RigidBodies {
             let at = |e: usize| m.position(q, m.body(&body_name(&c.key, e)).expect("created"));
             let bodies = [at(0), at(1)];
             super::yarn_twist::turn_yarn(m, q, &c.filaments, &d[2], bodies, dphi);
+            // The start body's frame after the increment: the reference frame turned by −φ/2.
+            let phi = to.ramp(t.stage.as_deref(), cx.stages)
+                * std::f64::consts::TAU
+                * t.turns_per_length
+                * len;
+            let start_turn = nalgebra::Rotation3::from_scaled_axis(d[2] * (-0.5 * phi));
+            for &f in &c.filaments {
+                spin_with_body(m, q, f, &d[2], &start_turn);
+            }
         }
     }
     fn prescribed(&self, cx: &BcContext, ls: &LoadState, out: &mut Vec<(usize, f64)>) {
@@ -520,6 +573,80 @@ mod tests {
         assert!((x - c).norm() < 1e-12);
         assert!((d[2] - Vector3::y()).norm() < 1e-12 && (d[1] - Vector3::z()).norm() < 1e-12);
         assert!((d[0].cross(&d[1]) - d[2]).norm() < 1e-12);
+    }
+    /// The twist's first guess, applied increment after increment from the straight cell with
+    /// no equilibrium between them, keeps every part of the hierarchical holding that ties the
+    /// sections satisfied: the sections turned about the yarn's axis, tilted with their helices
+    /// (one tilt for both end sections of a macro-filament), and spun so that the start
+    /// section's spin follows its body. The violation of each part, relative to r, is a computed
+    /// oracle: the rows themselves at the guess. Without the shared end tilt the periodic
+    /// section frames are violated by 2.7·10⁻³ r at the first increment here, without the spin
+    /// by 2.6·10⁻⁴ r, both growing with λ·Δλ (measured by disabling each).
+    #[test]
+    fn the_twist_guess_keeps_the_holding_satisfied() {
+        let text = "Scenario(title: \"t\", topology: AngleInterlock(weft_columns: 2, warp_columns: 2, filaments_per_yarn: 7, element_length: 0.5),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(), load: Ramp(),
+            conditions: [RigidBodies(twist: (turns_per_length: 0.2)),
+                Averaged(level: Yarn, directions: [Normal], rotation: true),
+                Averaged(level: Yarn, directions: [Transverse], each: true),
+                Periodic(level: Filament, directions: [Transverse, Normal], directors: true),
+                Averaged(level: Yarn, ends: Start, directions: [Longitudinal], each: true)])";
+        let sc = tela_core::scenario::parse(text, std::path::Path::new("t")).unwrap();
+        let m = sc.build().unwrap();
+        let stages = vec!["load".to_string()];
+        let cx = BcContext {
+            model: &m,
+            stages: &stages,
+        };
+        let at = |lambda: f64| LoadState {
+            stage: 0,
+            stage_name: "load",
+            lambda,
+        };
+        let r = m.filaments[0].section.radius;
+        let mut q = m.reference.clone();
+        let steps = 8;
+        for k in 0..steps {
+            let (from, to) = (
+                at(k as f64 / steps as f64),
+                at((k + 1) as f64 / steps as f64),
+            );
+            for c in &sc.conditions {
+                c.check(&cx).unwrap();
+                c.commit(&cx, &from, &q);
+            }
+            for c in &sc.conditions {
+                c.predict(&cx, &from, &to, &mut q);
+            }
+            let mut pres = Vec::new();
+            for c in &sc.conditions {
+                c.prescribed(&cx, &to, &mut pres);
+            }
+            for (d, v) in pres {
+                q[d] = v;
+            }
+            for c in &sc.conditions[1..] {
+                let v = c.violation(&cx, &to, &q).unwrap() / r;
+                assert!(
+                    v < 1e-9,
+                    "increment {}: {} violated by {v:.2e} r",
+                    k + 1,
+                    c.plugin_name()
+                );
+            }
+        }
+        // The guess did twist the yarns: an outer macro-filament's end section turned by
+        // φ/2 = π about the yarn axis (yarns 5 mm long, 0.2 turns/mm: one turn end to end),
+        // tilted with its helix.
+        let f = &m.filaments[1];
+        let n = f.first_node + f.n_nodes - 1;
+        let d0 = m.director(&m.reference, n, 1).unwrap();
+        let d = m.director(&q, n, 1).unwrap();
+        assert!(
+            d0.dot(&d) < -0.9,
+            "end director not turned by π: {}",
+            d0.dot(&d)
+        );
     }
 }
 

@@ -108,15 +108,57 @@ pub(crate) fn turn_yarn(
         // sections turned about the yarn's axis alone would stand oblique on the helix, at a
         // shear of sin α across the full section's shear stiffness (190 N per macro-filament
         // on the paper's yarns in the twist's first increment).
-        for ((&n, u), v) in ids.iter().zip(&carried).zip(&tangents(q)) {
-            let axis = u.cross(v);
-            let sin = axis.norm();
-            if sin > 1e-12 {
+        let mut tilts: Vec<Vector3<f64>> = carried
+            .iter()
+            .zip(&tangents(q))
+            .map(|(u, v)| {
+                let axis = u.cross(v);
+                let sin = axis.norm();
+                if sin > 1e-12 {
+                    axis / sin * sin.atan2(u.dot(v))
+                } else {
+                    Vector3::zeros()
+                }
+            })
+            .collect();
+        if let [first, .., last] = ids[..] {
+            periodic_end_tilts(m, q, [first, last], &mut tilts);
+        }
+        for (&n, w) in ids.iter().zip(&tilts) {
+            if *w != Vector3::zeros() {
                 let x = m.position(q, n);
-                m.turn_node(q, n, &x, &(axis / sin * sin.atan2(u.dot(v))));
+                m.turn_node(q, n, &x, w);
             }
         }
     }
+}
+
+/// The end sections' tilts made one tilt: its mean in each end section's own frame, applied
+/// to both. The end nodes' tangents are chords (one-sided), and on a helix the first chord
+/// leans ahead of its node's azimuth by half an element's turn where the last leans behind, so
+/// the two chords' tilts differ, by an amount that grows with the accumulated turn. A holding
+/// whose section frames are periodic along the filament (the hierarchical holding's
+/// `Periodic(Filament, …, directors)`: the end sections' frames equal in their bodies' frames)
+/// saw that difference as a violation at the guess (2.7·10⁻³ r at the first of eight increments
+/// of 0.2 turns/mm on the 2 × 2 cell with 7 macro-filaments per yarn; its penalty forces on the
+/// end sections' directors grew with λ·Δλ). Sections held otherwise are set by their
+/// condition, whatever the guess.
+fn periodic_end_tilts(m: &Model, q: &[f64], [first, last]: [usize; 2], tilts: &mut [Vector3<f64>]) {
+    let frame = |n: usize| -> Option<Matrix3<f64>> {
+        let d1 = m.director(q, n, 0)?;
+        let d2 = m.director(q, n, 1)?;
+        Some(Matrix3::from_columns(&[d1, d2, d1.cross(&d2)]))
+    };
+    let (Some(fs), Some(fe)) = (frame(first), frame(last)) else {
+        return;
+    };
+    let (Some(is), Some(ie)) = (fs.try_inverse(), fe.try_inverse()) else {
+        return;
+    };
+    let k = tilts.len() - 1;
+    let mean = (is * tilts[0] + ie * tilts[k]) * 0.5;
+    tilts[0] = fs * mean;
+    tilts[k] = fe * mean;
 }
 
 impl BoundaryCondition for YarnTwist {

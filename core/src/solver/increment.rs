@@ -647,12 +647,15 @@ impl Run {
             // (the paper's twist increment at the 20 mm yarns' ends) would measure its gap along
             // a normal 45° off; pairs of macro-filaments drawn in along a helix by different
             // amounts would pair material points that have moved apart.
-            let at = if anchor.is_some() {
-                q.clone()
+            let detected = if anchor.is_some() {
+                self.detect(cx, si, stage, inc, &ls, c, &q)
             } else {
-                self.outcome.q.clone()
+                let last = std::mem::take(&mut self.outcome.q);
+                let d = self.detect(cx, si, stage, inc, &ls, c, &last);
+                self.outcome.q = last;
+                d
             };
-            if let Err(stop) = self.detect(cx, si, stage, inc, &ls, c, &at) {
+            if let Err(stop) = detected {
                 return Ok(Err(stop));
             }
         }

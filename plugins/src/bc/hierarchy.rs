@@ -308,8 +308,9 @@ fn reference_frame(m: &Model, c: &Component) -> ([Vector3<f64>; 2], [Vector3<f64
 /// spin to first order only: at a tilt α a section's d₁ leaves the plane of D₃ and the carried
 /// d₁⁰ by (1 − cos α) cos θ sin θ (θ its azimuth in the yarn), so the guess violated the hold by
 /// an amount growing with λ·Δλ — on the 2 × 2 cell with 25 macro-filaments per yarn, all of
-/// the conditions' 1.9·10² … 1.3·10³ N on the end sections' directors at the first four twist increments' first iterates. One ψ for the
-/// whole filament changes neither its torsion nor the tie of its end frames.
+/// the conditions' 1.9·10² … 1.3·10³ N on the end sections' directors at the first iterates of
+/// the first four twist increments. One ψ for the whole filament changes neither its torsion
+/// nor the tie of its end frames.
 fn spin_with_body(
     m: &Model,
     q: &mut [f64],

@@ -15,7 +15,7 @@
 use super::assembly::System;
 use super::contribution::{Contribution, Forces};
 use super::increment::Ctx;
-use super::iteration::{apply, evaluate, largest, norm};
+use super::iteration::{largest, norm, Trial};
 use crate::bc::LoadState;
 use crate::model::{DofKind, Model};
 
@@ -150,17 +150,10 @@ impl Check<'_, '_> {
         r: &[f64],
         h: f64,
     ) -> Vec<f64> {
-        let (mut tr, mut tf) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+        let mut trial = Trial::new(q.len());
         let mut at = |h: f64| -> Vec<f64> {
-            let mut trial = q.to_vec();
-            let d: Vec<f64> = dq.iter().map(|v| v * h).collect();
-            apply(self.cx, system, &mut trial, &d, &mut Vec::new());
-            let mut f = Forces {
-                r_int: &mut tr,
-                f_ext: &mut tf,
-            };
-            evaluate(parts, &trial, &mut f, system, false);
-            system.dofs.free.iter().map(|&d| tf[d] - tr[d]).collect()
+            trial.evaluate(self.cx, parts, system, q, dq, h);
+            trial.free(system).collect()
         };
         let (p, n) = (at(h), at(-h));
         p.iter()

@@ -244,22 +244,12 @@ fn safe_step(
         rhs,
     );
     let s0 = dot(rhs, r_copy);
-    let mut trial = Vec::with_capacity(q.len());
-    let (mut tr, mut tf) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+    let mut trial = Trial::new(q.len());
     let step = glob.search(s0, residual, first, floor, |alpha| {
-        trial.clear();
-        trial.extend_from_slice(q);
-        let dq: Vec<f64> = rhs.iter().map(|v| v * alpha).collect();
-        apply(cx, system, &mut trial, &dq, &mut Vec::new());
-        let mut f = Forces {
-            r_int: &mut tr,
-            f_ext: &mut tf,
-        };
-        evaluate(parts, &trial, &mut f, system, false);
-        let g = system.dofs.free.iter().map(|&d| tf[d] - tr[d]);
+        trial.evaluate(cx, parts, system, q, rhs, alpha);
         let (slope, sq) = rhs
             .iter()
-            .zip(g)
+            .zip(trial.free(system))
             .fold((0.0, 0.0), |(s, n), (a, b)| (s + a * b, n + b * b));
         (slope, sq.sqrt())
     });
@@ -271,12 +261,64 @@ fn safe_step(
     (bound, step)
 }
 
+/// Residual-only evaluations of every contribution at q + α dq, with their working vectors:
+/// the line search's trials and the tangent check's differences
+/// ([`super::diagnostics`]).
+pub(super) struct Trial {
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    r_int: Vec<f64>,
+    f_ext: Vec<f64>,
+}
+
+impl Trial {
+    pub(super) fn new(n: usize) -> Self {
+        Self {
+            q: Vec::with_capacity(n),
+            dq: Vec::new(),
+            r_int: vec![0.0; n],
+            f_ext: vec![0.0; n],
+        }
+    }
+
+    /// Evaluates the contributions at q + α dq (dq over the free DOFs).
+    pub(super) fn evaluate(
+        &mut self,
+        cx: &Ctx,
+        parts: &mut [Box<dyn Contribution + '_>],
+        system: &mut System,
+        q: &[f64],
+        dq: &[f64],
+        alpha: f64,
+    ) {
+        self.q.clear();
+        self.q.extend_from_slice(q);
+        self.dq.clear();
+        self.dq.extend(dq.iter().map(|v| v * alpha));
+        apply(cx, system, &mut self.q, &self.dq, &mut Vec::new());
+        let mut f = Forces {
+            r_int: &mut self.r_int,
+            f_ext: &mut self.f_ext,
+        };
+        evaluate(parts, &self.q, &mut f, system, false);
+    }
+
+    /// The last evaluation's out-of-balance forces f_ext − r_int on the free DOFs.
+    pub(super) fn free<'s>(&'s self, system: &'s System) -> impl Iterator<Item = f64> + 's {
+        system
+            .dofs
+            .free
+            .iter()
+            .map(|&d| self.f_ext[d] - self.r_int[d])
+    }
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Every contribution's forces (and, with `tangent`, stiffness) at `q`; the energy.
-pub(super) fn evaluate(
+fn evaluate(
     parts: &mut [Box<dyn Contribution + '_>],
     q: &[f64],
     forces: &mut Forces,
@@ -418,7 +460,7 @@ impl Operator for Operators<'_> {
 }
 
 /// Applies a correction: through the beam model's node update, or added.
-pub(super) fn apply(cx: &Ctx, system: &System, q: &mut [f64], dq: &[f64], scratch: &mut Vec<f64>) {
+fn apply(cx: &Ctx, system: &System, q: &mut [f64], dq: &[f64], scratch: &mut Vec<f64>) {
     if cx.rotational {
         apply_correction(cx.model, &system.dofs, q, dq, scratch);
     } else {

@@ -69,6 +69,7 @@ impl Check<'_, '_> {
             big.abs(),
             m.describe_dof(big_at)
         );
+        line += &self.largest_section(system, q, dq);
         let rn = norm(r.iter().copied());
         for size in [1e-5, 1e-7] {
             let e = self.discrepancy(parts, system, q, dq, r, size / big.abs());
@@ -80,6 +81,50 @@ impl Check<'_, '_> {
             );
         }
         eprintln!("{line}");
+    }
+
+    /// The section that moves most in the correction (|Δx| or r|Δdᵢ|) and what its directors
+    /// do: the spin about the section's normal t = d₁ × d₂/|…|, their tilt out of the section
+    /// (t·Δdᵢ) and the in-section strain (dᵢ·Δdᵢ, d₁·Δd₂ + d₂·Δd₁) — which mode a large
+    /// correction is.
+    fn largest_section(&self, system: &System, q: &[f64], dq: &[f64]) -> String {
+        use nalgebra::Vector3;
+        let m = self.cx.model;
+        let dofs = &system.dofs;
+        let Some((d, _, _)) = super::contribution::contour_dofs(m, dofs)
+            .max_by(|a, b| (a.2 * dq[a.1].abs()).total_cmp(&(b.2 * dq[b.1].abs())))
+        else {
+            return String::new();
+        };
+        let p = m.layout.per_node;
+        let node = d / p;
+        let mut dir = [Vector3::zeros(); 2];
+        let (mut dx, mut ddir) = (Vector3::zeros(), [Vector3::zeros(); 2]);
+        for k in 0..p {
+            let g = node * p + k;
+            let v = dofs.free_of[g];
+            let dv = if v == usize::MAX { 0.0 } else { dq[v] };
+            match m.layout.kind(k) {
+                DofKind::Position(c) => dx[c] = dv,
+                DofKind::Director(i, c) if i < 2 => (dir[i][c], ddir[i][c]) = (q[g], dv),
+                _ => {}
+            }
+        }
+        let t = dir[0].cross(&dir[1]).normalize();
+        let spin = 0.5 * t.dot(&(dir[0].cross(&ddir[0]) + dir[1].cross(&ddir[1])));
+        format!(
+            "; largest section move at {}: |dx|={:.2e}, spin {:.2e}, tilt ({:.2e}, {:.2e}), strain ({:.2e}, {:.2e}, {:.2e}), |d|=({:.3}, {:.3})",
+            m.describe_dof(d),
+            dx.norm(),
+            spin,
+            t.dot(&ddir[0]),
+            t.dot(&ddir[1]),
+            dir[0].dot(&ddir[0]),
+            dir[1].dot(&ddir[1]),
+            dir[0].dot(&ddir[1]) + dir[1].dot(&ddir[0]),
+            dir[0].norm(),
+            dir[1].norm()
+        )
     }
 
     /// ‖R‖ and its parts on the filaments' end and interior nodes and the bodies.

@@ -80,7 +80,9 @@ pub(crate) fn newton(
         r_int: work.r_int,
         f_ext: work.f_ext,
     };
-    for it in 0..=s.max_iterations {
+    // The iteration cap, raised once by the grace of an increment still converging at it.
+    let (mut cap, mut history) = (s.max_iterations, Vec::new());
+    for it in 0.. {
         if monitor.interrupted() {
             return Err(StepError::Interrupted);
         }
@@ -98,6 +100,7 @@ pub(crate) fn newton(
             first_residual = bal.residual;
             round_off = round_off_floor(system, q);
         }
+        history.push(bal.residual);
         // The round-off floor only applies once Newton has iterated (never to accept an
         // unloaded start); below it neither criterion can improve.
         let floor = if it > 0 { round_off } else { 0.0 };
@@ -121,7 +124,10 @@ pub(crate) fn newton(
             }
         }
         parts.iter_mut().for_each(|p| p.iterated(it));
-        if it == s.max_iterations {
+        if it == s.max_iterations && cap == s.max_iterations {
+            cap += grace(&history, target + floor, s.max_iterations / 2);
+        }
+        if it == cap {
             break;
         }
         if it > 2 && bal.residual > 1e6 * first_residual.max(bal.reference) {
@@ -164,9 +170,38 @@ pub(crate) fn newton(
         apply(cx, system, q, &rhs, &mut node_scratch);
     }
     Err(StepError::Failed(format!(
-        "no convergence in {} Newton iterations",
-        s.max_iterations
+        "no convergence in {cap} Newton iterations"
     )))
+}
+
+/// Iterations granted beyond the cap to an increment whose residuals `history` (one per
+/// iteration, the last the current) are still falling fast enough to reach `target` within
+/// `budget` more: the geometric mean rate ρ over the last ten iterations, below 0.9, and the
+/// iterations −ln(r/target)/ln ρ it predicts, with two to spare. Zero otherwise — with fewer
+/// than ten iterations behind it no rate is trusted. A cut-back throws away the increment's
+/// iterations and halves its load step; an increment converging linearly at the cap (the
+/// paper's twist: 60 iterations down to 0.15 N at a steady rate) was cut back for nothing.
+fn grace(history: &[f64], target: f64, budget: usize) -> usize {
+    const SPAN: usize = 10;
+    let n = history.len();
+    if n <= SPAN || budget == 0 {
+        return 0;
+    }
+    let (now, then) = (history[n - 1], history[n - 1 - SPAN]);
+    let half = history[n - 1 - SPAN / 2];
+    if !(now > target && now < half && half < then) {
+        return 0;
+    }
+    let rate = (now / then).powf(1.0 / SPAN as f64);
+    if rate >= 0.9 {
+        return 0;
+    }
+    let needed = ((target / now).ln() / rate.ln()).ceil() as usize + 2;
+    if needed <= budget {
+        needed
+    } else {
+        0
+    }
 }
 
 /// The evaluation of iteration `it` of increment `step`: every contribution's forces and
@@ -509,5 +544,41 @@ fn apply_correction(
         if fi != usize::MAX {
             q[d] += dq_free[fi];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grace;
+
+    /// A residual falling by 0.7 per iteration at the cap, 10⁻¹ away from the target: the
+    /// rate predicts ln(10⁻¹)/ln(0.7) = 6.5 iterations; seven and two to spare are granted.
+    /// Too slow a rate, a stalled or rising residual, a short history or a budget too small
+    /// for the prediction grant nothing.
+    #[test]
+    fn an_increment_converging_at_the_cap_is_given_the_iterations_its_rate_predicts() {
+        let falling: Vec<f64> = (0..20).map(|k| 0.7f64.powi(k)).collect();
+        let now = *falling.last().unwrap();
+        assert_eq!(grace(&falling, now * 0.1, 30), 9);
+        assert_eq!(grace(&falling, now * 0.1, 8), 0, "beyond the budget");
+        assert_eq!(
+            grace(&falling, now * 2.0, 30),
+            0,
+            "already below the target"
+        );
+        assert_eq!(
+            grace(&falling[..10], now * 0.1, 30),
+            0,
+            "no rate trusted yet"
+        );
+        let slow: Vec<f64> = (0..20).map(|k| 0.95f64.powi(k)).collect();
+        assert_eq!(grace(&slow, 1e-3, 1000), 0, "rate above 0.9");
+        let mut bumped = falling.clone();
+        bumped[14] = 1.0;
+        assert_eq!(
+            grace(&bumped, now * 0.1, 30),
+            0,
+            "not falling over the last five"
+        );
     }
 }

@@ -203,8 +203,14 @@ fn main() -> ExitCode {
             match tela::run_file(&file, &out, &opts) {
                 Ok(r) => {
                     let s = &r.summary;
+                    let all = s.timings_s.newton_iterations;
+                    let failed = if all > s.newton_iterations {
+                        format!(" ({all} corrections solved, failed attempts included)")
+                    } else {
+                        String::new()
+                    };
                     eprintln!(
-                        "{}: {} steps, {} Newton iterations, {:.2} s → {}",
+                        "{}: {} steps, {} Newton iterations{failed}, {:.2} s → {}",
                         s.status,
                         s.steps,
                         s.newton_iterations,

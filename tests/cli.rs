@@ -244,6 +244,18 @@ fn diverging_solve_fails_cleanly_and_keeps_the_last_converged_step() {
     // failure, which is the next step's.
     let steps = summary["steps"].as_u64().unwrap();
     assert!(steps >= 2, "{steps}");
+    // Every cut-back attempt solved four corrections that the converged increments' count
+    // leaves out; the timings count them.
+    let (converged, solved) = (
+        summary["newton_iterations"].as_u64().unwrap(),
+        summary["timings_s"]["newton_iterations"].as_u64().unwrap(),
+    );
+    let cutbacks = summary["cutbacks"].as_u64().unwrap();
+    assert!(cutbacks >= 1);
+    assert!(
+        solved >= converged + 4 * cutbacks,
+        "{solved} {converged} {cutbacks}"
+    );
     assert!(
         err.contains(&format!(
             "solve failed in stage 'big' at step {}",

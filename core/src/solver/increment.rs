@@ -201,6 +201,11 @@ pub struct Timings {
     /// Krylov iterations (iterative linear solvers; the solve time above is theirs).
     #[serde(default)]
     pub krylov_iterations: usize,
+    /// Newton corrections solved, those of increments that were cut back and of rest passes
+    /// that failed included (the summary's `newton_iterations` counts the converged
+    /// increments' only): what the run cost.
+    #[serde(default)]
+    pub newton_iterations: usize,
 }
 
 /// What every part of a solve reads: the model, the conditions, the stages' names, the
@@ -620,6 +625,7 @@ impl Run {
         t.solve += r.timings.solve;
         t.analysis += r.timings.analysis;
         t.krylov_iterations += r.timings.krylov_iterations;
+        t.newton_iterations += r.timings.newton_iterations;
         Ok(())
     }
 

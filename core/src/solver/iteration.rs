@@ -141,6 +141,7 @@ pub(crate) fn newton(
         last_solve = correction(
             cx, parts, system, linear, &glob, &mut rhs, tolerance, timings,
         )?;
+        timings.newton_iterations += 1;
         if super::diagnostics::enabled() {
             let check = super::diagnostics::Check { cx, ls, step, it };
             check.report(parts, system, q, &rhs, &r_copy);

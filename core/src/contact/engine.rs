@@ -741,17 +741,19 @@ impl<'s> ContactEngine<'s> {
     }
 
     /// The increment converged: its friction states become the history.
-    /// The increment's elements with their last evaluation, to put back when a trial solve
-    /// from the state they were evaluated at is dropped (`Evaluated`).
-    pub fn keep(&self) -> Evaluated {
+    /// The increment's elements with their last evaluation, set aside for a detection that
+    /// rebuilds them ([`Self::detect`] frees them first anyway), to put back when the trial
+    /// solve from the state they were evaluated at is dropped (`Evaluated`). Moved, not
+    /// copied: the paper's cell has millions of elements of ≈ 500 B.
+    pub fn set_aside(&mut self) -> Evaluated {
         Evaluated {
-            elements: self.elements.clone(),
-            pending: self.pending.clone(),
-            touching: self.touching.clone(),
+            elements: std::mem::take(&mut self.elements),
+            pending: std::mem::take(&mut self.pending),
+            touching: std::mem::take(&mut self.touching),
             ratchet_pending: self.ratchet_pending.clone(),
         }
     }
-    /// Puts back what [`keep`](Self::keep) kept: the engine is as it was then.
+    /// Puts back what [`set_aside`](Self::set_aside) kept: the engine is as it was then.
     pub fn put_back(&mut self, kept: Evaluated) {
         self.elements = kept.elements;
         self.pending = kept.pending;

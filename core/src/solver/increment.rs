@@ -861,7 +861,7 @@ impl Run {
             let trying = if failed > 0 { c } else { c / 10.0 };
             let anchor = q.clone();
             let mut trial = q.clone();
-            let kept = contact.as_deref().map(|ce| ce.keep());
+            let kept = contact.as_deref_mut().map(|ce| ce.set_aside());
             if let Some(ce) = contact.as_deref_mut() {
                 ce.increment_share = 0.0;
                 ce.detect(cx.model, q, ls, ls, &cx.stage_names);

@@ -740,7 +740,6 @@ impl<'s> ContactEngine<'s> {
         (friction, status)
     }
 
-    /// The increment converged: its friction states become the history.
     /// The increment's elements with their last evaluation, set aside for a detection that
     /// rebuilds them ([`Self::detect`] frees them first anyway), to put back when the trial
     /// solve from the state they were evaluated at is dropped (`Evaluated`). Moved, not
@@ -761,6 +760,7 @@ impl<'s> ContactEngine<'s> {
         self.ratchet_pending = kept.ratchet_pending;
     }
 
+    /// The increment converged: its friction states become the history.
     pub fn commit(&mut self) {
         self.ratchet = std::mem::take(&mut self.ratchet_pending);
         for (el, st) in self.elements.iter().zip(&self.pending) {

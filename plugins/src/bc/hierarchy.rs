@@ -242,6 +242,22 @@ pub struct Twist {
     /// Stage during which it ramps (the first stage by default).
     #[serde(default)]
     pub stage: Option<String>,
+    /// How each increment's first guess lets the macro-filaments take the twist: `true`
+    /// (default) draws each of them in along the yarn towards its start so that it keeps its
+    /// length, and the yarn's end body with their mean — the default holding's kinematics,
+    /// each macro-filament's start held along the yarn and its end free in their mean; a
+    /// helix of radius ρ at the rate φ' is √(1 + (ρφ')²) longer than its axis, and the turned
+    /// guess alone leaves the outer macro-filaments stretched by up to 2 % per increment at
+    /// the paper's quarter turn, which Newton then relieves at 0.5 r per iteration. `false`
+    /// keeps them at their axial places, for holdings that tie each macro-filament along the
+    /// yarn (`Periodic(level: Filament, directions: [..., Longitudinal])`), where the helices
+    /// must stretch.
+    #[serde(default = "d_draw_in")]
+    pub draw_in: bool,
+}
+
+fn d_draw_in() -> bool {
+    true
 }
 
 /// Rigid bodies at both ends of every component of the chosen levels (paper §2.4.2), each
@@ -405,7 +421,15 @@ impl BoundaryCondition for RigidBodies {
             let dphi = da * std::f64::consts::TAU * t.turns_per_length * len;
             let at = |e: usize| m.position(q, m.body(&body_name(&c.key, e)).expect("created"));
             let bodies = [at(0), at(1)];
-            super::yarn_twist::turn_yarn(m, q, &c.filaments, &d[2], bodies, dphi);
+            let drawn =
+                super::yarn_twist::turn_yarn(m, q, &c.filaments, &d[2], bodies, dphi, t.draw_in);
+            let p = m.dof(
+                m.body(&body_name(&c.key, 1)).expect("created"),
+                m.layout.position,
+            );
+            for k in 0..3 {
+                q[p + k] += d[2][k] * drawn;
+            }
             // The start body's frame after the increment: the reference frame turned by −φ/2.
             let phi = to.ramp(t.stage.as_deref(), cx.stages)
                 * std::f64::consts::TAU

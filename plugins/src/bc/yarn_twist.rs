@@ -67,10 +67,12 @@ pub(crate) fn turn_yarn(
     t: &Vector3<f64>,
     ends: [Vector3<f64>; 2],
     dphi: f64,
-) {
+    keep_length: bool,
+) -> f64 {
     if dphi == 0.0 {
-        return;
+        return 0.0;
     }
+    let mut drawn = 0.0;
     for &f in fils {
         let fil = &m.filaments[f];
         let nodes = fil.first_node..fil.first_node + fil.n_nodes;
@@ -95,6 +97,12 @@ pub(crate) fn turn_yarn(
                 .collect()
         };
         let before = tangents(q);
+        let chord_length = |q: &[f64]| -> f64 {
+            ids.windows(2)
+                .map(|w| (m.position(q, w[1]) - m.position(q, w[0])).norm())
+                .sum()
+        };
+        let length_before = chord_length(q);
         let mut carried = Vec::with_capacity(ids.len());
         for ((&n, a), t0) in ids.iter().zip(along).zip(&before) {
             let s = a / len;
@@ -102,6 +110,9 @@ pub(crate) fn turn_yarn(
             let turn = t * ((s - 0.5) * dphi);
             m.turn_node(q, n, &centre, &turn);
             carried.push(nalgebra::Rotation3::from_scaled_axis(turn) * t0);
+        }
+        if keep_length {
+            drawn += draw_in(m, q, &ids, t, length_before);
         }
         // Each section then tilted with its centreline (the minimal rotation from its turned
         // tangent to the helix's), so that the shear of the sections is not changed: the
@@ -131,6 +142,59 @@ pub(crate) fn turn_yarn(
             }
         }
     }
+    drawn / fils.len().max(1) as f64
+}
+
+/// Draws the nodes `ids` of one filament in along `t` towards the first: the axial offsets
+/// aᵢ = (xᵢ − x₀)·t scaled by the k for which the chord length Σ √(k² Δaᵢ² + Δbᵢ²) (Δb the
+/// chords' parts across `t`) is `length` (Newton on k from 1; the length is increasing in k).
+/// Returns the last node's displacement along `t`; nothing is moved when no k in (0, 1]
+/// gives the length (the filament is not longer than `length`, or its chords across `t`
+/// alone are).
+fn draw_in(m: &Model, q: &mut [f64], ids: &[usize], t: &Vector3<f64>, length: f64) -> f64 {
+    let chords: Vec<(f64, f64)> = ids
+        .windows(2)
+        .map(|w| {
+            let d = m.position(q, w[1]) - m.position(q, w[0]);
+            let a = d.dot(t);
+            (a, (d - t * a).norm())
+        })
+        .collect();
+    let at = |k: f64| -> (f64, f64) {
+        chords.iter().fold((-length, 0.0), |(f, df), &(a, b)| {
+            let c = (k * k * a * a + b * b).sqrt();
+            (f + c, df + if c > 0.0 { k * a * a / c } else { 0.0 })
+        })
+    };
+    if at(1.0).0 <= 0.0 || at(0.0).0 >= 0.0 {
+        return 0.0;
+    }
+    let mut k: f64 = 1.0;
+    for _ in 0..30 {
+        let (f, df) = at(k);
+        if df <= 0.0 {
+            return 0.0;
+        }
+        let next = (k - f / df).clamp(0.5 * k, 1.0);
+        let done = (next - k).abs() < 1e-14;
+        k = next;
+        if done {
+            break;
+        }
+    }
+    let x0 = m.position(q, ids[0]);
+    let mut last = 0.0;
+    for &n in &ids[1..] {
+        let x = m.position(q, n);
+        let a = (x - x0).dot(t);
+        let dx = t * ((k - 1.0) * a);
+        let p = m.dof(n, m.layout.position);
+        for i in 0..3 {
+            q[p + i] += dx[i];
+        }
+        last = (k - 1.0) * a;
+    }
+    last
 }
 
 /// The end sections' tilts made one tilt: its mean in each end section's own frame, applied
@@ -201,7 +265,7 @@ impl BoundaryCondition for YarnTwist {
             let len = (ce - cs).norm();
             if len > 0.0 {
                 let dphi = da * std::f64::consts::TAU * self.turns_per_length * len;
-                turn_yarn(m, q, fils, &((ce - cs) / len), [cs, ce], dphi);
+                turn_yarn(m, q, fils, &((ce - cs) / len), [cs, ce], dphi, false);
             }
         }
     }
@@ -310,5 +374,84 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The twist's first guess with `keep_length`: every macro-filament of a straight 7-filament
+    /// yarn turned by (s − ½) Δφ keeps its chord length (to round-off) by drawing in along the
+    /// axis, the outer ones more (a helix of radius ρ is √(1 + (ρφ')²) longer than its axis;
+    /// the centre filament, on the axis, not at all); the turn about the axis is untouched (the
+    /// draw-in is along it); the returned draw-in is the mean of the last nodes'. Without
+    /// `keep_length` the outer filaments come out longer by about that factor.
+    #[test]
+    fn the_first_guess_draws_the_helices_in_so_that_they_keep_their_length() {
+        crate::link();
+        let text = "Scenario(title: \"t\", topology: PlainWeave(warp: 1, weft: 1, spacing: 2.0, filaments_per_yarn: 7, filament_radius: 0.1, element_length: 0.05),
+            material: StVenantKirchhoff(young: 1000, poisson: 0.3), beam: EnhancedDirectorBeam(), load: Ramp())";
+        let m = tela_core::scenario::parse(text, std::path::Path::new("t"))
+            .unwrap()
+            .build()
+            .unwrap();
+        let fils: Vec<usize> = (0..m.filaments.len())
+            .filter(|&f| m.filaments[f].yarn == Some(0))
+            .collect();
+        assert_eq!(fils.len(), 7);
+        let nodes = |f: usize| {
+            let fil = &m.filaments[f];
+            fil.first_node..fil.first_node + fil.n_nodes
+        };
+        let length = |q: &[f64], f: usize| -> f64 {
+            let ns: Vec<usize> = nodes(f).collect();
+            ns.windows(2)
+                .map(|w| (m.position(q, w[1]) - m.position(q, w[0])).norm())
+                .sum()
+        };
+        let mean = |pick: fn(&tela_core::model::Filament) -> usize| {
+            fils.iter()
+                .map(|&f| m.position(&m.reference, pick(&m.filaments[f])))
+                .sum::<Vector3<f64>>()
+                / 7.0
+        };
+        let ends = [
+            mean(|f| f.first_node),
+            mean(|f| f.first_node + f.n_nodes - 1),
+        ];
+        let t = (ends[1] - ends[0]).normalize();
+        assert!((t - Vector3::x()).norm() < 1e-12, "the warp runs along x");
+        let dphi = std::f64::consts::FRAC_PI_2;
+        let (mut kept, mut free) = (m.reference.clone(), m.reference.clone());
+        let drawn = turn_yarn(&m, &mut kept, &fils, &t, ends, dphi, true);
+        assert_eq!(turn_yarn(&m, &mut free, &fils, &t, ends, dphi, false), 0.0);
+        let mut last_moves = 0.0;
+        for &f in &fils {
+            let (l0, l) = (length(&m.reference, f), length(&kept, f));
+            assert!(
+                (l / l0 - 1.0).abs() < 1e-12,
+                "filament {f}: {l} against {l0}"
+            );
+            let n1 = nodes(f).last().unwrap();
+            let (x0, x) = (m.position(&m.reference, n1), m.position(&kept, n1));
+            let rho = ((x0 - ends[0]) - t * (x0 - ends[0]).dot(&t)).norm();
+            let moved = (x - x0).dot(&t);
+            last_moves += moved;
+            // The helix's stretch over its axis, √(1 + (ρφ')²), with φ' = Δφ / L.
+            let stretch = (1.0 + (rho * dphi / l0).powi(2)).sqrt();
+            if rho < 1e-9 {
+                assert!(moved.abs() < 1e-12, "the centre filament moved {moved}");
+                continue;
+            }
+            assert!(moved < 0.0, "filament {f} not drawn in");
+            assert!(
+                (length(&free, f) / l0 / stretch - 1.0).abs() < 1e-3,
+                "without the draw-in, filament {f} is {} × longer, the helix {stretch}",
+                length(&free, f) / l0
+            );
+            // The turn about the axis is the same with and without the draw-in.
+            for n in nodes(f) {
+                let (a, b) = (m.position(&kept, n), m.position(&free, n));
+                let across = |v: Vector3<f64>| (v - ends[0]) - t * (v - ends[0]).dot(&t);
+                assert!((across(a) - across(b)).norm() < 1e-12);
+            }
+        }
+        assert!((drawn - last_moves / 7.0).abs() < 1e-15, "{drawn}");
     }
 }

@@ -26,6 +26,9 @@ fn d_separated() -> f64 {
 fn d_sep_stab() -> (f64, f64) {
     (1e-4, 1e-5)
 }
+fn d_twist_stab() -> (f64, f64) {
+    (1e-3, 1e-3)
+}
 fn d_stab() -> (f64, f64) {
     (1e-4, 1e-6)
 }
@@ -84,7 +87,21 @@ pub struct InitialConfiguration {
     /// ([`Relaxation`]; default `Closing`).
     #[serde(default)]
     pub relaxation: Relaxation,
-    /// Numerical stabilisation of the twist and the separation, at their start and their end
+    /// Numerical stabilisation of the twist, at its start and its end (× E r_min, as
+    /// `separation_stabilisation`). Inside a twisted yarn of frictionless macro-filaments
+    /// drawn in to their lengths nothing but the yarn's small tension holds an outer
+    /// macro-filament against its bundle, and its torsion (divided by N_f) nothing holds a
+    /// section's spin: the tangent has modes far softer than the bundle's, along which a
+    /// correction moves an outer macro-filament by millimetres (1.4 mm, 13 r, measured in the
+    /// paper's twist) and the bounded step is a per cent of it.
+    /// The twist is a step of the procedure, not an equilibrium (the separation goes on from
+    /// it): anchored at the increment's first guess (the helices drawn in), a drag of 10⁻³
+    /// keeps those modes where the guess put them. The paper's twist on a 2 × 2 cell of its
+    /// 20 mm yarns with 25 macro-filaments each: 172 Newton iterations at (10⁻³, 10⁻³), 476 at
+    /// the separation's schedule (docs/PERFORMANCE.md). Default (10⁻³, 10⁻³).
+    #[serde(default = "d_twist_stab")]
+    pub twist_stabilisation: (f64, f64),
+    /// Numerical stabilisation of the separation, at its start and its end
     /// (× E r_min, as `Newton(stabilisation)`; geometric in between): yarns held only by
     /// contacts that open and close float; −c (x − xₙ) holds them within an increment. At
     /// convergence it is a drag on what moved in the increment: held at 10⁻⁴ all along it
@@ -144,6 +161,7 @@ impl Validate for InitialConfiguration {
             return Err(ParamError::new("relaxation_steps", "must be at least 1"));
         }
         for (field, (a, b)) in [
+            ("twist_stabilisation", self.twist_stabilisation),
             ("separation_stabilisation", self.separation_stabilisation),
             ("relaxation_stabilisation", self.relaxation_stabilisation),
         ] {
@@ -185,6 +203,7 @@ impl LoadCase for InitialConfiguration {
                 (soft, soft),
             );
             twist.friction = false;
+            twist.stabilisation = Some(self.twist_stabilisation);
             v.push(twist);
         }
         let mut separation = with(
@@ -283,6 +302,21 @@ mod tests {
         // Friction from the stiffening on: the separation's gaps are forgiven.
         let friction: Vec<bool> = plain.iter().map(|s| s.friction).collect();
         assert_eq!(friction, [false, true, true]);
+        // The twist: contact within the yarns, frictionless, the separation's soft penalty and
+        // its own stabilisation.
+        let twisted = case("(twist_steps: 16)").stages();
+        assert_eq!(
+            (
+                twisted[0].name.as_str(),
+                twisted[0].increments,
+                twisted[0].contact
+            ),
+            ("twist", 16, StageContact::WithinYarns)
+        );
+        assert_eq!(twisted[0].penalty, (5e-4, 5e-4));
+        assert_eq!(twisted[0].stabilisation, Some((1e-3, 1e-3)));
+        assert!(!twisted[0].friction && !twisted[0].ends_in_equilibrium);
+        assert_eq!(twisted[1].stabilisation, Some((1e-4, 1e-5)));
         for (bad, field) in [
             (
                 "(relaxation_regularisation: 0.0)",
@@ -293,6 +327,7 @@ mod tests {
                 "relaxation_regularisation",
             ),
             ("(separation_penalty_end: 0.0)", "separation_penalty_end"),
+            ("(twist_stabilisation: (-1.0, 1e-3))", "twist_stabilisation"),
             (
                 "(relaxation_stabilisation: (1e-4, -1.0))",
                 "relaxation_stabilisation",

@@ -184,17 +184,7 @@ struct NewtonBench {
 }
 
 fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<f64>().ok())
-            })
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
+    tela::core::memory::peak_mb().unwrap_or(f64::NAN)
 }
 
 /// The scenario of the benchmark: `n` filaments of length 10 mm on a square grid of pitch

@@ -46,6 +46,18 @@ fn resumes_exactly_after(rel: &str, k: usize) {
     let (step, q) = saved_state(&dir);
     assert_eq!(step, k, "{rel}");
     assert_eq!(bits(&q), bits(&part.q), "{rel}");
+    // Its last frame shows the k-th increment's own contact elements — the engine's, stopped
+    // before the next detection, not a copy the monitor kept: the report's deepest penetration
+    // is that increment's, as the run that never stopped had it.
+    if let Ok(text) = std::fs::read_to_string(dir.join("report.json")) {
+        let report: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let shown = report["max_penetration_ratio"].as_f64().unwrap();
+        let at_k = |r: &RunResult| r.summary.contact[k - 1].max_penetration_ratio;
+        assert_eq!(part.summary.contact[k - 1].step, k);
+        assert!(at_k(&part) > 0.0, "{rel}: no penetration to compare");
+        assert_eq!(shown.to_bits(), at_k(&part).to_bits(), "{rel}");
+        assert_eq!(shown.to_bits(), at_k(&full).to_bits(), "{rel}");
+    }
 
     let resumed = run_in(
         rel,

@@ -22,6 +22,7 @@ pub mod limits;
 pub mod linear;
 pub mod load;
 pub mod material;
+pub mod memory;
 pub mod model;
 pub mod output;
 pub mod probe;

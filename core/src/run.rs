@@ -306,12 +306,10 @@ pub struct Summary {
     pub files: Vec<PathBuf>,
 }
 
-/// The process's peak resident set size [MB], from /proc/self/status (Linux).
+/// The process's peak resident set size [MB] (Linux's VmHWM, kept across
+/// [`crate::memory::mark`]'s resets).
 pub fn peak_memory_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+    crate::memory::peak_mb()
 }
 
 /// How well a condition's constraints hold at the end of the run.
@@ -369,7 +367,6 @@ struct RunMonitor<'a> {
     interrupt: Option<Arc<AtomicBool>>,
     verbose: bool,
     tool_labels: Vec<Option<String>>,
-    last_contact: Vec<ContactElement>,
     hash: String,
     max_steps: Option<usize>,
     /// `history.csv`, open for appending.
@@ -553,7 +550,6 @@ impl Monitor for RunMonitor<'_> {
         self.rows.push(row);
         self.records.push(rec.clone());
         self.last_reactions = reactions.to_vec();
-        self.last_contact = contact.to_vec();
         let frame = Frame {
             model: self.model,
             record: rec,
@@ -820,7 +816,6 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         interrupt: opts.interrupt.clone(),
         verbose: opts.verbose,
         tool_labels: tool_labels.clone(),
-        last_contact: Vec::new(),
         hash: hash.clone(),
         max_steps: opts.max_steps,
         history: None,
@@ -859,16 +854,18 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     if let Some(b) = &monitor.bar {
         b.finish_and_clear();
     }
-    // The last converged frame is always in the series, whatever `every` says.
+    // The last converged frame is always in the series, whatever `every` says. Its contact is
+    // the engine's: the converged increment's elements, or, for a run stopped inside an
+    // increment, that increment's at the last converged state (`ContactEngine::show_at`).
     if let Some(rec) = monitor.records.last().cloned() {
-        let reactions = monitor.last_reactions.clone();
-        let contact = monitor.last_contact.clone();
+        let reactions = std::mem::take(&mut monitor.last_reactions);
+        let contact = engine.as_ref().map_or(&[][..], |e| &e.elements[..]);
         let frame = Frame {
             model: &model,
             record: &rec,
             q: &outcome.q,
             reactions: &reactions,
-            contact: &contact,
+            contact,
             last: true,
             units: &scenario.units,
             tools: monitor.tools,

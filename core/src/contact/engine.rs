@@ -251,6 +251,9 @@ pub struct ContactEngine<'s> {
     pub crossing_sampling: Option<f64>,
     /// The periodic images contact sees (a periodic topology with `periodic: true`).
     images: Option<Images>,
+    /// The elements are those of the last converged increment, evaluated at its state
+    /// ([`Self::commit`]); any detection or evaluation since clears it.
+    at_converged: bool,
 }
 
 impl<'s> ContactEngine<'s> {
@@ -295,6 +298,7 @@ impl<'s> ContactEngine<'s> {
             regularisation_factor: 1.0,
             friction_factor: 1.0,
             crossing_sampling: None,
+            at_converged: false,
             images: if settings.periodic {
                 Images::of(model)
             } else {
@@ -485,6 +489,7 @@ impl<'s> ContactEngine<'s> {
         // The last increment's elements are not needed to build the new ones (their history is
         // in `history`, `closing`, `ratchet`, `shifts`): freed first, so that the superimposed
         // start's millions of elements are not held twice while the detection runs.
+        self.at_converged = false;
         self.elements = Vec::new();
         self.pending = Vec::new();
         self.touching = Vec::new();
@@ -634,6 +639,7 @@ impl<'s> ContactEngine<'s> {
         r: &mut [f64],
         mut tangent: Option<&mut (dyn TangentSink + 't)>,
     ) {
+        self.at_converged = false;
         let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let law = &*self.settings.law;
         for (el, pending) in self.elements.iter_mut().zip(self.pending.iter_mut()) {
@@ -650,6 +656,7 @@ impl<'s> ContactEngine<'s> {
     /// between filaments applied by [`ContactEngine::cross_coupling`], never assembled.
     pub fn evaluate_all(&mut self, q: &[f64]) {
         use rayon::prelude::*;
+        self.at_converged = false;
         let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let law = &*self.settings.law;
         let share = self.increment_share;
@@ -745,6 +752,7 @@ impl<'s> ContactEngine<'s> {
     /// solve from the state they were evaluated at is dropped (`Evaluated`). Moved, not
     /// copied: the paper's cell has millions of elements of ≈ 500 B.
     pub fn set_aside(&mut self) -> Evaluated {
+        self.at_converged = false;
         Evaluated {
             elements: std::mem::take(&mut self.elements),
             pending: std::mem::take(&mut self.pending),
@@ -754,6 +762,7 @@ impl<'s> ContactEngine<'s> {
     }
     /// Puts back what [`set_aside`](Self::set_aside) kept: the engine is as it was then.
     pub fn put_back(&mut self, kept: Evaluated) {
+        self.at_converged = false;
         self.elements = kept.elements;
         self.pending = kept.pending;
         self.touching = kept.touching;
@@ -762,6 +771,7 @@ impl<'s> ContactEngine<'s> {
 
     /// The increment converged: its friction states become the history.
     pub fn commit(&mut self) {
+        self.at_converged = true;
         self.ratchet = std::mem::take(&mut self.ratchet_pending);
         for (el, st) in self.elements.iter().zip(&self.pending) {
             if el.normal_force > 0.0 {
@@ -769,6 +779,24 @@ impl<'s> ContactEngine<'s> {
             } else {
                 self.history.remove(&el.key);
             }
+        }
+    }
+
+    /// Whether the elements are the last converged increment's, evaluated at its state (they
+    /// are what a run's last frame shows: [`Self::show_at`]).
+    pub fn at_converged(&self) -> bool {
+        self.at_converged
+    }
+
+    /// Makes the elements showable at `q`, the last converged state of a run stopped inside an
+    /// increment: that increment's elements (detected at its start) evaluated at `q` — the
+    /// contact its first iterate saw, and the one a resumed run's first iterate sees. The
+    /// converged increment's own elements are not kept once the next increment detects its
+    /// own: a copy of them would double the contact's memory (1.3 GB at the separation's
+    /// start of the paper's cell).
+    pub fn show_at(&mut self, q: &[f64]) {
+        if !self.at_converged {
+            self.evaluate_all(q);
         }
     }
 

@@ -304,6 +304,11 @@ pub fn solve(
             }
         }
     }
+    // Stopped inside an increment: its elements shown at the last converged state (the
+    // converged increment's own are not kept; `ContactEngine::show_at`).
+    if let Some(c) = contact {
+        c.show_at(&run.outcome.q);
+    }
     run.outcome.linear = run.linear.stats();
     run.outcome.timings = run.timings;
     Ok(run.outcome)
@@ -640,6 +645,14 @@ impl Run {
         mut contact: Option<&mut ContactEngine>,
         monitor: &mut dyn Monitor,
     ) -> Flow {
+        // Stopped between increments (`--max-steps`, or a signal): before the next detection,
+        // so that the contact elements are still the converged increment's.
+        if monitor.interrupted() {
+            return Ok(Err(Error::Interrupted {
+                stage: stage.name.clone(),
+                step: self.step,
+            }));
+        }
         let target = inc.target();
         let ls = cx.load_state(si, target);
         // The secant predictor would move contacts away from the state they were detected in
@@ -993,6 +1006,15 @@ impl Run {
         c.crossing_sampling = stage.crossing_sampling;
         let start = cx.load_state(si, inc.lambda);
         c.detect(cx.model, state, &start, ls, &cx.stage_names);
+        if crate::memory::enabled() {
+            let n = c.elements.len();
+            let size = std::mem::size_of::<crate::contact::element::ContactElement>();
+            eprintln!(
+                "      memory {n} contact elements × {size} B = {:.1} MB",
+                (n * size) as f64 / (1 << 20) as f64
+            );
+        }
+        crate::memory::mark("detection");
         self.fit_pattern(cx, stage, ls, c)
     }
 

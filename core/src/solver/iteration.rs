@@ -232,6 +232,7 @@ fn assess(
         }
     }
     timings.assembly += t.elapsed().as_secs_f64();
+    crate::memory::mark("assembly");
     if !bal.residual.is_finite() || !bal.energy.is_finite() {
         return Err(StepError::Failed(format!(
             "non-finite residual at iteration {it}"
@@ -430,6 +431,7 @@ fn correction(
     let t = Instant::now();
     linear.factorize(&system.k).map_err(failed)?;
     timings.factorization += t.elapsed().as_secs_f64();
+    crate::memory::mark("preconditioner");
     let t = Instant::now();
     let system = &*system;
     let ops: Vec<Box<dyn Operator + '_>> =
@@ -450,6 +452,7 @@ fn correction(
         None
     };
     timings.solve += t.elapsed().as_secs_f64();
+    crate::memory::mark(if out.is_some() { "krylov" } else { "solve" });
     Ok(out)
 }
 

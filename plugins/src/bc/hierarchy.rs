@@ -476,6 +476,13 @@ pub trait ConstraintRows {
     fn rows(&self, cx: &BcContext, ls: &LoadState, q: &[f64]) -> Vec<Row>;
     /// Told each converged state (after the multiplier update), for incremental rows.
     fn remember(&self, _q: &[f64]) {}
+    /// State of the rows themselves beyond the multipliers (e.g. offsets captured at a stage's
+    /// start), for the checkpoint; `None` for rows that have none.
+    fn extra_state(&self) -> Option<Vec<f64>> {
+        None
+    }
+    /// Restores [`ConstraintRows::extra_state`] from a checkpoint.
+    fn restore_extra(&self, _extra: &[f64]) {}
     /// Loads other than the constraints' (e.g. a force on a body).
     fn other_loads(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64], _f: &mut [f64]) {}
     /// [`tela_core::bc::BoundaryCondition::ties_directors`].
@@ -516,8 +523,15 @@ macro_rules! constraint_condition {
                 self.constraints.update(k, &rows);
                 self.remember(q);
             }
+            /// The multipliers, then any extra state of the rows and its length.
             fn state(&self) -> Vec<f64> {
-                self.constraints.multipliers()
+                use $crate::bc::hierarchy::ConstraintRows;
+                let mut s = self.constraints.multipliers();
+                if let Some(extra) = self.extra_state() {
+                    s.extend_from_slice(&extra);
+                    s.push(extra.len() as f64);
+                }
+                s
             }
             fn ties_directors(&self) -> bool {
                 use $crate::bc::hierarchy::ConstraintRows;
@@ -525,6 +539,21 @@ macro_rules! constraint_condition {
             }
             fn restore(&self, state: &[f64], q: &[f64]) -> Result<()> {
                 use $crate::bc::hierarchy::ConstraintRows;
+                let mut state = state;
+                if self.extra_state().is_some() {
+                    let n = match state.last() {
+                        Some(&n) if n >= 0.0 && n.fract() == 0.0 => n as usize,
+                        _ => usize::MAX,
+                    };
+                    if n >= state.len() {
+                        return Err(tela_core::Error::model(
+                            "checkpoint: a condition's state lacks the extra state its rows keep",
+                        ));
+                    }
+                    let (rest, extra) = state[..state.len() - 1].split_at(state.len() - 1 - n);
+                    self.restore_extra(extra);
+                    state = rest;
+                }
                 self.constraints.set_multipliers(state);
                 self.remember(q);
                 Ok(())

@@ -49,36 +49,56 @@ struct ScenarioLibraries {
     allow_scenario_plugins: bool,
 }
 
+/// `tela run`'s arguments.
+#[derive(Args)]
+struct RunArgs {
+    file: PathBuf,
+    /// Output directory (created if needed).
+    #[arg(long, short, default_value = "out")]
+    out: PathBuf,
+    /// No progress bar or Newton log.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Log every Newton iteration.
+    #[arg(long, short)]
+    verbose: bool,
+    /// Continue from DIR/checkpoint.json (written at every converged step) where an
+    /// earlier run stopped — interrupted, failed or limited by --max-steps — as if it had
+    /// not stopped.
+    #[arg(long)]
+    resume: bool,
+    /// Stop after this many converged increments (counting those resumed from).
+    #[arg(long, value_name = "N")]
+    max_steps: Option<usize>,
+    /// Replace the run DIR holds: remove its files (summary, history, checkpoint, state,
+    /// ParaView series, reports, pictures) before starting. Without it, a directory holding
+    /// another run is refused.
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
+    #[command(flatten)]
+    libraries: ScenarioLibraries,
+}
+
+/// `tela plugins`' arguments.
+#[derive(Args)]
+struct PluginsArgs {
+    /// Only this kind (e.g. "beam model", "boundary condition").
+    #[arg(long)]
+    kind: Option<String>,
+    /// Print the Markdown reference instead.
+    #[arg(long)]
+    markdown: bool,
+    /// Print the stamp a plugin library must carry to be loaded by this tela.
+    #[arg(long)]
+    stamp: bool,
+    #[command(flatten)]
+    libraries: Libraries,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario and write summary.json, history.csv and a ParaView series into DIR.
-    Run {
-        file: PathBuf,
-        /// Output directory (created if needed).
-        #[arg(long, short, default_value = "out")]
-        out: PathBuf,
-        /// No progress bar or Newton log.
-        #[arg(long, short)]
-        quiet: bool,
-        /// Log every Newton iteration.
-        #[arg(long, short)]
-        verbose: bool,
-        /// Continue from DIR/checkpoint.json (written at every converged step) where an
-        /// earlier run stopped — interrupted, failed or limited by --max-steps — as if it had
-        /// not stopped.
-        #[arg(long)]
-        resume: bool,
-        /// Stop after this many converged increments (counting those resumed from).
-        #[arg(long, value_name = "N")]
-        max_steps: Option<usize>,
-        /// Replace the run DIR holds: remove its files (summary, history, checkpoint, state,
-        /// ParaView series, reports, pictures) before starting. Without it, a directory holding
-        /// another run is refused.
-        #[arg(long, conflicts_with = "resume")]
-        overwrite: bool,
-        #[command(flatten)]
-        libraries: ScenarioLibraries,
-    },
+    Run(RunArgs),
     /// Draw a run's pictures again from its directory: cross-sections at any cut of any step it
     /// kept (its last one, or one with a ParaView frame), and its loading curves.
     Post {
@@ -105,19 +125,7 @@ enum Command {
         libraries: ScenarioLibraries,
     },
     /// List every plugin by kind with its parameters.
-    Plugins {
-        /// Only this kind (e.g. "beam model", "boundary condition").
-        #[arg(long)]
-        kind: Option<String>,
-        /// Print the Markdown reference instead.
-        #[arg(long)]
-        markdown: bool,
-        /// Print the stamp a plugin library must carry to be loaded by this tela.
-        #[arg(long)]
-        stamp: bool,
-        #[command(flatten)]
-        libraries: Libraries,
-    },
+    Plugins(PluginsArgs),
     /// Benchmarks (see docs/PERFORMANCE.md).
     Bench {
         #[command(subcommand)]
@@ -147,124 +155,20 @@ fn error_code(e: &tela::core::Error) -> u8 {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     tela::init();
-    if let Some(mut n) = cli.threads {
-        if n == 0 {
-            eprintln!("error: --threads must be at least 1");
-            return ExitCode::from(code::USAGE);
-        }
-        let cores = std::thread::available_parallelism().map_or(n, |c| c.get());
-        if n > cores {
-            eprintln!(
-                "warning: --threads {n} is more than this machine's {cores} cores; using {cores}"
-            );
-            n = cores;
-        }
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-        {
-            eprintln!("error: cannot set {n} threads: {e}");
-            return ExitCode::from(code::USAGE);
+    if let Some(n) = cli.threads {
+        if let Err(code) = set_threads(n) {
+            return code;
         }
     }
     match cli.command {
-        Command::Run {
-            file,
-            out,
-            quiet,
-            verbose,
-            resume,
-            max_steps,
-            overwrite,
-            libraries,
-        } => {
-            if let Err(code) = load_libraries(&libraries.libraries) {
-                return code;
-            }
-            let flag = Arc::new(AtomicBool::new(false));
-            let f2 = flag.clone();
-            // SIGINT, SIGTERM and SIGHUP (the `termination` feature of ctrlc) all stop the run
-            // after the current iteration.
-            let _ = ctrlc::set_handler(move || {
-                if f2.swap(true, Ordering::SeqCst) {
-                    std::process::exit(130);
-                }
-                eprintln!("\ninterrupt: finishing the current iteration, keeping the last converged step (Ctrl-C again to abort)");
-            });
-            let opts = tela::core::run::RunOptions {
-                progress: !quiet,
-                interrupt: Some(flag),
-                verbose,
-                resume,
-                max_steps,
-                overwrite,
-                allow_scenario_plugins: libraries.allow_scenario_plugins,
-            };
-            match tela::run_file(&file, &out, &opts) {
-                Ok(r) => {
-                    let s = &r.summary;
-                    let all = s.timings_s.newton_iterations;
-                    let failed = if all > s.newton_iterations {
-                        format!(" ({all} corrections solved, failed attempts included)")
-                    } else {
-                        String::new()
-                    };
-                    eprintln!(
-                        "{}: {} steps, {} Newton iterations{failed}, {:.2} s → {}",
-                        s.status,
-                        s.steps,
-                        s.newton_iterations,
-                        s.wall_time_s,
-                        out.join("summary.json").display()
-                    );
-                    let message = s.message.clone().unwrap_or_default();
-                    match (s.status.as_str(), s.stopped_by.as_deref()) {
-                        ("converged", _) => ExitCode::SUCCESS,
-                        ("interrupted", Some("max_steps")) => {
-                            eprintln!("stopped: {message}");
-                            ExitCode::from(code::MAX_STEPS)
-                        }
-                        ("interrupted", _) => {
-                            eprintln!("stopped: {message}");
-                            ExitCode::from(code::SIGNAL)
-                        }
-                        _ => {
-                            eprintln!("error: {message}");
-                            ExitCode::from(code::SOLVER)
-                        }
-                    }
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(error_code(&e))
-                }
-            }
-        }
+        Command::Run(a) => run(a),
         Command::Post {
             dir,
             at,
             cut,
             out,
             libraries,
-        } => {
-            if let Err(code) = load_libraries(&libraries) {
-                return code;
-            }
-            let opts = tela::plugins::post::redraw::PostOptions { at, cuts: cut, out };
-            match tela::plugins::post::redraw::post(&dir, &opts) {
-                Ok(p) => {
-                    eprintln!("step {}:", p.step);
-                    for f in &p.files {
-                        println!("{}", f.display());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(error_code(&e))
-                }
-            }
-        }
+        } => post(dir, at, cut, out, &libraries),
         Command::Check { file, libraries } => {
             if let Err(code) = load_libraries(&libraries.libraries) {
                 return code;
@@ -277,56 +181,7 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Plugins {
-            kind,
-            markdown,
-            stamp,
-            libraries,
-        } => {
-            if let Err(code) = load_libraries(&libraries) {
-                return code;
-            }
-            if stamp {
-                print!("{}", tela::core::library::stamp());
-                return ExitCode::SUCCESS;
-            }
-            if markdown {
-                print!("{}", tela::plugins_markdown());
-                return ExitCode::SUCCESS;
-            }
-            let mut current = "";
-            for l in tela::all_plugins() {
-                if kind.as_deref().is_some_and(|k| k != l.kind && k != l.key) {
-                    continue;
-                }
-                if l.kind != current {
-                    current = l.kind;
-                    println!("\n{} (scenario field `{}`):", l.kind, l.key);
-                }
-                println!(
-                    "  {:<22} {}",
-                    l.name,
-                    l.summary.lines().next().unwrap_or("")
-                );
-                if let Some(lib) = &l.library {
-                    println!("      (loaded from {})", lib.display());
-                }
-                for p in &l.params {
-                    let d = p
-                        .default
-                        .as_deref()
-                        .map(|d| format!(" = {d}"))
-                        .unwrap_or_else(|| " (required)".into());
-                    println!(
-                        "      {:<24} {}{}",
-                        format!("{}: {}", p.name, p.ty),
-                        first_sentence(p.doc),
-                        d
-                    );
-                }
-            }
-            ExitCode::SUCCESS
-        }
+        Command::Plugins(a) => plugins(a),
         Command::Bench { which } => match bench::run(which) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
@@ -335,6 +190,168 @@ fn main() -> ExitCode {
             }
         },
     }
+}
+
+/// Sizes rayon's pool (`--threads`), capped at the machine's cores.
+fn set_threads(mut n: usize) -> Result<(), ExitCode> {
+    if n == 0 {
+        eprintln!("error: --threads must be at least 1");
+        return Err(ExitCode::from(code::USAGE));
+    }
+    let cores = std::thread::available_parallelism().map_or(n, |c| c.get());
+    if n > cores {
+        eprintln!(
+            "warning: --threads {n} is more than this machine's {cores} cores; using {cores}"
+        );
+        n = cores;
+    }
+    if let Err(e) = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global()
+    {
+        eprintln!("error: cannot set {n} threads: {e}");
+        return Err(ExitCode::from(code::USAGE));
+    }
+    Ok(())
+}
+
+/// `tela run`: the run, its outcome as the exit code.
+fn run(a: RunArgs) -> ExitCode {
+    if let Err(code) = load_libraries(&a.libraries.libraries) {
+        return code;
+    }
+    let flag = Arc::new(AtomicBool::new(false));
+    let f2 = flag.clone();
+    // SIGINT, SIGTERM and SIGHUP (the `termination` feature of ctrlc) all stop the run
+    // after the current iteration.
+    let _ = ctrlc::set_handler(move || {
+        if f2.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupt: finishing the current iteration, keeping the last converged step (Ctrl-C again to abort)");
+    });
+    let opts = tela::core::run::RunOptions {
+        progress: !a.quiet,
+        interrupt: Some(flag),
+        verbose: a.verbose,
+        resume: a.resume,
+        max_steps: a.max_steps,
+        overwrite: a.overwrite,
+        allow_scenario_plugins: a.libraries.allow_scenario_plugins,
+    };
+    match tela::run_file(&a.file, &a.out, &opts) {
+        Ok(r) => {
+            let s = &r.summary;
+            let all = s.timings_s.newton_iterations;
+            let failed = if all > s.newton_iterations {
+                format!(" ({all} corrections solved, failed attempts included)")
+            } else {
+                String::new()
+            };
+            eprintln!(
+                "{}: {} steps, {} Newton iterations{failed}, {:.2} s → {}",
+                s.status,
+                s.steps,
+                s.newton_iterations,
+                s.wall_time_s,
+                a.out.join("summary.json").display()
+            );
+            let message = s.message.clone().unwrap_or_default();
+            match (s.status.as_str(), s.stopped_by.as_deref()) {
+                ("converged", _) => ExitCode::SUCCESS,
+                ("interrupted", Some("max_steps")) => {
+                    eprintln!("stopped: {message}");
+                    ExitCode::from(code::MAX_STEPS)
+                }
+                ("interrupted", _) => {
+                    eprintln!("stopped: {message}");
+                    ExitCode::from(code::SIGNAL)
+                }
+                _ => {
+                    eprintln!("error: {message}");
+                    ExitCode::from(code::SOLVER)
+                }
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(error_code(&e))
+        }
+    }
+}
+
+/// `tela post`: a run's pictures drawn again.
+fn post(
+    dir: PathBuf,
+    at: Option<usize>,
+    cut: Vec<String>,
+    out: Option<PathBuf>,
+    libraries: &Libraries,
+) -> ExitCode {
+    if let Err(code) = load_libraries(libraries) {
+        return code;
+    }
+    let opts = tela::plugins::post::redraw::PostOptions { at, cuts: cut, out };
+    match tela::plugins::post::redraw::post(&dir, &opts) {
+        Ok(p) => {
+            eprintln!("step {}:", p.step);
+            for f in &p.files {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(error_code(&e))
+        }
+    }
+}
+
+/// `tela plugins`: the registry, as a list or as Markdown.
+fn plugins(a: PluginsArgs) -> ExitCode {
+    if let Err(code) = load_libraries(&a.libraries) {
+        return code;
+    }
+    if a.stamp {
+        print!("{}", tela::core::library::stamp());
+        return ExitCode::SUCCESS;
+    }
+    if a.markdown {
+        print!("{}", tela::plugins_markdown());
+        return ExitCode::SUCCESS;
+    }
+    let mut current = "";
+    for l in tela::all_plugins() {
+        if a.kind.as_deref().is_some_and(|k| k != l.kind && k != l.key) {
+            continue;
+        }
+        if l.kind != current {
+            current = l.kind;
+            println!("\n{} (scenario field `{}`):", l.kind, l.key);
+        }
+        println!(
+            "  {:<22} {}",
+            l.name,
+            l.summary.lines().next().unwrap_or("")
+        );
+        if let Some(lib) = &l.library {
+            println!("      (loaded from {})", lib.display());
+        }
+        for p in &l.params {
+            let d = p
+                .default
+                .as_deref()
+                .map(|d| format!(" = {d}"))
+                .unwrap_or_else(|| " (required)".into());
+            println!(
+                "      {:<24} {}{}",
+                format!("{}: {}", p.name, p.ty),
+                first_sentence(p.doc),
+                d
+            );
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 /// Loads the `--plugin` libraries; the exit code on failure.

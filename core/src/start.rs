@@ -282,6 +282,58 @@ pub fn read_start(
         .expect("a scenario with start_from");
     let dir = sf.run_dir();
     let here = format!("start from {}", dir.display());
+    let c = read_finished(sf, start, &here)?;
+    check_fits(model, &c, &here)?;
+    let s = &c.state;
+    let (conditions, restored, parts_restored) =
+        start_conditions(scenario, start, model, stages, first, s);
+    let contact = match (&s.contact, &scenario.contact) {
+        (Some(st), Some(_)) => Some(filament_history(st)),
+        _ => None,
+    };
+    let stage = &stages[first];
+    let last = s.records.last();
+    let info = StartedFrom {
+        run: dir.clone(),
+        step: s.step,
+        stage: last.map_or(String::new(), |r| r.stage_name.clone()),
+        lambda: s.lambda,
+        scenario_sha256: c.scenario_sha256.clone(),
+        conditions_restored: restored,
+        condition_parts_restored: parts_restored,
+    };
+    let state = crate::solver::SolverState {
+        step: 0,
+        stage: first,
+        lambda: 0.0,
+        increment: (1.0 / stage.increments.max(1) as f64).min(stage.max_increment),
+        streak: 0,
+        augmentation: (0, false),
+        stabilisation: None,
+        q: s.q.clone(),
+        predictor: None,
+        conditions,
+        contact,
+        contact_pairs: Vec::new(),
+        iterations: 0,
+        cutbacks: 0,
+        analyses: 0,
+        timings: Default::default(),
+        contact_reports: Vec::new(),
+        records: Vec::new(),
+    };
+    Ok(StartState { state, info })
+}
+
+/// The checkpoint of the finished run `sf` names, with what is wrong with it said as the
+/// command to type (no run there, a run that did not finish); a warning if its scenario has
+/// changed since.
+fn read_finished(
+    sf: &StartFrom,
+    start: &StartScenario,
+    here: &str,
+) -> Result<crate::run::Checkpoint> {
+    let dir = sf.run_dir();
     let summary_path = dir.join("summary.json");
     let checkpoint_path = dir.join("checkpoint.json");
     if !summary_path.is_file() || !checkpoint_path.is_file() {
@@ -319,6 +371,12 @@ pub fn read_start(
             &start.hash[..12.min(start.hash.len())]
         );
     }
+    Ok(c)
+}
+
+/// Whether the start state `s` fits `model`: the filaments' nodes, the DOFs (the rigid bodies
+/// the conditions declare), finite values.
+fn check_fits(model: &Model, c: &crate::run::Checkpoint, here: &str) -> Result<()> {
     let fits = format!("{here}: its state does not fit this scenario's model");
     if let Some(nodes) = &c.filament_nodes {
         let now: Vec<usize> = model.filaments.iter().map(|f| f.n_nodes).collect();
@@ -353,7 +411,21 @@ pub fn read_start(
             model.describe_dof(d)
         )));
     }
-    // Conditions: the history of one written as there, else started at the start state.
+    Ok(())
+}
+
+/// Each condition's state at the start: the history of one written as there, else started at
+/// the start state (a condition of parts keeps the parts written alike); with the indices of
+/// the conditions and parts restored.
+#[allow(clippy::type_complexity)]
+fn start_conditions(
+    scenario: &Scenario,
+    start: &StartScenario,
+    model: &Model,
+    stages: &[Stage],
+    first: usize,
+    s: &crate::solver::SolverState,
+) -> (Vec<Vec<f64>>, Vec<usize>, Vec<(usize, Vec<usize>)>) {
     let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
     let bcx = crate::bc::BcContext {
         model,
@@ -419,67 +491,25 @@ pub fn read_start(
             }
         }
     }
-    // Friction history between filaments; none with tools (they may have changed).
-    let contact = match (&s.contact, &scenario.contact) {
-        (Some(st), Some(_)) => {
-            use crate::contact::element::Pair;
-            let between = |p: &Pair| matches!(p, Pair::Filaments { .. });
-            Some(crate::contact::ContactState {
-                friction: st
-                    .friction
-                    .iter()
-                    .filter(|e| between(&e.0 .0))
-                    .cloned()
-                    .collect(),
-                closing: None,
-                ratchet: st
-                    .ratchet
-                    .iter()
-                    .filter(|e| between(&e.0 .0))
-                    .cloned()
-                    .collect(),
-                shifts: st
-                    .shifts
-                    .iter()
-                    .filter(|e| between(&e.0 .0))
-                    .cloned()
-                    .collect(),
-            })
-        }
-        _ => None,
-    };
-    let stage = &stages[first];
-    let last = s.records.last();
-    let info = StartedFrom {
-        run: dir.clone(),
-        step: s.step,
-        stage: last.map_or(String::new(), |r| r.stage_name.clone()),
-        lambda: s.lambda,
-        scenario_sha256: c.scenario_sha256.clone(),
-        conditions_restored: restored,
-        condition_parts_restored: parts_restored,
-    };
-    let state = crate::solver::SolverState {
-        step: 0,
-        stage: first,
-        lambda: 0.0,
-        increment: (1.0 / stage.increments.max(1) as f64).min(stage.max_increment),
-        streak: 0,
-        augmentation: (0, false),
-        stabilisation: None,
-        q: s.q.clone(),
-        predictor: None,
-        conditions,
-        contact,
-        contact_pairs: Vec::new(),
-        iterations: 0,
-        cutbacks: 0,
-        analyses: 0,
-        timings: Default::default(),
-        contact_reports: Vec::new(),
-        records: Vec::new(),
-    };
-    Ok(StartState { state, info })
+    (conditions, restored, parts_restored)
+}
+
+/// The friction, ratchet and shift history between filaments (none with tools: they may have
+/// changed).
+fn filament_history(st: &crate::contact::ContactState) -> crate::contact::ContactState {
+    use crate::contact::element::Pair;
+    fn between<T: Clone>(v: &[T], pair: impl Fn(&T) -> &Pair) -> Vec<T> {
+        v.iter()
+            .filter(|e| matches!(pair(e), Pair::Filaments { .. }))
+            .cloned()
+            .collect()
+    }
+    crate::contact::ContactState {
+        friction: between(&st.friction, |e| &e.0 .0),
+        closing: None,
+        ratchet: between(&st.ratchet, |e| &e.0 .0),
+        shifts: between(&st.shifts, |e| &e.0 .0),
+    }
 }
 
 #[cfg(test)]

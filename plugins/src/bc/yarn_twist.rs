@@ -97,12 +97,12 @@ pub(crate) fn turn_yarn(
                 .collect()
         };
         let before = tangents(q);
-        let chord_length = |q: &[f64]| -> f64 {
+        // The chord length the draw-in keeps, measured before the turn.
+        let length_before = keep_length.then(|| {
             ids.windows(2)
                 .map(|w| (m.position(q, w[1]) - m.position(q, w[0])).norm())
-                .sum()
-        };
-        let length_before = chord_length(q);
+                .sum::<f64>()
+        });
         let mut carried = Vec::with_capacity(ids.len());
         for ((&n, a), t0) in ids.iter().zip(along).zip(&before) {
             let s = a / len;
@@ -111,8 +111,8 @@ pub(crate) fn turn_yarn(
             m.turn_node(q, n, &centre, &turn);
             carried.push(nalgebra::Rotation3::from_scaled_axis(turn) * t0);
         }
-        if keep_length {
-            drawn += draw_in(m, q, &ids, t, length_before);
+        if let Some(length) = length_before {
+            drawn += draw_in(m, q, &ids, t, length);
         }
         // Each section then tilted with its centreline (the minimal rotation from its turned
         // tangent to the helix's), so that the shear of the sections is not changed: the

@@ -189,9 +189,9 @@ impl LoadCase for InitialConfiguration {
     fn stages(&self) -> Vec<Stage> {
         let soft = self.separation_penalty;
         let separated = self.separation_penalty_end;
-        let with = |mut s: Stage, penalty: (f64, f64)| {
+        let with = |mut s: Stage, penalty: (f64, f64), stabilisation| {
             s.penalty = penalty;
-            s.stabilisation = Some(self.separation_stabilisation);
+            s.stabilisation = Some(stabilisation);
             // Steps of a procedure: only the relaxation's end is an equilibrium.
             s.ends_in_equilibrium = false;
             s
@@ -201,9 +201,9 @@ impl LoadCase for InitialConfiguration {
             let mut twist = with(
                 Stage::fixed("twist", self.twist_steps, StageContact::WithinYarns),
                 (soft, soft),
+                self.twist_stabilisation,
             );
             twist.friction = false;
-            twist.stabilisation = Some(self.twist_stabilisation);
             v.push(twist);
         }
         let mut separation = with(
@@ -213,6 +213,7 @@ impl LoadCase for InitialConfiguration {
                 StageContact::AsConfigured,
             ),
             (soft, separated),
+            self.separation_stabilisation,
         );
         // Its gaps are forgiven and its normals the weave's: friction on those forces would
         // anchor the yarns where the construction puts them. Friction acts from the
@@ -228,6 +229,7 @@ impl LoadCase for InitialConfiguration {
                     StageContact::AsConfigured,
                 ),
                 (separated, 1.0),
+                self.separation_stabilisation,
             ));
             from = 1.0;
         }
@@ -242,9 +244,9 @@ impl LoadCase for InitialConfiguration {
                 },
             ),
             (from, 1.0),
+            self.relaxation_stabilisation,
         );
         relaxation.regularisation = (1.0, self.relaxation_regularisation);
-        relaxation.stabilisation = Some(self.relaxation_stabilisation);
         relaxation.ends_in_equilibrium = true;
         v.push(relaxation);
         v

@@ -109,7 +109,58 @@ impl CrossingShrinkage {
     }
 }
 
+/// The nodes that move with sub-component `index` of level `l`: its filaments' nodes and the
+/// bodies of it and of every component below it.
+fn nodes_of(m: &Model, tree: &Tree, l: Level, index: usize) -> Vec<usize> {
+    let c = &tree.level(l)[index];
+    let mut nodes: Vec<usize> = c
+        .filaments
+        .iter()
+        .flat_map(|&f| {
+            let fil = &m.filaments[f];
+            fil.first_node..fil.first_node + fil.n_nodes
+        })
+        .collect();
+    let mut stack = vec![(l, index)];
+    while let Some((l, i)) = stack.pop() {
+        let c = &tree.level(l)[i];
+        nodes.extend((0..2).filter_map(|e| m.body(&body_name(&c.key, e)).ok()));
+        if let Some(below) = child_level(l).filter(|&b| b != Level::Filament) {
+            stack.extend(c.children.iter().map(|&k| (below, k)));
+        }
+    }
+    nodes
+}
+
 impl ConstraintRows for CrossingShrinkage {
+    /// Each sub-component translated rigidly along D₁ by the mean of its two ends' violations,
+    /// after the conditions before it have made their guesses: when a twist's first guess
+    /// draws the crossing yarns in, the columns close up with them in the guess instead of in
+    /// Newton's corrections (which the globalisation bounds: the paper's cell's second twist
+    /// increment spent 14 damped iterations removing 0.03 mm of these rows).
+    fn predict(&self, cx: &BcContext, _from: &LoadState, to: &LoadState, q: &mut [f64]) {
+        let m = cx.model;
+        let tree = self.tree(m);
+        let sub = child_level(self.level).expect("Layer or Column");
+        let rows = self.rows(cx, to, q);
+        let mut row = 0;
+        for c in tree.level(self.level) {
+            let n = c.children.len();
+            let d = frame(m, q, m.body(&body_name(&c.key, 0)).expect("checked")).1[0];
+            for (k, &s) in c.children.iter().enumerate() {
+                // Rows: the component's starts, then its ends.
+                let v = 0.5 * (rows[row + k].value + rows[row + n + k].value);
+                let shift = -d * v;
+                for node in nodes_of(m, tree, sub, s) {
+                    let p = pos_dof(m, node);
+                    for i in 0..3 {
+                        q[p + i] += shift[i];
+                    }
+                }
+            }
+            row += 2 * n;
+        }
+    }
     fn rows(&self, cx: &BcContext, _ls: &LoadState, q: &[f64]) -> Vec<Row> {
         let m = cx.model;
         let r0 = &m.reference;
@@ -226,5 +277,44 @@ mod tests {
         }
         let rows = c.rows(&cx, &ls, &q);
         assert!(rows[..4].iter().all(|r| r.value.abs() < 1e-12));
+        // The first guess does the same: from the warps shrunk alone, every row vanishes and
+        // each weft column moves rigidly, its filaments and its yarns' bodies with it.
+        let mut shrunk = m.reference.clone();
+        for y in tree.yarns.iter().filter(|y| y.key.starts_with("warp")) {
+            let e = m.body(&body_name(&y.key, 1)).unwrap();
+            shrunk[pos_dof(&m, e)] -= delta;
+        }
+        let before = shrunk.clone();
+        ConstraintRows::predict(&c, &cx, &ls, &ls, &mut shrunk);
+        let rows = c.rows(&cx, &ls, &shrunk);
+        assert!(rows.iter().all(|r| r.value.abs() < 1e-12));
+        for (k, col) in wefts.iter().enumerate() {
+            let t = (k as f64 + 0.5) / 2.0;
+            let yarn = &tree.yarns[tree
+                .columns
+                .iter()
+                .position(|c| c.key == col.key)
+                .map(|i| tree.columns[i].children[0])
+                .unwrap()];
+            let f = &m.filaments[yarn.filaments[0]];
+            for n in [f.first_node, f.first_node + f.n_nodes / 2] {
+                let moved = m.position(&shrunk, n) - m.position(&before, n);
+                assert!(
+                    (moved - Vector3::new(-t * delta, 0.0, 0.0)).norm() < 1e-12,
+                    "{moved:?}"
+                );
+            }
+            let body = m.body(&body_name(&yarn.key, 1)).unwrap();
+            assert!(
+                (m.position(&shrunk, body).x - m.position(&before, body).x + t * delta).abs()
+                    < 1e-12
+            );
+        }
+        // The warps (and their columns) stay where they were.
+        for y in tree.yarns.iter().filter(|y| y.key.starts_with("warp")) {
+            let f = &m.filaments[y.filaments[0]];
+            let moved = m.position(&shrunk, f.first_node) - m.position(&before, f.first_node);
+            assert!(moved.norm() < 1e-12, "{moved:?}");
+        }
     }
 }

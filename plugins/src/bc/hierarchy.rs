@@ -483,6 +483,9 @@ pub trait ConstraintRows {
     }
     /// Restores [`ConstraintRows::extra_state`] from a checkpoint.
     fn restore_extra(&self, _extra: &[f64]) {}
+    /// [`tela_core::bc::BoundaryCondition::predict`]: a first guess that satisfies the rows
+    /// (nothing by default).
+    fn predict(&self, _cx: &BcContext, _from: &LoadState, _to: &LoadState, _q: &mut [f64]) {}
     /// Loads other than the constraints' (e.g. a force on a body).
     fn other_loads(&self, _cx: &BcContext, _ls: &LoadState, _q: &[f64], _f: &mut [f64]) {}
     /// [`tela_core::bc::BoundaryCondition::ties_directors`].
@@ -501,6 +504,15 @@ macro_rules! constraint_condition {
             }
             fn check(&self, cx: &tela_core::bc::BcContext) -> Result<()> {
                 self.check_rows(cx)
+            }
+            fn predict(
+                &self,
+                cx: &tela_core::bc::BcContext,
+                from: &LoadState,
+                to: &LoadState,
+                q: &mut [f64],
+            ) {
+                $crate::bc::hierarchy::ConstraintRows::predict(self, cx, from, to, q);
             }
             fn loads(
                 &self,

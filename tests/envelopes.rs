@@ -49,6 +49,7 @@ fn envelope_surfaces_of_straight_hexagonal_yarns() {
         q: &m.reference,
         reactions: &reactions,
         contact: &[],
+        penetration: None,
         last: true,
         units: &sc.units,
         tools: &[],

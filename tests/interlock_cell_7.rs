@@ -28,6 +28,10 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
             contact_force: 12.4534139963201,
             penetration: 0.0065616165142795635,
             drag_ratio: 8.829763377308435e-05,
+            // A known failure of the geometric check (docs/contact.md, "Known limits"): a
+            // detection at the final state finds 21 % r_M where the last increment's
+            // elements see 0.66 %.
+            detected: Some(0.21219124960197494),
         },
     );
     let csv =

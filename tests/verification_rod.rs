@@ -811,6 +811,7 @@ fn rod_quickstart_cell_reaches_equilibrium_with_periodic_frames() {
             contact_force: 0.23929307644659265,
             penetration: 0.0030418694888591966,
             drag_ratio: 2.1785973416706736e-5,
+            detected: None,
         },
     );
     let v = periodic_frame_violation(&r);

@@ -142,6 +142,7 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
             contact_force: 0.24142244587148645,
             penetration: 0.0030550253571982352,
             drag_ratio: 2.0397694864951245e-05,
+            detected: None,
         },
     );
 }
@@ -150,6 +151,10 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
 /// stacked pairs): the same oracles as the quick start's, except rest: it ends with a
 /// stabilisation drag of 12 % of its reactions and its settling does not converge — part of
 /// its final state is held by the drag (docs/solver.md, "Not yet"); the kept value tracks it.
+/// Nor does its final state pass the geometric check: a detection there finds a weft and a
+/// warp (filaments 11 and 59) 0.33 r_M into each other, which the last increment's elements,
+/// placed where the filaments faced at its start, do not see (their deepest is 0.33 % r_M;
+/// docs/contact.md, "Known limits") — a known failure, kept.
 #[test]
 fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
     interlock_cell_reaches_equilibrium(
@@ -164,6 +169,7 @@ fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
             contact_force: 4.022273318063639,
             penetration: 0.0032520154906638113,
             drag_ratio: 0.11912606305915632,
+            detected: Some(0.33411478733752725),
         },
     );
 }
@@ -187,6 +193,10 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
     assert_eq!(rep["crossings_in_order"], 16);
     let pen = rep["max_penetration_ratio"].as_f64().unwrap();
     assert!(pen < 0.02, "penetration {pen} r");
+    // A known failure of the geometric check: a detection at the final state finds filaments
+    // 0 and 5 0.51 r into each other where the last increment's elements, placed at its
+    // start, see 0.67 % r at most (docs/contact.md, "Known limits").
+    common::interlock::check_detected("plain weave", &rep, Some(0.5142364078558834));
     assert!(!r.summary.constraints.is_empty());
     for c in &r.summary.constraints {
         assert!(c.relative_to_radius < 1e-3, "{c:?}");

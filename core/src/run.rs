@@ -5,7 +5,7 @@ use crate::contact::element::ContactElement;
 use crate::contact::ContactEngine;
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::output::{write_atomic, write_atomic_with, Frame, OutputWriter};
+use crate::output::{write_atomic, write_atomic_with, Frame, OutputWriter, Penetration};
 use crate::probe::ProbeContext;
 use crate::scenario::{load_allowing, Loaded};
 use crate::solver::{self, IterationInfoRef, Monitor, StepRecord};
@@ -556,6 +556,7 @@ impl Monitor for RunMonitor<'_> {
             q,
             reactions,
             contact,
+            penetration: None,
             last: false,
             units: &self.units,
             tools: self.tools,
@@ -856,7 +857,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     }
     // The last converged frame is always in the series, whatever `every` says. Its contact is
     // the engine's: the converged increment's elements, or, for a run stopped inside an
-    // increment, that increment's at the last converged state (`ContactEngine::show_at`).
+    // increment, the contact detected again at the last converged state
+    // (`ContactEngine::show_converged`).
     if let Some(rec) = monitor.records.last().cloned() {
         let reactions = std::mem::take(&mut monitor.last_reactions);
         let contact = engine.as_ref().map_or(&[][..], |e| &e.elements[..]);
@@ -866,6 +868,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             q: &outcome.q,
             reactions: &reactions,
             contact,
+            penetration: outcome.detected_penetration.map(|detected| Penetration {
+                elements: outcome
+                    .contact
+                    .last()
+                    .map_or(0.0, |r| r.max_penetration_ratio),
+                detected,
+            }),
             last: true,
             units: &scenario.units,
             tools: monitor.tools,

@@ -783,21 +783,72 @@ impl<'s> ContactEngine<'s> {
     }
 
     /// Whether the elements are the last converged increment's, evaluated at its state (they
-    /// are what a run's last frame shows: [`Self::show_at`]).
+    /// are what a run's last frame shows: [`Self::show_converged`]).
     pub fn at_converged(&self) -> bool {
         self.at_converged
     }
 
-    /// Makes the elements showable at `q`, the last converged state of a run stopped inside an
-    /// increment: that increment's elements (detected at its start) evaluated at `q` — the
-    /// contact its first iterate saw, and the one a resumed run's first iterate sees. The
-    /// converged increment's own elements are not kept once the next increment detects its
-    /// own: a copy of them would double the contact's memory (1.3 GB at the separation's
-    /// start of the paper's cell).
-    pub fn show_at(&mut self, q: &[f64]) {
-        if !self.at_converged {
-            self.evaluate_all(q);
+    /// The deepest penetration [× the smaller radius] a detection at `q` (at `ls`) finds — an
+    /// independent check of the elements', which keep the particles their increment's start
+    /// chose: where filaments slide along each other those particles no longer face where
+    /// they touch, and a detection at the converged state can find pairs deeper than any
+    /// element says (the plain weave ends with 0.7 % r by its elements, 53 % r by a detection
+    /// at its end). The engine is left as it was.
+    pub fn detected_penetration(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        ls: &LoadState,
+        stages: &[String],
+    ) -> f64 {
+        let kept = (
+            std::mem::take(&mut self.elements),
+            std::mem::take(&mut self.pending),
+            std::mem::take(&mut self.touching),
+            self.ratchet_pending.clone(),
+            self.closing.clone(),
+            self.at_converged,
+            self.detection_s,
+        );
+        self.detect(model, q, ls, ls, stages);
+        let deepest = self.max_penetration();
+        (
+            self.elements,
+            self.pending,
+            self.touching,
+            self.ratchet_pending,
+            self.closing,
+            self.at_converged,
+            self.detection_s,
+        ) = kept;
+        deepest
+    }
+
+    /// What a run's last frame shows at its last converged state `q` (at `ls`), and the
+    /// deepest penetration a detection there finds ([`Self::detected_penetration`]). After a
+    /// converged increment: its elements. After a run that stopped inside an increment
+    /// (interrupted, failed, or a settling increment or augmented pass that ended its stage
+    /// without converging): the contact detected again at `q` — the stopped increment's own
+    /// elements include some it added at iterates it did not keep (`add_new_pairs`), whose
+    /// particles were chosen at another state. The converged increment's elements are not
+    /// kept once the next increment detects its own: a copy would double the contact's memory
+    /// (1.7 GB at the separation's start of the paper's cell). The history (friction, closing,
+    /// ratchet) is not changed.
+    pub fn show_converged(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        ls: &LoadState,
+        stages: &[String],
+    ) -> f64 {
+        if self.at_converged {
+            return self.detected_penetration(model, q, ls, stages);
         }
+        let history = (self.ratchet_pending.clone(), self.closing.clone());
+        self.detect(model, q, ls, ls, stages);
+        self.evaluate_all(q);
+        (self.ratchet_pending, self.closing) = history;
+        self.max_penetration()
     }
 
     /// The history a checkpoint keeps: the friction states, the closing allowances and the

@@ -24,6 +24,8 @@ pub struct Frame<'a> {
     pub reactions: &'a [f64],
     /// Contact elements of the increment.
     pub contact: &'a [crate::contact::element::ContactElement],
+    /// The last frame's contact check (None for the others, and without contact).
+    pub penetration: Option<Penetration>,
     /// Whether this is the last frame of the run (writers flush everything).
     pub last: bool,
     /// The scenario's units (for the labels of pictures and plots).
@@ -32,6 +34,16 @@ pub struct Frame<'a> {
     /// tools where they are at `record`'s load state.
     pub tools: &'a [Box<dyn crate::contact::RigidTool>],
     pub stages: &'a [String],
+}
+
+/// The deepest penetration of a run's last converged state [× the smaller radius], two ways.
+#[derive(Debug, Clone, Copy)]
+pub struct Penetration {
+    /// By the last converged increment's contact elements: what the solve enforced.
+    pub elements: f64,
+    /// By a contact detection at that state (`ContactEngine::detected_penetration`): what the
+    /// geometry shows, the elements' particles placed afresh.
+    pub detected: f64,
 }
 
 /// A writer bound to an output directory.

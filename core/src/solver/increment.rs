@@ -189,6 +189,9 @@ pub struct SolveOutcome {
     pub contact: Vec<ContactReport>,
     /// Symbolic analyses (new sparsity patterns) during the run.
     pub analyses: usize,
+    /// The deepest penetration [× r] a contact detection at the last converged state finds
+    /// (`ContactEngine::detected_penetration`; None without contact).
+    pub detected_penetration: Option<f64>,
 }
 
 /// Wall time spent per stage of the Newton loop [s].
@@ -304,10 +307,17 @@ pub fn solve(
             }
         }
     }
-    // Stopped inside an increment: its elements shown at the last converged state (the
-    // converged increment's own are not kept; `ContactEngine::show_at`).
+    // Stopped inside an increment: the contact of the last converged state detected again
+    // (the converged increment's own elements are not kept; `ContactEngine::show_converged`).
     if let Some(c) = contact {
-        c.show_at(&run.outcome.q);
+        let (si, lambda) = run
+            .outcome
+            .records
+            .last()
+            .map_or((0, 0.0), |r| (r.stage, r.lambda));
+        let ls = cx.load_state(si, lambda);
+        run.outcome.detected_penetration =
+            Some(c.show_converged(model, &run.outcome.q, &ls, &cx.stage_names));
     }
     run.outcome.linear = run.linear.stats();
     run.outcome.timings = run.timings;
@@ -577,6 +587,7 @@ impl Run {
                 condition_dofs,
                 contact: Vec::new(),
                 analyses: 1,
+                detected_penetration: None,
             },
             step: 0,
             r_int: vec![0.0; n],

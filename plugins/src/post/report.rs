@@ -70,7 +70,13 @@ struct Report {
     crimp: BTreeMap<String, f64>,
     yarns: Vec<YarnSection>,
     fibre_volume_fraction_cell: f64,
+    /// The deepest penetration by the last converged increment's contact elements [× r].
     max_penetration_ratio: f64,
+    /// The deepest penetration a contact detection at the final state finds [× r] (absent
+    /// without contact): where filaments slid along each other within an increment it can
+    /// exceed the elements' (docs/contact.md, "Known limits").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_penetration_detected: Option<f64>,
     crossings_checked: usize,
     crossings_in_order: usize,
     crossings_out_of_order: Vec<(usize, usize)>,
@@ -187,11 +193,16 @@ fn build(frame: &Frame) -> Result<Report> {
         axes.insert(y, (a, b, fils.clone()));
     }
     let (checked, good, bad) = stacking_check(m, q, &axes);
-    let max_penetration_ratio = frame
-        .contact
-        .iter()
-        .map(|e| -e.gap / e.scale.radius)
-        .fold(0.0, f64::max);
+    let max_penetration_ratio = frame.penetration.map_or_else(
+        || {
+            frame
+                .contact
+                .iter()
+                .map(|e| -e.gap / e.scale.radius)
+                .fold(0.0, f64::max)
+        },
+        |p| p.elements,
+    );
     Ok(Report {
         step: frame.record.step,
         thickness,
@@ -206,6 +217,7 @@ fn build(frame: &Frame) -> Result<Report> {
             0.0
         },
         max_penetration_ratio,
+        max_penetration_detected: frame.penetration.map(|p| p.detected),
         crossings_checked: checked,
         crossings_in_order: good,
         crossings_out_of_order: bad,
@@ -232,8 +244,11 @@ impl OutputWriter for ReportWriter {
             r.fibre_volume_fraction_cell
         ));
         t.push_str(&format!(
-            "max penetration      {:.3} % of r\n",
-            100.0 * r.max_penetration_ratio
+            "max penetration      {:.3} % of r by the contact elements{}\n",
+            100.0 * r.max_penetration_ratio,
+            r.max_penetration_detected
+                .map(|d| format!(", {:.3} % by a detection at this state", 100.0 * d))
+                .unwrap_or_default()
         ));
         t.push_str(&format!("stacking order       {} of {} crossings respected\n\nyarn sections at mid-length (envelope by a roller of {} r_M)\nyarn  family   area        width     height    Vf     filaments\n", r.crossings_in_order, r.crossings_checked, envelope::DEFAULT_ROLLER));
         for y in &r.yarns {

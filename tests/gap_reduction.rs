@@ -294,3 +294,52 @@ fn augmented_shifts_follow_a_pair_that_slid_by_a_spacing() {
     deepest_in(&mut engine, &model, &q1, 0.0, 0.1);
     assert!(engine.elements.iter().all(|e| e.shift == 0.0));
 }
+
+/// The final report's geometric check (`ContactEngine::detected_penetration`): a detection at
+/// the state asked, its deepest penetration returned, the engine left as it was — its
+/// elements, and the history the next detection reads (the ratchet's targets): the next
+/// increment's reference gap is the same with or without the check in between.
+#[test]
+fn the_detected_penetration_leaves_the_engine_as_it_was() {
+    let s = scenario(true);
+    let model = s.build().unwrap();
+    let settings = s.contact.as_ref().unwrap();
+    let names = vec!["load".to_string()];
+    let ls = |lambda| LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda,
+    };
+    let q0 = model.reference.clone();
+    let q1 = lowered(&model, &q0, 0.2 * R);
+    let run = |check: bool| {
+        let mut engine = ContactEngine::new(settings, 276000.0, &model, &names).unwrap();
+        deepest_reference(&mut engine, &model, &q0);
+        engine.evaluate_all(&q0);
+        engine.commit();
+        let before: Vec<(f64, f64)> = engine
+            .elements
+            .iter()
+            .map(|e| (e.gap, e.g_initial))
+            .collect();
+        let detected = check.then(|| engine.detected_penetration(&model, &q1, &ls(0.1), &names));
+        let after: Vec<(f64, f64)> = engine
+            .elements
+            .iter()
+            .map(|e| (e.gap, e.g_initial))
+            .collect();
+        assert_eq!(before, after);
+        assert!(engine.at_converged());
+        (detected, deepest_reference(&mut engine, &model, &q1))
+    };
+    let (detected, next) = run(true);
+    // The upper filament 0.7 r deep at q1, measured afresh.
+    let d = detected.unwrap();
+    assert!((d - 0.7).abs() < 1e-3, "detected {d} r");
+    let (_, unchecked) = run(false);
+    assert_eq!(next, unchecked);
+    assert!(
+        (next + 0.4 * R).abs() < 1e-3 * R,
+        "the ratchet's target: {next}"
+    );
+}

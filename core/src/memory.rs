@@ -58,21 +58,29 @@ pub fn mark(phase: &str) {
 mod tests {
     use super::*;
 
-    /// The peak survives the marks' resets: after a mark the process's own VmHWM may fall,
-    /// the reported peak does not.
+    /// The peak survives the marks' resets: after a reset the process's own VmHWM falls to its
+    /// resident size, the reported peak stays at what it was with the allocation. The kernel
+    /// syncs each thread's resident-page counts lazily (and the test harness runs tests in
+    /// parallel threads), so the sizes read agree to a few MB, not to the page: 64 MB
+    /// allocated, checked to within 8 MB.
     #[test]
     fn the_peak_is_kept_across_resets() {
-        let Some(before) = peak_mb() else {
+        if peak_mb().is_none() {
             return; // no /proc here
-        };
+        }
         let big = vec![1u8; 64 << 20];
         std::hint::black_box(&big);
-        let with = peak_mb().unwrap();
-        assert!(with >= before);
+        let (_, with) = status_kb().unwrap();
         drop(big);
         let (hwm, _) = status_kb().unwrap();
         RESET_PEAK_KB.fetch_max(hwm, Ordering::Relaxed);
         let _ = std::fs::write("/proc/self/clear_refs", "5");
-        assert!(peak_mb().unwrap() >= with);
+        let slack_mb = 8.0;
+        assert!(
+            peak_mb().unwrap() >= with as f64 / 1024.0 - slack_mb,
+            "peak {} MB, resident with the allocation {} MB",
+            peak_mb().unwrap(),
+            with as f64 / 1024.0
+        );
     }
 }

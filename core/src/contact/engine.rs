@@ -792,8 +792,9 @@ impl<'s> ContactEngine<'s> {
     /// independent check of the elements', which keep the particles their increment's start
     /// chose: where filaments slide along each other those particles no longer face where
     /// they touch, and a detection at the converged state can find pairs deeper than any
-    /// element says (the plain weave ends with 0.7 % r by its elements, 53 % r by a detection
-    /// at its end). The engine is left as it was.
+    /// element says (the plain weave ends with 0.67 % r by its elements, 51 % r by a
+    /// detection at its end). The engine is left as it was; while the detection runs the
+    /// elements are held twice (at the paper's cell's superimposed start, 1.8 GB more).
     pub fn detected_penetration(
         &mut self,
         model: &Model,

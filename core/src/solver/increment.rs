@@ -307,8 +307,9 @@ pub fn solve(
             }
         }
     }
-    // Stopped inside an increment: the contact of the last converged state detected again
-    // (the converged increment's own elements are not kept; `ContactEngine::show_converged`).
+    // The contact the last frame shows, and the report's check of it: a detection at the last
+    // converged state (which also replaces the elements of a run stopped inside an increment:
+    // the converged increment's own are not kept; `ContactEngine::show_converged`).
     if let Some(c) = contact {
         let (si, lambda) = run
             .outcome

@@ -290,12 +290,7 @@ mod tests {
         assert!(rows.iter().all(|r| r.value.abs() < 1e-12));
         for (k, col) in wefts.iter().enumerate() {
             let t = (k as f64 + 0.5) / 2.0;
-            let yarn = &tree.yarns[tree
-                .columns
-                .iter()
-                .position(|c| c.key == col.key)
-                .map(|i| tree.columns[i].children[0])
-                .unwrap()];
+            let yarn = &tree.yarns[col.children[0]];
             let f = &m.filaments[yarn.filaments[0]];
             for n in [f.first_node, f.first_node + f.n_nodes / 2] {
                 let moved = m.position(&shrunk, n) - m.position(&before, n);

@@ -494,7 +494,7 @@ impl Monitor for RunMonitor<'_> {
     }
     fn new_pairs(&mut self, stage: &str, step: usize, pairs: usize) {
         self.log(format!(
-            "  step {step} of '{stage}' brought {pairs} pairs into contact where its elements did not look: joined or replaced, Newton goes on"
+            "  step {step} of '{stage}' brought {pairs} pairs into contact where its elements did not look: joined, Newton goes on"
         ));
     }
     fn settled(&mut self, stage: &str, at_rest: bool, failed: Option<&str>) {

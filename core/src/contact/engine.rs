@@ -73,32 +73,22 @@ pub struct ContactSettings {
     /// response (standard or closing contact, or no gap reduction): none by default.
     #[serde(default)]
     pub augmentation: Option<Augmentation>,
-    /// Detections of contact at the end of an increment of a stage whose contact aims at the
-    /// full law (standard or closing contact, or a gap reduction that is the identity), most
-    /// per increment (default 4; 0: none).
+    /// Detections for new contacts at the end of an increment of a stage whose contact aims
+    /// at the full law (standard or closing contact, or a gap reduction that is the
+    /// identity), most per increment (default 4; 0: none).
     /// An increment's elements are detected at its start, for the pairs of filaments closer
-    /// than the `margin`, and keep their sections for the increment; a pair further apart that
-    /// the increment brings into contact — a yarn sliding sideways onto its neighbour in a
-    /// settling fabric — has no element, and a crossing whose filaments slide along each other
-    /// moves away from its elements' sections. When a section has moved more than half the
-    /// margin over the increment, contacts are detected at the converged state: a pair found
-    /// deeper there than by its elements (by more than `STALE_DEPTH`, 0.5 % r) has its
-    /// elements replaced by the fresh ones, the zones the increment's elements do not have
-    /// (pairs without elements, or further than (2 + margin) r from the pair's elements) that
-    /// carry a force join them, and Newton goes on. The other pairs keep their elements
-    /// (detected again, a crossing's sampling shifts and its forces with it, and the two states
-    /// can answer each other without end). An increment that still finds such pairs after the
-    /// last detection fails and is cut back.
+    /// than the `margin`; a pair further apart that the increment brings into contact — a
+    /// yarn sliding sideways onto its neighbour in a settling fabric — has no element and
+    /// would penetrate unseen until the next increment's detection finds it. When a section
+    /// has moved more than half the margin over the increment, contacts are detected at the
+    /// converged state; the zones of contact the increment's elements do not have (pairs
+    /// without elements, or further than (2 + margin) r from the pair's elements) that carry a
+    /// force there join them, and Newton goes on. The elements already there are kept as they are
+    /// (detected again, a crossing's sampling shifts and its forces with it, and the two
+    /// states can answer each other without end).
     #[serde(default = "d_new_pair_detections")]
     pub new_pair_detections: usize,
 }
-
-/// How much deeper [× the smaller radius] than its increment's elements a detection at the
-/// increment's converged state may find a pair before the pair's elements are replaced
-/// ([`ContactEngine::add_new_pairs`]): well below the 2 % of a radius a fabric's
-/// penetrations are held to, well above the differences between two samplings of one
-/// crossing at rest.
-pub const STALE_DEPTH: f64 = 0.005;
 
 fn d_new_pair_detections() -> usize {
     4
@@ -418,17 +408,10 @@ impl<'s> ContactEngine<'s> {
         })
     }
 
-    /// Contacts detected again at `q` (a converged state of the current increment, which
-    /// started at `q_start`), against the increment's elements there:
-    ///
-    /// * a pair whose fresh elements penetrate deeper than its increment's elements by more
-    ///   than [`STALE_DEPTH`] × the smaller radius has slid or rolled away from the sections
-    ///   its increment's start chose: its elements are replaced by the fresh ones;
-    /// * the zones the increment's elements do not have (pairs without elements, or further
-    ///   than (2 + margin) r from the pair's elements) that carry a force at `q` join them.
-    ///
-    /// The relative positions at the start (the friction slip's origin) of the fresh elements
-    /// are taken at `q_start`. Returns the number of pairs whose zones joined or were replaced.
+    /// Contacts detected at `q` (a converged state of the current increment, which started
+    /// at `q_start`) for the zones the increment's elements do not have: those that carry a
+    /// force at `q` join the elements, their relative positions at the start (the friction
+    /// slip's origin) taken at `q_start`. Returns the number of pairs whose zones joined.
     pub fn add_new_pairs(
         &mut self,
         model: &Model,
@@ -440,49 +423,28 @@ impl<'s> ContactEngine<'s> {
     ) -> usize {
         let mut kept = std::mem::take(&mut self.elements);
         let mut pending = std::mem::take(&mut self.pending);
-        // Where the increment's elements of each pair are now, and the pair's deepest
-        // penetration by them.
-        let mut known: HashMap<Pair, (Vec<nalgebra::Vector3<f64>>, f64)> = HashMap::new();
+        // Where the increment's elements of each pair are now: a fresh element of the pair
+        // within a contact's reach of one of them belongs to a zone already there.
+        let mut known: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         for e in &kept {
-            let k = known.entry(e.pair).or_insert((Vec::new(), 0.0));
-            k.0.push(e.a.position(q));
-            k.1 = k.1.max(-e.gap / e.scale.radius);
+            known.entry(e.pair).or_default().push(e.a.position(q));
         }
         let reach = |e: &ContactElement| (2.0 + self.settings.margin) * e.scale.radius;
         let spent = self.detection_s;
         self.detect(model, q, start, target, stages);
         let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let (law, share) = (&*self.settings.law, self.increment_share);
-        let mut fresh = std::mem::take(&mut self.elements);
+        let mut fresh: Vec<ContactElement> = std::mem::take(&mut self.elements)
+            .into_par_iter()
+            .filter(|e| {
+                let x = e.a.position(q);
+                known
+                    .get(&e.pair)
+                    .is_none_or(|at| at.iter().all(|y| (x - y).norm_squared() > reach(e).powi(2)))
+            })
+            .collect();
         fresh.par_iter_mut().for_each(|el| {
             el.update(q, law, gap, share);
-        });
-        // Pairs whose fresh detection is deeper than their elements: replaced whole.
-        let mut deepest: HashMap<Pair, f64> = HashMap::new();
-        for e in &fresh {
-            let d = deepest.entry(e.pair).or_insert(0.0);
-            *d = d.max(-e.gap / e.scale.radius);
-        }
-        let stale: std::collections::HashSet<Pair> = known
-            .iter()
-            .filter(|(p, (_, depth))| deepest.get(p).is_some_and(|d| *d > depth + STALE_DEPTH))
-            .map(|(p, _)| *p)
-            .collect();
-        if !stale.is_empty() {
-            (kept, pending) = kept
-                .into_iter()
-                .zip(pending)
-                .filter(|(e, _)| !stale.contains(&e.pair))
-                .unzip();
-        }
-        // Of the other pairs, the zones away from their elements.
-        fresh.retain(|e| {
-            stale.contains(&e.pair) || {
-                let x = e.a.position(q);
-                known.get(&e.pair).is_none_or(|(at, _)| {
-                    at.iter().all(|y| (x - y).norm_squared() > reach(e).powi(2))
-                })
-            }
         });
         // A zone joins when one of its elements carries a force (zones by pair and
         // neighbourhood: the elements of the same pair within reach of a loaded one).
@@ -491,15 +453,13 @@ impl<'s> ContactEngine<'s> {
             loaded.entry(e.pair).or_default().push(e.a.position(q));
         }
         fresh.retain(|e| {
-            stale.contains(&e.pair) || {
-                let x = e.a.position(q);
-                loaded.get(&e.pair).is_some_and(|at| {
-                    at.iter()
-                        .any(|y| (x - y).norm_squared() <= (2.0 * reach(e)).powi(2))
-                })
-            }
+            let x = e.a.position(q);
+            loaded.get(&e.pair).is_some_and(|at| {
+                at.iter()
+                    .any(|y| (x - y).norm_squared() <= (2.0 * reach(e)).powi(2))
+            })
         });
-        let pairs = loaded.len() + stale.iter().filter(|p| !loaded.contains_key(p)).count();
+        let pairs = loaded.len();
         for el in &mut fresh {
             el.start += (el.b.position(q_start) - el.b.position(q))
                 - (el.a.position(q_start) - el.a.position(q));

@@ -702,34 +702,23 @@ impl Run {
             stabilisation,
             monitor,
         );
-        // Contacts the increment made or moved where its elements did not look: detected at
-        // its end, joined or replaced, and Newton on (`ContactSettings::new_pair_detections`).
-        // An increment whose detection at its end still finds such pairs after the last pass
-        // has not found where its contacts are: it fails (cut back; a settling increment ends
-        // the settling at its last equilibrium).
+        // Contacts the increment made where its elements did not look: detected at its end,
+        // joined, and Newton on (`ContactSettings::new_pair_detections`).
         let mut passes = 0;
         while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
-            if c.settings.new_pair_detections == 0
+            if passes >= c.settings.new_pair_detections
                 || !c.detects_new_pairs()
                 || !c.may_have_new_pairs(cx.model, &self.outcome.q, &q)
             {
                 break;
             }
+            passes += 1;
             let start = cx.load_state(si, inc.lambda);
             let added =
                 c.add_new_pairs(cx.model, &q, &self.outcome.q, &start, &ls, &cx.stage_names);
             if added == 0 {
                 break;
             }
-            if passes == c.settings.new_pair_detections {
-                res = Err(StepError::Failed(format!(
-                    "after {passes} passes of contact detection at its converged state, {added} \
-                     pairs still touch where its contact elements do not look (filaments sliding \
-                     along each other faster than the elements follow)"
-                )));
-                break;
-            }
-            passes += 1;
             monitor.new_pairs(&stage.name, self.step + 1, added);
             if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
                 return Ok(Err(stop));

@@ -248,7 +248,6 @@ impl LoadCase for InitialConfiguration {
         );
         relaxation.regularisation = (1.0, self.relaxation_regularisation);
         relaxation.ends_in_equilibrium = true;
-        relaxation.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
         v.push(relaxation);
         v
     }

@@ -41,11 +41,9 @@ pub fn mark(phase: &str) {
     if !enabled() {
         return;
     }
-    let Some((hwm, rss)) = status_kb() else {
+    let Some((hwm, rss, reset)) = reset_peak() else {
         return;
     };
-    RESET_PEAK_KB.fetch_max(hwm, Ordering::Relaxed);
-    let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
     eprintln!(
         "      memory {phase:<14} peak {:8.1} MB  now {:8.1} MB{}",
         hwm as f64 / 1024.0,
@@ -54,15 +52,24 @@ pub fn mark(phase: &str) {
     );
 }
 
+/// Keeps the peak so far in [`RESET_PEAK_KB`] and starts a new one: (VmHWM, VmRSS) before
+/// the reset [kB], and whether the kernel took it (absent without /proc).
+fn reset_peak() -> Option<(u64, u64, bool)> {
+    let (hwm, rss) = status_kb()?;
+    RESET_PEAK_KB.fetch_max(hwm, Ordering::Relaxed);
+    let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
+    Some((hwm, rss, reset))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The peak survives the marks' resets: after a reset the process's own VmHWM falls to its
-    /// resident size, the reported peak stays at what it was with the allocation. The kernel
-    /// syncs each thread's resident-page counts lazily (and the test harness runs tests in
-    /// parallel threads), so the sizes read agree to a few MB, not to the page: 64 MB
-    /// allocated, checked to within 8 MB.
+    /// The peak survives the marks' resets (`reset_peak`, what `mark` does): after a reset the
+    /// process's own VmHWM falls to its resident size, the reported peak stays at what it was
+    /// with the allocation. The kernel syncs each thread's resident-page counts lazily (and the
+    /// test harness runs tests in parallel threads), so the sizes read agree to a few MB, not to
+    /// the page: 64 MB allocated, checked to within 8 MB.
     #[test]
     fn the_peak_is_kept_across_resets() {
         if peak_mb().is_none() {
@@ -72,9 +79,7 @@ mod tests {
         std::hint::black_box(&big);
         let (_, with) = status_kb().unwrap();
         drop(big);
-        let (hwm, _) = status_kb().unwrap();
-        RESET_PEAK_KB.fetch_max(hwm, Ordering::Relaxed);
-        let _ = std::fs::write("/proc/self/clear_refs", "5");
+        reset_peak().unwrap();
         let slack_mb = 8.0;
         assert!(
             peak_mb().unwrap() >= with as f64 / 1024.0 - slack_mb,

@@ -41,6 +41,7 @@ fn envelope_surfaces_of_straight_hexagonal_yarns() {
         reference: 0.0,
         augmentation: 0,
         new_pairs: 0,
+        moved_pairs: 0,
     };
     let reactions = vec![0.0; m.reference.len()];
     let frame = Frame {

@@ -343,3 +343,90 @@ fn the_detected_penetration_leaves_the_engine_as_it_was() {
         "the ratchet's target: {next}"
     );
 }
+
+/// **Zones that slid away from their elements** (`ContactEngine::add_new_pairs` in a stage
+/// that replaces them, the relaxation's `Stage::replace_moved_zones`). Two filaments of
+/// elements one radius long cross at a right angle, touching, the crossing's sampling fine
+/// (ε = 0.5 % r). By the converged state the upper one has moved 2√2 r along the bisector of
+/// the crossing (along itself and across the lower one, so that the elements' normals,
+/// orthogonal to the bisector, see no gap change from it) and the lower one has a bump
+/// 0.1 r high 2 r along it, where the filaments now cross: the elements keep their sections,
+/// where there is no bump, and see no penetration. A detection there finds the crossing 0.1 r
+/// deep, more than 2ε r deeper than any element of the pair within reach: the zone is
+/// replaced, and the elements then see what a fresh detection sees (the independent check,
+/// `detected_penetration`). A stage that does not replace zones (the loading) keeps its
+/// elements; where the filaments have not moved, nothing is replaced.
+#[test]
+fn a_zone_that_slid_away_from_its_elements_is_replaced() {
+    use tela::core::load::StageContact;
+    tela::init();
+    let s = tela::core::scenario::parse(
+        r#"Scenario(
+    title: "moved zone",
+    topology: Explicit(filaments: [
+        (name: "lower", from: (0, -2, -0.1), to: (0, 2, -0.1), elements: 40, radius: 0.1),
+        (name: "upper", from: (-2, 0, 0.1), to: (2, 0, 0.1), elements: 40, radius: 0.1),
+    ]),
+    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
+    beam: EnhancedDirectorBeam(),
+    contact: (law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01)),
+    load: Ramp(increments: 10),
+)"#,
+        std::path::Path::new("moved.ron"),
+    )
+    .unwrap();
+    let model = s.build().unwrap();
+    let settings = s.contact.as_ref().unwrap();
+    let names = vec!["load".to_string()];
+    let ls = |lambda| LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda,
+    };
+    let p = model.layout.per_node;
+    let q0 = model.reference.clone();
+    let mut q1 = q0.clone();
+    for fil in &model.filaments {
+        for n in fil.first_node..fil.first_node + fil.n_nodes {
+            if fil.name == "upper" {
+                q1[n * p] += 2.0 * R;
+                q1[n * p + 1] += 2.0 * R;
+            } else if (q0[n * p + 1] - 2.0 * R).abs() < 1e-9 {
+                q1[n * p + 2] += 0.1 * R;
+            }
+        }
+    }
+    let run = |replace: bool, q1: &[f64]| {
+        let mut engine = ContactEngine::new(settings, 276000.0, &model, &names).unwrap();
+        engine.set_stage_contact(StageContact::Standard);
+        engine.crossing_sampling = Some(0.005);
+        engine.replace_moved_zones = replace;
+        engine.detect(&model, &q0, &ls(0.0), &ls(0.1), &names);
+        assert!(!engine.elements.is_empty());
+        engine.evaluate_all(q1);
+        let before = engine.max_penetration();
+        let found = engine.add_new_pairs(&model, q1, &q0, &ls(0.0), &ls(0.1), &names);
+        engine.evaluate_all(q1);
+        let after = engine.max_penetration();
+        let detected = engine.detected_penetration(&model, q1, &ls(0.1), &names);
+        println!("replaced {found:?}: elements {before} r → {after} r, detected {detected} r");
+        (found, before, after, detected)
+    };
+    let (found, before, after, detected) = run(true, &q1);
+    assert!((detected - 0.1).abs() < 0.01, "detected {detected} r");
+    assert!(before < 0.01, "the elements' {before} r");
+    assert_eq!((found.replaced, found.joined), (1, 0), "{found:?}");
+    assert!(
+        (after - detected).abs() < 1e-9,
+        "{after} against {detected}"
+    );
+    // The loading's stage keeps its elements.
+    let (found, kept, after, _) = run(false, &q1);
+    assert_eq!((found.replaced, found.joined), (0, 0));
+    assert_eq!((kept, after), (before, before));
+    // Where nothing moved, nothing is replaced.
+    let (found, before, after, detected) = run(true, &q0);
+    assert_eq!((found.replaced, found.joined), (0, 0));
+    assert_eq!(before, after);
+    assert!((detected - after).abs() < 1e-9);
+}

@@ -389,11 +389,17 @@ fn crossed_beams(beam: &str) -> Vec<Check> {
 /// crossing in its stacking order, the yarns' axes at least 2r apart there (2 % r), the
 /// deepest penetration below 2 % r.
 fn weave_separation(beam: &str) -> Vec<Check> {
+    // Two tests of this binary run the case at once: each its own output directory.
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let tag = format!(
+        "weave{}",
+        RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    );
     let r = with_beam(
         "scenarios/verification/weave_separation.ron",
         beam,
         &[],
-        "weave",
+        &tag,
     );
     let m = &r.model;
     let stacking = m.stacking.as_ref().expect("a weave has a stacking order");
@@ -414,6 +420,18 @@ fn weave_separation(beam: &str) -> Vec<Check> {
         }
     }
     let pen = r.summary.contact.last().unwrap().max_penetration_ratio;
+    // The geometry's own check: a detection at the final state, its particles placed where
+    // the filaments face now.
+    let model = beam.split('(').next().unwrap();
+    let report = root()
+        .join("target/test-out")
+        .join(format!(
+            "beam_scenarios_verification_weave_separation_ron_{model}_{tag}"
+        ))
+        .join("report.json");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+    let detected = rep["max_penetration_detected"].as_f64().unwrap();
     let short = (1.0 - closest / (2.0 * radius)).max(0.0);
     let k = "weave separation 2 × 2";
     vec![
@@ -434,6 +452,14 @@ fn weave_separation(beam: &str) -> Vec<Check> {
             0.02,
         ),
         check(k, "penetration / r", pen, 0.0, pen, 0.02),
+        check(
+            k,
+            "penetration detected at the end / r",
+            detected,
+            0.0,
+            detected,
+            0.02,
+        ),
     ]
 }
 
@@ -745,7 +771,7 @@ fn periodic_frame_violation(r: &RunResult) -> f64 {
 /// (4 × 4 yarns), oracles as tests/verification_weave.rs: all 16 crossings in order,
 /// penetration below 2 % r, the constraints satisfied (10⁻³ r), at rest (drag ≤ 10⁻³ of the
 /// reactions), no thinner than two yarn diameters (2 % r) and no thicker than 10 % above (the
-/// director beams' 0.427); the end sections' frames periodic within 5·10⁻⁴ rad (they end at
+/// director beams' 0.404); the end sections' frames periodic within 5·10⁻⁴ rad (they end at
 /// 9·10⁻⁵: the multipliers' lag over the relaxation's last increment, of the size that leaves
 /// the director beams' constraints at 1.3·10⁻⁴ r in this scenario).
 #[test]
@@ -766,6 +792,7 @@ fn rod_plain_weave_reaches_its_stacking_order_under_hierarchical_conditions() {
     assert_eq!(rep["crossings_in_order"], 16);
     let pen = rep["max_penetration_ratio"].as_f64().unwrap();
     assert!(pen < 0.02, "penetration {pen} r");
+    common::interlock::check_detected("rod plain weave", &rep);
     assert!(!r.summary.constraints.is_empty());
     for c in &r.summary.constraints {
         assert!(c.relative_to_radius < 1e-3, "{c:?}");
@@ -780,7 +807,7 @@ fn rod_plain_weave_reaches_its_stacking_order_under_hierarchical_conditions() {
     let v = periodic_frame_violation(&r);
     println!("thickness {t}, drag {drag:.2e}, periodic frames within {v:.2e} rad");
     assert!(v < 5e-4, "periodic frames violated by {v:e} rad");
-    gold("rod plain weave: thickness", t, 0.4211001639279966, 0.01);
+    gold("rod plain weave: thickness", t, 0.4036573398562155, 0.01);
 }
 
 /// Issue 13: the quick start's angle-interlock cell with rods, its scenario's `beam:` line alone
@@ -805,13 +832,12 @@ fn rod_quickstart_cell_reaches_equilibrium_with_periodic_frames() {
         1,
         "rod_quickstart",
         common::interlock::Gold {
-            thickness: 2.050340783916524,
-            crimp_warp: 0.010584417136592623,
-            crimp_weft: 0.007268208896192075,
-            contact_force: 0.23929307644659265,
-            penetration: 0.0030418694888591966,
-            drag_ratio: 2.1785973416706736e-5,
-            detected: None,
+            thickness: 2.049690229323608,
+            crimp_warp: 0.010570198315401529,
+            crimp_weft: 0.007235589119443454,
+            contact_force: 0.2389696360513042,
+            penetration: 0.006831980306395181,
+            drag_ratio: 2.1042288039209366e-5,
         },
     );
     let v = periodic_frame_violation(&r);

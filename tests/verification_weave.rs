@@ -101,18 +101,18 @@ fn fabric_report_reads_the_weave() {
     // verified, is that the frictionless weave's final state is not unique — crimp passing
     // from one family to the other at little cost — and the path picks one.
     let c = r.summary.contact.last().unwrap();
-    gold("weave_separation: thickness", t, 0.39951729608136316, 0.01);
-    gold("weave_separation: crimp", cw, 0.005669619724675945, 0.05);
+    gold("weave_separation: thickness", t, 0.3991005639094958, 0.01);
+    gold("weave_separation: crimp", cw, 0.005646331278590266, 0.05);
     gold(
         "weave_separation: total contact force",
         c.normal_force,
-        98.21246122370772,
+        97.80738538088036,
         0.05,
     );
     gold(
         "weave_separation: deepest penetration",
         c.max_penetration_ratio,
-        0.009201473145298983,
+        0.013507667145245122,
         0.10,
     );
 }
@@ -136,25 +136,23 @@ fn quickstart_interlock_reaches_equilibrium_in_its_stacking_order() {
         1,
         "quickstart_interlock",
         Gold {
-            thickness: 2.0534586139860025,
-            crimp_warp: 0.010629604643006932,
-            crimp_weft: 0.007312924550280665,
-            contact_force: 0.24142244587148645,
-            penetration: 0.0030550253571982352,
-            drag_ratio: 2.0397694864951245e-05,
-            detected: None,
+            thickness: 2.0530763773117977,
+            crimp_warp: 0.010618044893693668,
+            crimp_weft: 0.0072786753171213536,
+            contact_force: 0.24110098697349996,
+            penetration: 0.006867242756640208,
+            drag_ratio: 1.9756957825416537e-5,
         },
     );
 }
 
 /// The paper's 8 × 8-column cell with one macro-filament per yarn (64 yarns, 1108 crossings and
-/// stacked pairs): the same oracles as the quick start's, except rest: it ends with a
-/// stabilisation drag of 12 % of its reactions and its settling does not converge — part of
-/// its final state is held by the drag (docs/solver.md, "Not yet"); the kept value tracks it.
-/// Nor does its final state pass the geometric check: a detection there finds a weft and a
-/// warp (filaments 11 and 59) 0.33 r_M into each other, which the last increment's elements,
-/// placed where the filaments faced at its start, do not see (their deepest is 0.33 % r_M;
-/// docs/contact.md, "Known limits") — a known failure, kept.
+/// stacked pairs): the same oracles as the quick start's, the geometric check included (a
+/// detection at the final state below 2 % r_M: before the relaxation replaced the zones that
+/// slid away from their elements it found a weft and a warp 0.33 r_M into each other), except
+/// rest: it ends with a stabilisation drag of 7 % of its reactions, its settling ending where a
+/// zone still slides after the increment's detections — part of its final state is held by the
+/// drag (docs/solver.md, "Not yet"); the kept value tracks it.
 #[test]
 fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
     interlock_cell_reaches_equilibrium(
@@ -163,13 +161,12 @@ fn paper_interlock_cell_with_one_filament_per_yarn_reaches_equilibrium() {
         1,
         "interlock_1",
         Gold {
-            thickness: 1.99333724923925,
-            crimp_warp: 0.009236924782222957,
-            crimp_weft: 0.007024475356335991,
-            contact_force: 4.022273318063639,
-            penetration: 0.0032520154906638113,
-            drag_ratio: 0.11912606305915632,
-            detected: Some(0.33411478733752725),
+            thickness: 2.026797380949371,
+            crimp_warp: 0.01044436449481928,
+            crimp_weft: 0.007210921721640087,
+            contact_force: 4.2655385583396,
+            penetration: 0.007363688659844986,
+            drag_ratio: 0.07190520331242484,
         },
     );
 }
@@ -193,10 +190,10 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
     assert_eq!(rep["crossings_in_order"], 16);
     let pen = rep["max_penetration_ratio"].as_f64().unwrap();
     assert!(pen < 0.02, "penetration {pen} r");
-    // A known failure of the geometric check: a detection at the final state finds filaments
-    // 0 and 5 0.51 r into each other where the last increment's elements, placed at its
-    // start, see 0.67 % r at most (docs/contact.md, "Known limits").
-    common::interlock::check_detected("plain weave", &rep, Some(0.5142364078558834));
+    // The geometric check: a detection at the final state (its particles placed where the
+    // filaments face now) below 2 % r too — 0.51 r before the relaxation sampled its
+    // crossings finely (docs/contact.md, "Known limits").
+    common::interlock::check_detected("plain weave", &rep);
     assert!(!r.summary.constraints.is_empty());
     for c in &r.summary.constraints {
         assert!(c.relative_to_radius < 1e-3, "{c:?}");
@@ -218,31 +215,31 @@ fn plain_weave_with_repeats_reaches_equilibrium_under_hierarchical_conditions() 
     gold(
         "plain_weave_initial: thickness",
         t,
-        0.4265925242780602,
+        0.4041099818888883,
         0.01,
     );
     gold(
         "plain_weave_initial: crimp warp",
         rep["crimp"]["warp"].as_f64().unwrap(),
-        0.006382133498171183,
+        0.0059773499651194495,
         0.05,
     );
     gold(
         "plain_weave_initial: crimp weft",
         rep["crimp"]["weft"].as_f64().unwrap(),
-        0.005614307606376934,
+        0.0059773499621950665,
         0.05,
     );
     gold(
         "plain_weave_initial: total contact force",
         c.normal_force,
-        197.50693365031665,
+        207.41979760327365,
         0.05,
     );
     gold(
         "plain_weave_initial: deepest penetration",
         pen,
-        0.006706209738266966,
+        0.007075368595964998,
         0.10,
     );
 }

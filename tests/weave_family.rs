@@ -157,6 +157,7 @@ fn check(case: &Case) -> RunResult {
     assert_eq!(rep["crossings_in_order"], rep["crossings_checked"]);
     let pen = r.summary.contact.last().unwrap().max_penetration_ratio;
     assert!(pen < 0.02, "{}: penetration {pen} r", case.scenario);
+    common::interlock::check_detected(case.scenario, &rep);
     assert!(!r.summary.constraints.is_empty());
     for c in &r.summary.constraints {
         assert!(c.relative_to_radius < 1e-3, "{}: {c:?}", case.scenario);
@@ -217,9 +218,9 @@ fn twill_2_2_from_its_weave_matrix() {
         4,
         |i, j| (j + 4 - i) % 4 < 2,
         [
-            ("thickness", 0.4753932274721975),
-            ("total contact force", 25.61679384785652),
-            ("deepest penetration", 0.0009465476505106374),
+            ("thickness", 0.4761089499086776),
+            ("total contact force", 26.522790258115872),
+            ("deepest penetration", 0.004377039704737129),
         ],
     ));
 }
@@ -232,9 +233,9 @@ fn twill_2_1_from_its_weave_matrix() {
         3,
         |i, j| (j + 3 - i) % 3 < 2,
         [
-            ("thickness", 0.5611149591753241),
-            ("total contact force", 40.59863043790125),
-            ("deepest penetration", 0.0022568458716176742),
+            ("thickness", 0.5582163558375624),
+            ("total contact force", 41.78393122874146),
+            ("deepest penetration", 0.013993557552147776),
         ],
     ));
 }
@@ -247,9 +248,9 @@ fn satin_5_from_its_weave_matrix() {
         5,
         |i, j| j != (2 * i) % 5,
         [
-            ("thickness", 0.7736788982185593),
-            ("total contact force", 22.730898318839458),
-            ("deepest penetration", 0.0009520864933823536),
+            ("thickness", 0.7805150868399438),
+            ("total contact force", 23.222192166012352),
+            ("deepest penetration", 0.004994565639687282),
         ],
     ));
 }
@@ -265,9 +266,9 @@ fn braid_2_2_flat_cell_from_its_pattern() {
         // Plus yarn i over minus yarns i and i + 1, under i + 2 and i + 3 (mod 4).
         rule: biaxial_rule("plus", |i, j| (j + 4 - i) % 4 < 2),
         gold: [
-            ("thickness", 0.476853117890654),
-            ("total contact force", 17.043103936658028),
-            ("deepest penetration", 0.0005476850167618341),
+            ("thickness", 0.4763070229170404),
+            ("total contact force", 17.04368812071324),
+            ("deepest penetration", 0.0017252996470951132),
         ],
     });
     // The yarns lie at ±30° to the braid axis, and stay so on average: each yarn's end-to-end
@@ -326,9 +327,9 @@ fn layer_to_layer_interlock_from_its_pattern() {
         radius: 0.1095,
         rule: interlock_rule(),
         gold: [
-            ("thickness", 1.116112681187099),
-            ("total contact force", 0.24569836200209316),
-            ("deepest penetration", 0.0033887007194724596),
+            ("thickness", 1.1009903999898678),
+            ("total contact force", 0.24686073139393436),
+            ("deepest penetration", 0.007513889542067947),
         ],
     });
 }
@@ -346,9 +347,9 @@ fn orthogonal_interlock_from_its_pattern() {
         radius: 0.1095,
         rule: interlock_rule(),
         gold: [
-            ("thickness", 1.284709951726537),
-            ("total contact force", 0.20468038078177478),
-            ("deepest penetration", 0.0027435241809861638),
+            ("thickness", 1.282057110279636),
+            ("total contact force", 0.2035126285124107),
+            ("deepest penetration", 0.006183112333517973),
         ],
     });
 }

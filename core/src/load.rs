@@ -64,6 +64,15 @@ pub struct Stage {
     /// crossing point that has moved between the increment's elements — which keep their
     /// material sections — is missed by up to r/8 at one element per radius.
     pub crossing_sampling: Option<f64>,
+    /// Whether a detection at a converged state replaces the elements of zones that slid away
+    /// from them (`ContactEngine::add_new_pairs`; needs `crossing_sampling`, whose error sets
+    /// when a zone has moved). The relaxation of the initial configuration replaces them: its
+    /// yarns slide into place and stop there. A loading stage does not: its crossings slide
+    /// on with the load, zones replaced at an increment's converged state are found sliding
+    /// again at the next pass, and near the cell's maximum compaction Newton does not bring the
+    /// replaced zones — found 0.1–0.2 r deep — to equilibrium (docs/contact.md, "Known
+    /// limits"). Default false.
+    pub replace_moved_zones: bool,
 }
 
 /// The contact formulation of a stage.
@@ -117,6 +126,7 @@ impl Stage {
             ends_in_equilibrium: true,
             increments_at_rest: false,
             crossing_sampling: None,
+            replace_moved_zones: false,
         }
     }
     /// Stabilisation factor of the stage's schedule at load factor `lambda` (None: the

@@ -492,9 +492,10 @@ impl Monitor for RunMonitor<'_> {
             ));
         }
     }
-    fn new_pairs(&mut self, stage: &str, step: usize, pairs: usize) {
+    fn new_pairs(&mut self, stage: &str, step: usize, found: crate::contact::engine::NewContacts) {
         self.log(format!(
-            "  step {step} of '{stage}' brought {pairs} pairs into contact where its elements did not look: joined, Newton goes on"
+            "  step {step} of '{stage}': {} pairs in contact where its elements did not look (joined), {} whose zones slid away from their elements (replaced); Newton goes on",
+            found.joined, found.replaced
         ));
     }
     fn settled(&mut self, stage: &str, at_rest: bool, failed: Option<&str>) {

@@ -41,28 +41,15 @@ pub struct Gold {
     /// The final state's stabilisation drag relative to the reactions (summary.json's
     /// `final_drag_ratio`), kept like the others: below 10⁻³ the relaxation ended at rest.
     pub drag_ratio: f64,
-    /// The deepest penetration a contact detection at the final state finds (report.json's
-    /// `max_penetration_detected`, the geometry's own check of the elements' figure): `None`
-    /// where it is below 2 % r_M as the elements' is, asserted; `Some(kept)` where it is not —
-    /// a known failure of the oracle (docs/contact.md, "Known limits"), tracked like the
-    /// others so that a change is seen, never passed off as the oracle.
-    pub detected: Option<f64>,
 }
 
-/// The deepest penetration by a detection at the final state: below 2 % r when `kept` is
-/// `None`, else the known failure's kept value within 10 %.
-pub fn check_detected(tag: &str, report: &serde_json::Value, kept: Option<f64>) {
+/// The deepest penetration a contact detection at the final state finds (report.json's
+/// `max_penetration_detected`: the geometry's own check of the elements' figure, its particles
+/// placed afresh where the filaments face now) below 2 % r.
+pub fn check_detected(tag: &str, report: &serde_json::Value) {
     let detected = report["max_penetration_detected"].as_f64().unwrap();
     println!("{tag}: deepest penetration detected at the final state {detected} r");
-    match kept {
-        None => assert!(detected < 0.02, "{tag}: penetration detected {detected} r"),
-        Some(v) => gold(
-            &format!("{tag}: detected penetration (known failure)"),
-            detected,
-            v,
-            0.10,
-        ),
-    }
+    assert!(detected < 0.02, "{tag}: penetration detected {detected} r");
 }
 
 /// A 2 × 2-column angle-interlock cell run to the end of its relaxation: the counts of yarns and
@@ -193,7 +180,7 @@ pub fn interlock_cell_reaches_equilibrium(
         0.05,
     );
     gold(&tag("deepest penetration"), pen, kept.penetration, 0.10);
-    check_detected(scenario, &rep, kept.detected);
+    check_detected(scenario, &rep);
     gold(&tag("final drag ratio"), drag, kept.drag_ratio, 0.5);
     // Cross-section pictures of the last step, both directions.
     let svgs: Vec<_> = std::fs::read_dir(dir.join("sections"))

@@ -75,27 +75,50 @@ pub struct ContactSettings {
     pub augmentation: Option<Augmentation>,
     /// Detections for new contacts at the end of an increment of a stage whose contact aims
     /// at the full law (standard or closing contact, or a gap reduction that is the
-    /// identity), most per increment (default 4; 0: none).
+    /// identity), most per increment (default 8; 0: none).
     /// An increment's elements are detected at its start, for the pairs of filaments closer
     /// than the `margin`; a pair further apart that the increment brings into contact — a
     /// yarn sliding sideways onto its neighbour in a settling fabric — has no element and
-    /// would penetrate unseen until the next increment's detection finds it. When a section
-    /// has moved more than half the margin over the increment, contacts are detected at the
-    /// converged state; the zones of contact the increment's elements do not have (pairs
-    /// without elements, or further than (2 + margin) r from the pair's elements) that carry a
-    /// force there join them, and Newton goes on. The elements already there are kept as they are
-    /// (detected again, a crossing's sampling shifts and its forces with it, and the two
-    /// states can answer each other without end).
+    /// would penetrate unseen until the next increment's detection finds it; and filaments
+    /// that slide along each other leave their elements behind. When a section has moved
+    /// more than half the margin over the increment, contacts are detected at the converged
+    /// state; the zones of contact the increment's elements do not have (pairs without
+    /// elements, or further than (2 + margin) r from the pair's elements) that carry a force
+    /// there join them, in the relaxation the zones found deeper than their elements are
+    /// replaced (`Stage::replace_moved_zones`), and Newton goes on. The other elements are kept
+    /// as they are (detected again, a crossing's sampling shifts and its forces with it, and
+    /// the two states can answer each other without end).
     #[serde(default = "d_new_pair_detections")]
     pub new_pair_detections: usize,
 }
 
 fn d_new_pair_detections() -> usize {
-    4
+    8
 }
 
 fn d_passes() -> usize {
     10
+}
+
+/// How much deeper than an increment's elements a fresh element must be, × the stage's
+/// crossing sampling error ε r, for the elements to count as stale
+/// ([`ContactEngine::add_new_pairs`]): the fresh sampling and the increment's each err by up
+/// to ε, so that one sampling of the same crossing may be deeper than the other by 2ε r.
+pub const STALE_FACTOR: f64 = 2.0;
+
+/// What a detection at a converged state added ([`ContactEngine::add_new_pairs`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NewContacts {
+    /// Pairs whose new zones joined.
+    pub joined: usize,
+    /// Pairs whose zones had moved away from their elements, replaced.
+    pub replaced: usize,
+}
+
+impl NewContacts {
+    pub fn any(&self) -> bool {
+        self.joined + self.replaced > 0
+    }
 }
 
 /// `augmentation: (tolerance: 0.01, passes: 10)`: at the end of a stage with the full
@@ -205,12 +228,14 @@ impl GapReduction for Allowance {
     }
 }
 
-/// A contact engine's elements and their last evaluation ([`ContactEngine::keep`]).
+/// A contact engine's elements and their last evaluation ([`ContactEngine::set_aside`]).
 pub struct Evaluated {
     elements: Vec<ContactElement>,
     pending: Vec<FrictionState>,
     touching: Vec<Vec<(u32, u8)>>,
     ratchet_pending: HashMap<(Pair, i8), f64>,
+    /// The closing allowances' first sights: a detection since adds the pairs it sees first.
+    closing: Option<HashMap<Pair, (f64, f64)>>,
 }
 
 pub struct ContactEngine<'s> {
@@ -249,6 +274,9 @@ pub struct ContactEngine<'s> {
     pub friction_factor: f64,
     /// The stage's largest error of a crossing's sampled gap (`Stage::crossing_sampling`).
     pub crossing_sampling: Option<f64>,
+    /// Whether [`Self::add_new_pairs`] replaces zones that slid away from their elements
+    /// (`Stage::replace_moved_zones`).
+    pub replace_moved_zones: bool,
     /// The periodic images contact sees (a periodic topology with `periodic: true`).
     images: Option<Images>,
     /// The elements are those of the last converged increment, evaluated at its state
@@ -298,6 +326,7 @@ impl<'s> ContactEngine<'s> {
             regularisation_factor: 1.0,
             friction_factor: 1.0,
             crossing_sampling: None,
+            replace_moved_zones: false,
             at_converged: false,
             images: if settings.periodic {
                 Images::of(model)
@@ -397,6 +426,12 @@ impl<'s> ContactEngine<'s> {
         !self.off && self.full_law()
     }
 
+    /// Whether [`Self::add_new_pairs`] may replace zones that slid away from their elements
+    /// (the stage replaces them and samples its crossings to a known error).
+    pub fn replaces_moved_zones(&self) -> bool {
+        self.replace_moved_zones && self.crossing_sampling.is_some()
+    }
+
     /// Whether an increment from `q_start` to `q` may have brought into contact a pair the
     /// detection at its start did not see: some node's centroid moved more than half the
     /// detection margin (two sections approaching each other by the margin).
@@ -409,9 +444,22 @@ impl<'s> ContactEngine<'s> {
     }
 
     /// Contacts detected at `q` (a converged state of the current increment, which started
-    /// at `q_start`) for the zones the increment's elements do not have: those that carry a
-    /// force at `q` join the elements, their relative positions at the start (the friction
-    /// slip's origin) taken at `q_start`. Returns the number of pairs whose zones joined.
+    /// at `q_start`) that the increment's elements do not have:
+    ///
+    /// * **new zones** — pairs without elements, or elements further than (2 + margin) r from
+    ///   the pair's elements — join when one of their elements carries a force at `q`;
+    /// * **moved zones** — in a stage that replaces them (`Stage::replace_moved_zones`) and
+    ///   whose crossings are sampled to a known error ε (`Stage::crossing_sampling`), a fresh
+    ///   element deeper by more than
+    ///   [`STALE_FACTOR`] ε r than every element of its pair within reach: the filaments
+    ///   have slid along each other within the increment and the elements no longer face
+    ///   where they touch. The pair's elements within reach of it are replaced by the fresh
+    ///   ones there. Without a known sampling error (one element per radius) a fresh
+    ///   sampling of the same crossing differs from the increment's by up to r/8 and says
+    ///   nothing about the elements being stale.
+    ///
+    /// The joining elements' relative positions at the start (the friction slip's origin) are
+    /// taken at `q_start`.
     pub fn add_new_pairs(
         &mut self,
         model: &Model,
@@ -420,46 +468,99 @@ impl<'s> ContactEngine<'s> {
         start: &LoadState,
         target: &LoadState,
         stages: &[String],
-    ) -> usize {
+    ) -> NewContacts {
         let mut kept = std::mem::take(&mut self.elements);
         let mut pending = std::mem::take(&mut self.pending);
-        // Where the increment's elements of each pair are now: a fresh element of the pair
-        // within a contact's reach of one of them belongs to a zone already there.
-        let mut known: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
-        for e in &kept {
-            known.entry(e.pair).or_default().push(e.a.position(q));
-        }
-        let reach = |e: &ContactElement| (2.0 + self.settings.margin) * e.scale.radius;
-        let spent = self.detection_s;
-        self.detect(model, q, start, target, stages);
         let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let (law, share) = (&*self.settings.law, self.increment_share);
-        let mut fresh: Vec<ContactElement> = std::mem::take(&mut self.elements)
-            .into_par_iter()
-            .filter(|e| {
-                let x = e.a.position(q);
-                known
-                    .get(&e.pair)
-                    .is_none_or(|at| at.iter().all(|y| (x - y).norm_squared() > reach(e).powi(2)))
-            })
-            .collect();
+        kept.par_iter_mut().for_each(|el| {
+            el.update(q, law, gap, share);
+        });
+        // Where the increment's elements of each pair are now, and their gaps: a fresh element
+        // of the pair within a contact's reach of one of them belongs to a zone already there.
+        let mut known: HashMap<Pair, Vec<(nalgebra::Vector3<f64>, f64, usize)>> = HashMap::new();
+        for (i, e) in kept.iter().enumerate() {
+            known
+                .entry(e.pair)
+                .or_default()
+                .push((e.a.position(q), e.gap, i));
+        }
+        let margin = self.settings.margin;
+        let reach = |e: &ContactElement| (2.0 + margin) * e.scale.radius;
+        let stale = self
+            .crossing_sampling
+            .filter(|_| self.replaces_moved_zones())
+            .map(|eps| STALE_FACTOR * eps);
+        let spent = self.detection_s;
+        self.detect(model, q, start, target, stages);
+        let mut fresh: Vec<ContactElement> = std::mem::take(&mut self.elements);
         fresh.par_iter_mut().for_each(|el| {
             el.update(q, law, gap, share);
         });
-        // A zone joins when one of its elements carries a force (zones by pair and
-        // neighbourhood: the elements of the same pair within reach of a loaded one).
+        // Each fresh element: of a new zone (no element of its pair within reach), of a moved
+        // zone (deeper than every element of its pair within reach by more than the stale
+        // threshold: those elements are replaced), or of a zone the increment has.
+        let mut replaced = vec![false; kept.len()];
+        let mut moved: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
-        for e in fresh.iter().filter(|e| e.normal_force > 0.0) {
-            loaded.entry(e.pair).or_default().push(e.a.position(q));
+        for e in &fresh {
+            let x = e.a.position(q);
+            let near: Vec<&(nalgebra::Vector3<f64>, f64, usize)> = known
+                .get(&e.pair)
+                .map(|at| {
+                    at.iter()
+                        .filter(|(y, _, _)| (x - y).norm_squared() <= reach(e).powi(2))
+                        .collect()
+                })
+                .unwrap_or_default();
+            if near.is_empty() {
+                if e.normal_force > 0.0 {
+                    loaded.entry(e.pair).or_default().push(x);
+                }
+                continue;
+            }
+            let Some(t) = stale.filter(|_| matches!(e.pair, Pair::Filaments { .. })) else {
+                continue;
+            };
+            let shallowest = near.iter().map(|n| n.1).fold(f64::INFINITY, f64::min);
+            if e.normal_force > 0.0 && e.gap < shallowest - t * e.scale.radius {
+                moved.entry(e.pair).or_default().push(x);
+            }
         }
+        // A moved zone: the increment's elements of the pair within twice the reach of a stale
+        // point go, the fresh ones there come.
+        let within =
+            |at: Option<&Vec<nalgebra::Vector3<f64>>>, x: &nalgebra::Vector3<f64>, d: f64| {
+                at.is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
+            };
+        for (i, e) in kept.iter().enumerate() {
+            replaced[i] = within(moved.get(&e.pair), &e.a.position(q), 2.0 * reach(e));
+        }
+        let new_zones = loaded.len();
+        let moved_zones = moved.len();
+        // A fresh element joins where no element of the increment that stays is within reach
+        // of it: a new zone's, or a moved zone's inside the replaced part (at its border the
+        // increment's elements stay and the fresh ones there do not join, so that no contact is
+        // counted twice).
         fresh.retain(|e| {
             let x = e.a.position(q);
-            loaded.get(&e.pair).is_some_and(|at| {
+            let d = 2.0 * reach(e);
+            let clear = known.get(&e.pair).is_none_or(|at| {
                 at.iter()
-                    .any(|y| (x - y).norm_squared() <= (2.0 * reach(e)).powi(2))
-            })
+                    .all(|&(y, _, i)| replaced[i] || (x - y).norm_squared() > reach(e).powi(2))
+            });
+            clear && (within(loaded.get(&e.pair), &x, d) || within(moved.get(&e.pair), &x, d))
         });
-        let pairs = loaded.len();
+        let mut i = 0;
+        kept.retain(|_| {
+            i += 1;
+            !replaced[i - 1]
+        });
+        let mut i = 0;
+        pending.retain(|_| {
+            i += 1;
+            !replaced[i - 1]
+        });
         for el in &mut fresh {
             el.start += (el.b.position(q_start) - el.b.position(q))
                 - (el.a.position(q_start) - el.a.position(q));
@@ -470,7 +571,10 @@ impl<'s> ContactEngine<'s> {
         self.elements = kept;
         self.pending = pending;
         self.detection_s += spent;
-        pairs
+        NewContacts {
+            joined: new_zones,
+            replaced: moved_zones,
+        }
     }
 
     /// Builds the contact elements of the increment from `q` (the last converged state), for the
@@ -758,6 +862,7 @@ impl<'s> ContactEngine<'s> {
             pending: std::mem::take(&mut self.pending),
             touching: std::mem::take(&mut self.touching),
             ratchet_pending: self.ratchet_pending.clone(),
+            closing: self.closing.clone(),
         }
     }
     /// Puts back what [`set_aside`](Self::set_aside) kept: the engine is as it was then.
@@ -767,6 +872,7 @@ impl<'s> ContactEngine<'s> {
         self.pending = kept.pending;
         self.touching = kept.touching;
         self.ratchet_pending = kept.ratchet_pending;
+        self.closing = kept.closing;
     }
 
     /// The increment converged: its friction states become the history.

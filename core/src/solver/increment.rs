@@ -48,6 +48,10 @@ pub struct StepRecord {
     /// (`ContactSettings::new_pair_detections`).
     #[serde(default)]
     pub new_pairs: usize,
+    /// Pairs whose contact zones slid away from the increment's elements, their elements
+    /// replaced at its end (`ContactEngine::add_new_pairs`).
+    #[serde(default)]
+    pub moved_pairs: usize,
 }
 
 /// One Newton iteration, for progress displays.
@@ -123,9 +127,16 @@ pub trait Monitor {
     /// A stage's last increment left a drag of `ratio` × max(‖f_ext‖, ‖reactions‖): it settles
     /// at λ = 1.
     fn settling(&mut self, _stage: &str, _ratio: f64) {}
-    /// Increment `step` of `stage` brought `pairs` pairs into contact where its elements did
-    /// not look (`ContactSettings::new_pair_detections`): they join, Newton goes on.
-    fn new_pairs(&mut self, _stage: &str, _step: usize, _pairs: usize) {}
+    /// Increment `step` of `stage` brought pairs into contact where its elements did not look,
+    /// or slid zones away from their elements (`ContactSettings::new_pair_detections`): they
+    /// join or are replaced, Newton goes on.
+    fn new_pairs(
+        &mut self,
+        _stage: &str,
+        _step: usize,
+        _found: crate::contact::engine::NewContacts,
+    ) {
+    }
     /// Settling ended: at rest, or not (`failed`: a settling increment did not converge, the
     /// stage ends with the last equilibrium; neither: the increments allowed are spent).
     fn settled(&mut self, _stage: &str, _at_rest: bool, _failed: Option<&str>) {}
@@ -702,8 +713,12 @@ impl Run {
             stabilisation,
             monitor,
         );
-        // Contacts the increment made where its elements did not look: detected at its end,
-        // joined, and Newton on (`ContactSettings::new_pair_detections`).
+        // Contacts the increment made where its elements did not look, and zones that slid
+        // away from their elements: detected at its end, joined or replaced, and Newton on
+        // (`ContactSettings::new_pair_detections`). An increment whose last detection still
+        // finds zones moving is not an equilibrium of its elements: it fails (cut back, or the
+        // settling ends at the last equilibrium). One whose passes are spent on new zones only
+        // is accepted with its last solve's elements (the next detection starts from there).
         let mut passes = 0;
         while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
             if passes >= c.settings.new_pair_detections
@@ -716,14 +731,21 @@ impl Run {
             let start = cx.load_state(si, inc.lambda);
             let added =
                 c.add_new_pairs(cx.model, &q, &self.outcome.q, &start, &ls, &cx.stage_names);
-            if added == 0 {
+            if !added.any() {
                 break;
             }
             monitor.new_pairs(&stage.name, self.step + 1, added);
+            if passes == c.settings.new_pair_detections && added.replaced > 0 {
+                res = Err(StepError::Failed(format!(
+                    "contact zones of {} pairs still sliding away from their elements after {passes} detections",
+                    added.replaced
+                )));
+                break;
+            }
             if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
                 return Ok(Err(stop));
             }
-            let (done, joined) = (conv.iterations, conv.new_pairs);
+            let (done, joined, moved) = (conv.iterations, conv.new_pairs, conv.moved_pairs);
             res = self
                 .solve(
                     cx,
@@ -736,7 +758,8 @@ impl Run {
                 )
                 .map(|mut conv| {
                     conv.iterations += done;
-                    conv.new_pairs = joined + added;
+                    conv.new_pairs = joined + added.joined;
+                    conv.moved_pairs = moved + added.replaced;
                     conv
                 });
         }
@@ -887,6 +910,9 @@ impl Run {
             let anchor = q.clone();
             let mut trial = q.clone();
             let kept = contact.as_deref_mut().map(|ce| ce.set_aside());
+            // The residual's parts at the last converged state, which `accept` takes the
+            // reactions from: a failed pass leaves its last iterate's.
+            let parts = (self.r_int.clone(), self.f_ext.clone());
             if let Some(ce) = contact.as_deref_mut() {
                 ce.increment_share = 0.0;
                 ce.detect(cx.model, q, ls, ls, &cx.stage_names);
@@ -914,6 +940,7 @@ impl Run {
                     if let (Some(ce), Some(kept)) = (contact.as_deref_mut(), kept) {
                         ce.put_back(kept);
                     }
+                    (self.r_int, self.f_ext) = parts;
                     failed += 1;
                     if failed == 2 {
                         break;
@@ -1016,6 +1043,7 @@ impl Run {
         c.regularisation_factor = stage.regularisation_at(ls.lambda);
         c.friction_factor = if stage.friction { 1.0 } else { 0.0 };
         c.crossing_sampling = stage.crossing_sampling;
+        c.replace_moved_zones = stage.replace_moved_zones;
         let start = cx.load_state(si, inc.lambda);
         c.detect(cx.model, state, &start, ls, &cx.stage_names);
         if crate::memory::enabled() {
@@ -1118,6 +1146,7 @@ impl Run {
             reference: conv.reference,
             augmentation: if inc.augmenting { inc.passes } else { 0 },
             new_pairs: conv.new_pairs,
+            moved_pairs: conv.moved_pairs,
         };
         inc.augmenting = false;
         // Reactions at the converged state: r = f_int − f_ext on prescribed DOFs.
@@ -1424,6 +1453,7 @@ mod tests {
             },
             reference: 1.0,
             new_pairs: 0,
+            moved_pairs: 0,
             rest_iterations: 0,
         }
     }

@@ -32,6 +32,8 @@ pub(crate) struct Converged {
     pub reference: f64,
     /// Contact pairs joined at the increment's end (set by the increment).
     pub new_pairs: usize,
+    /// Contact pairs whose zones were replaced at the increment's end (set by the increment).
+    pub moved_pairs: usize,
     /// Newton iterations of the passes that brought the increment to rest at its load (set
     /// by the increment; not counted in `iterations`, which say how hard the increment was).
     pub rest_iterations: usize,
@@ -255,6 +257,7 @@ fn accept(parts: &mut [Box<dyn Contribution + '_>], it: usize, bal: &Balance) ->
         drag: parts.iter().find_map(|p| p.drag()).unwrap_or_default(),
         reference: bal.reference,
         new_pairs: 0,
+        moved_pairs: 0,
         rest_iterations: 0,
     })
 }

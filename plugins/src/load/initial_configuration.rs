@@ -248,6 +248,15 @@ impl LoadCase for InitialConfiguration {
         );
         relaxation.regularisation = (1.0, self.relaxation_regularisation);
         relaxation.ends_in_equilibrium = true;
+        // The relaxation's yarns slide along those they cross as the loading stages' do: at
+        // one element per radius a right-angle crossing has a single element, whose standard
+        // normal, fixed for the increment, tilts as the filaments slide and pushes them on
+        // (docs/contact.md, "Crossings").
+        // Filaments that slide into place within an increment leave their elements behind:
+        // the zones that moved are detected again at its end (settling increments slide
+        // filaments by 1–2 r).
+        relaxation.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
+        relaxation.replace_moved_zones = true;
         v.push(relaxation);
         v
     }

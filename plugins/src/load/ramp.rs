@@ -67,6 +67,7 @@ impl LoadCase for Ramp {
             ends_in_equilibrium: true,
             increments_at_rest: false,
             crossing_sampling: None,
+            replace_moved_zones: false,
         }]
     }
 }
@@ -140,6 +141,7 @@ impl LoadCase for Sequence {
                 ends_in_equilibrium: true,
                 increments_at_rest: false,
                 crossing_sampling: None,
+                replace_moved_zones: false,
             })
             .collect()
     }

@@ -21,21 +21,37 @@ use tela::core::contact::ContactEngine;
 const R: f64 = 0.1;
 
 fn scenario(ratchet: bool) -> tela::core::scenario::Scenario {
+    crossing(
+        5.0,
+        20,
+        0.05,
+        &format!("(law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01), spacing: 0.5, gap: Gradual(max_reduction: 0.01, ratchet: {ratchet}))"),
+    )
+}
+
+/// Two filaments of radius R crossing at a right angle: "lower" along y at z = −0.1, "upper"
+/// along x at z = `upper_z`, each 2 × `half` long in `elements` elements, with `contact`.
+fn crossing(
+    half: f64,
+    elements: usize,
+    upper_z: f64,
+    contact: &str,
+) -> tela::core::scenario::Scenario {
     tela::init();
     let text = format!(
         r#"Scenario(
-    title: "ratchet",
+    title: "crossing",
     topology: Explicit(filaments: [
-        (name: "lower", from: (0, -5, -0.1), to: (0, 5, -0.1), elements: 20, radius: 0.1),
-        (name: "upper", from: (-5, 0, 0.05), to: (5, 0, 0.05), elements: 20, radius: 0.1),
+        (name: "lower", from: (0, -{half}, -0.1), to: (0, {half}, -0.1), elements: {elements}, radius: {R}),
+        (name: "upper", from: (-{half}, 0, {upper_z}), to: ({half}, 0, {upper_z}), elements: {elements}, radius: {R}),
     ]),
     material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
     beam: EnhancedDirectorBeam(),
-    contact: (law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01), spacing: 0.5, gap: Gradual(max_reduction: 0.01, ratchet: {ratchet})),
+    contact: {contact},
     load: Ramp(increments: 10),
 )"#
     );
-    tela::core::scenario::parse(&text, std::path::Path::new("ratchet.ron")).unwrap()
+    tela::core::scenario::parse(&text, std::path::Path::new("crossing.ron")).unwrap()
 }
 
 /// The deepest reference gap g_ini of the elements built from `q` for the increment 0 → 0.1.
@@ -359,22 +375,12 @@ fn the_detected_penetration_leaves_the_engine_as_it_was() {
 #[test]
 fn a_zone_that_slid_away_from_its_elements_is_replaced() {
     use tela::core::load::StageContact;
-    tela::init();
-    let s = tela::core::scenario::parse(
-        r#"Scenario(
-    title: "moved zone",
-    topology: Explicit(filaments: [
-        (name: "lower", from: (0, -2, -0.1), to: (0, 2, -0.1), elements: 40, radius: 0.1),
-        (name: "upper", from: (-2, 0, 0.1), to: (2, 0, 0.1), elements: 40, radius: 0.1),
-    ]),
-    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
-    beam: EnhancedDirectorBeam(),
-    contact: (law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01)),
-    load: Ramp(increments: 10),
-)"#,
-        std::path::Path::new("moved.ron"),
-    )
-    .unwrap();
+    let s = crossing(
+        2.0,
+        40,
+        0.1,
+        "(law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01))",
+    );
     let model = s.build().unwrap();
     let settings = s.contact.as_ref().unwrap();
     let names = vec!["load".to_string()];

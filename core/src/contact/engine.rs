@@ -470,12 +470,19 @@ impl<'s> ContactEngine<'s> {
         stages: &[String],
     ) -> NewContacts {
         let mut kept = std::mem::take(&mut self.elements);
-        let mut pending = std::mem::take(&mut self.pending);
+        let pending = std::mem::take(&mut self.pending);
         let gap = stage_gap(self.closing.is_some(), self.standard_gap, self.settings);
         let (law, share) = (&*self.settings.law, self.increment_share);
-        kept.par_iter_mut().for_each(|el| {
-            el.update(q, law, gap, share);
-        });
+        let stale = self
+            .crossing_sampling
+            .filter(|_| self.replaces_moved_zones())
+            .map(|eps| STALE_FACTOR * eps);
+        // Their gaps at `q`, which only the comparison with a fresh sampling reads.
+        if stale.is_some() {
+            kept.par_iter_mut().for_each(|el| {
+                el.update(q, law, gap, share);
+            });
+        }
         // Where the increment's elements of each pair are now, and their gaps: a fresh element
         // of the pair within a contact's reach of one of them belongs to a zone already there.
         let mut known: HashMap<Pair, Vec<(nalgebra::Vector3<f64>, f64, usize)>> = HashMap::new();
@@ -487,10 +494,6 @@ impl<'s> ContactEngine<'s> {
         }
         let margin = self.settings.margin;
         let reach = |e: &ContactElement| (2.0 + margin) * e.scale.radius;
-        let stale = self
-            .crossing_sampling
-            .filter(|_| self.replaces_moved_zones())
-            .map(|eps| STALE_FACTOR * eps);
         let spent = self.detection_s;
         self.detect(model, q, start, target, stages);
         let mut fresh: Vec<ContactElement> = std::mem::take(&mut self.elements);
@@ -500,29 +503,26 @@ impl<'s> ContactEngine<'s> {
         // Each fresh element: of a new zone (no element of its pair within reach), of a moved
         // zone (deeper than every element of its pair within reach by more than the stale
         // threshold: those elements are replaced), or of a zone the increment has.
-        let mut replaced = vec![false; kept.len()];
         let mut moved: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         for e in &fresh {
             let x = e.a.position(q);
-            let near: Vec<&(nalgebra::Vector3<f64>, f64, usize)> = known
-                .get(&e.pair)
-                .map(|at| {
-                    at.iter()
-                        .filter(|(y, _, _)| (x - y).norm_squared() <= reach(e).powi(2))
-                        .collect()
-                })
-                .unwrap_or_default();
-            if near.is_empty() {
+            // The shallowest gap of the pair's elements within reach, if any is.
+            let shallowest = known.get(&e.pair).and_then(|at| {
+                at.iter()
+                    .filter(|(y, _, _)| (x - y).norm_squared() <= reach(e).powi(2))
+                    .map(|n| n.1)
+                    .reduce(f64::min)
+            });
+            let Some(shallowest) = shallowest else {
                 if e.normal_force > 0.0 {
                     loaded.entry(e.pair).or_default().push(x);
                 }
                 continue;
-            }
+            };
             let Some(t) = stale.filter(|_| matches!(e.pair, Pair::Filaments { .. })) else {
                 continue;
             };
-            let shallowest = near.iter().map(|n| n.1).fold(f64::INFINITY, f64::min);
             if e.normal_force > 0.0 && e.gap < shallowest - t * e.scale.radius {
                 moved.entry(e.pair).or_default().push(x);
             }
@@ -533,9 +533,10 @@ impl<'s> ContactEngine<'s> {
             |at: Option<&Vec<nalgebra::Vector3<f64>>>, x: &nalgebra::Vector3<f64>, d: f64| {
                 at.is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
             };
-        for (i, e) in kept.iter().enumerate() {
-            replaced[i] = within(moved.get(&e.pair), &e.a.position(q), 2.0 * reach(e));
-        }
+        let replaced: Vec<bool> = kept
+            .iter()
+            .map(|e| within(moved.get(&e.pair), &e.a.position(q), 2.0 * reach(e)))
+            .collect();
         let new_zones = loaded.len();
         let moved_zones = moved.len();
         // A fresh element joins where no element of the increment that stays is within reach
@@ -551,16 +552,14 @@ impl<'s> ContactEngine<'s> {
             });
             clear && (within(loaded.get(&e.pair), &x, d) || within(moved.get(&e.pair), &x, d))
         });
-        let mut i = 0;
-        kept.retain(|_| {
-            i += 1;
-            !replaced[i - 1]
-        });
-        let mut i = 0;
-        pending.retain(|_| {
-            i += 1;
-            !replaced[i - 1]
-        });
+        // The increment's elements and their friction states, side by side, less the replaced.
+        let (mut kept, mut pending): (Vec<_>, Vec<_>) = kept
+            .into_iter()
+            .zip(pending)
+            .zip(&replaced)
+            .filter(|&(_, &gone)| !gone)
+            .map(|(pair, _)| pair)
+            .unzip();
         for el in &mut fresh {
             el.start += (el.b.position(q_start) - el.b.position(q))
                 - (el.a.position(q_start) - el.a.position(q));

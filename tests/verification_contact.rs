@@ -175,6 +175,39 @@ fn crossing_filaments_share_the_load_as_crossed_beams() {
     assert!(last(&r, "contact.max_penetration") < 0.01);
 }
 
+/// The same crossed beams with sliding elements (`point: Closest`): the closest section of the
+/// other filament and the normal between the two, found at every evaluation, carry the
+/// crossed-beam force 24 EI δ / L³ within 1 % and the fixed-normal elements' force within
+/// 10⁻⁴. The normals of the elements beside the crossing point lean along I (the sections of I
+/// they stand for are off the crossing): where the crossing lies between them sets a small
+/// force along I — the sampling's cogging, 0.3 % of the normal force at this scenario's
+/// spacing of 0.5 r; the in-plane reactions stay below 0.5 % of the vertical ones.
+#[test]
+fn sliding_elements_carry_the_crossed_beam_force() {
+    let r = run_modified(
+        "scenarios/verification/crossing_filaments.ron",
+        &[("contact: (law:", "contact: (point: Closest, law:")],
+        "crossing_closest",
+    );
+    let ei = 276000.0 * PI * 0.1f64.powi(4) / 4.0;
+    let fc = 24.0 * ei * 0.1 / 1000.0;
+    let total = last(&r, "contact.normal_force");
+    assert!((total / fc - 1.0).abs() < 0.01, "{total} vs {fc}");
+    assert!(
+        (total / GOLD_CROSSING - 1.0).abs() < 1e-4,
+        "{total} vs fixed normals' {GOLD_CROSSING}"
+    );
+    for c in ["lower_a", "lower_b", "upper_a", "upper_b"] {
+        let fz = last(&r, &format!("{c}.Fz")).abs();
+        assert!((fz / (total / 2.0) - 1.0).abs() < 1e-3, "{c}: {fz}");
+        for a in ["Fx", "Fy"] {
+            let f = last(&r, &format!("{c}.{a}")).abs();
+            assert!(f < 5e-3 * fz, "{c}.{a} = {f} against Fz {fz}");
+        }
+    }
+    assert!(last(&r, "contact.max_penetration") < 0.01);
+}
+
 /// Crossed beams that come into contact within one increment, from 2 r apart (four times the
 /// detection margin: the detection at the increment's start sees nothing): the contact found
 /// at the increment's end joins it and the increment ends at the crossed beams' equilibrium,

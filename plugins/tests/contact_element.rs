@@ -349,3 +349,125 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
         }
     }
 }
+
+/// The crossing of [`crossing`] as a sliding element (`ContactPoint::Closest`): a's section
+/// material, b's the closest one on its segment, with directors or as rigid circles.
+fn sliding(q: &[f64], directors: bool) -> ContactElement {
+    use tela_core::contact::sliding::{Slide, SlideSide, Window};
+    let mut el = crossing(ContactPoint::Closest, q);
+    let side = |n0: usize, xi: f64| SlideSide {
+        nodes: [9 * n0, 9 * (n0 + 1)],
+        xi,
+        radius: 0.1,
+    };
+    el.slide = Some(Box::new(Slide::new(
+        side(2, 0.55),
+        side(0, 0.49),
+        Window::single([18, 27]),
+        directors.then_some([3, 6]),
+        Vector3::new(0.0, 0.0, -0.002),
+    )));
+    el
+}
+
+/// The sliding element: its gap is the distance to the closest section of b's segment less
+/// the sections' supports along it, its tangent the exact derivative of its residual (the
+/// closest point's motion included), and its within-particle blocks plus applied cross blocks
+/// the whole tangent.
+#[test]
+fn sliding_element_finds_the_closest_section_and_its_tangent_is_exact() {
+    let law = PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        zone: Default::default(),
+        friction: 0.0,
+        slip_length: 0.01,
+    };
+    let q = crossing_state();
+    let n = q.len();
+    for directors in [true, false] {
+        let mut el = sliding(&q, directors);
+        let mut r = vec![0.0; n];
+        el.evaluate(&q, &law, &NoReduction, 1.0, &mut r);
+        assert!(el.normal_force > 0.0, "in contact: gap {}", el.gap);
+        // The gap, by brute force over b's segment.
+        let node =
+            |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
+        let lerp = |k: usize, o: usize, xi: f64| node(k, o) * (1.0 - xi) + node(k + 1, o) * xi;
+        let gap_at = |xi: f64| {
+            let d = lerp(2, 0, xi) + Vector3::new(0.0, 0.0, -0.002) - lerp(0, 0, 0.49);
+            let nn = d.normalize();
+            let support = |k, x| {
+                if directors {
+                    0.1 * lerp(k, 3, x).dot(&nn).hypot(lerp(k, 6, x).dot(&nn))
+                } else {
+                    0.1
+                }
+            };
+            d.norm() - support(0, 0.49) - support(2, xi)
+        };
+        let best = (0..=20000)
+            .map(|i| gap_at(i as f64 / 20000.0))
+            .fold(f64::MAX, f64::min);
+        // At most the sampled minimum, and within its sampling error (curvature × h²/8).
+        assert!(
+            el.gap <= best + 1e-14 && best - el.gap < 1e-8,
+            "gap {} vs closest {best}",
+            el.gap
+        );
+        let xi = el.slide.as_ref().unwrap().sides[0].xi;
+        assert!(
+            (xi - 0.55).abs() > 1e-3 && xi > 0.0 && xi < 1.0,
+            "b slid to {xi}"
+        );
+        // Tangent against central differences of the residual.
+        let mut k = Dense(n, vec![0.0; n * n]);
+        el.add_tangent(&mut k, false);
+        let h = 1e-7;
+        let scale = k.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut worst: f64 = 0.0;
+        for j in 0..n {
+            let mut qp = q.to_vec();
+            let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+            qp[j] += h;
+            sliding(&q, directors).evaluate(&qp, &law, &NoReduction, 1.0, &mut rp);
+            qp[j] -= 2.0 * h;
+            sliding(&q, directors).evaluate(&qp, &law, &NoReduction, 1.0, &mut rm);
+            for i in 0..n {
+                worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
+            }
+        }
+        assert!(
+            worst / scale < 1e-6,
+            "directors {directors}: {:e}",
+            worst / scale
+        );
+        // Within blocks + applied cross blocks = the whole product.
+        let x: Vec<f64> = (0..n).map(|i| ((i * 13 % 7) as f64 - 3.0) * 0.1).collect();
+        let mul = |k: &Dense| -> Vec<f64> {
+            (0..n)
+                .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
+                .collect()
+        };
+        let mut within = Dense(n, vec![0.0; n * n]);
+        el.add_tangent(&mut within, true);
+        let expected = mul(&k);
+        let mut y = mul(&within);
+        for side in 0..2 {
+            el.apply_cross(side, &x, |d, v| {
+                for c in 0..3 {
+                    y[d + c] += v[c];
+                }
+            });
+        }
+        let sc = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = y
+            .iter()
+            .zip(&expected)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            err <= 1e-12 * sc,
+            "split, directors {directors}: {err:e} of {sc:e}"
+        );
+    }
+}

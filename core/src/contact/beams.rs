@@ -18,6 +18,7 @@
 use super::broad::{candidate_pairs, Aabb};
 use super::element::{ContactElement, Pair, Particle, Section, Support};
 use super::periodic::Images;
+use super::sliding::{Slide, SlideSide, Window};
 use super::{ContactElementGeometry, LawScale, NormalDirectionPolicy};
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -64,6 +65,34 @@ impl Centreline<'_> {
         (self.model.position(&self.model.reference, b)
             - self.model.position(&self.model.reference, a))
         .norm()
+    }
+    /// The section at s for a sliding element.
+    pub fn slide_side(&self, s: f64) -> SlideSide {
+        let (na, nb, xi) = self.locate(s);
+        let (p, o) = (self.model.layout.per_node, self.model.layout.position);
+        SlideSide {
+            nodes: [na * p + o, nb * p + o],
+            xi,
+            radius: self.model.filaments[self.f].section.radius,
+        }
+    }
+    /// The segments around s that a sliding element's closest section may move over.
+    pub fn window(&self, s: f64) -> Window {
+        let ne = self.n_elements();
+        let e = (s.floor().max(0.0) as usize).min(ne - 1);
+        let (first, last) = (e.saturating_sub(1), (e + 1).min(ne - 1));
+        let (p, o) = (self.model.layout.per_node, self.model.layout.position);
+        let base = self.model.filaments[self.f].first_node;
+        let mut w = Window::single([0, 0]);
+        for (k, seg) in (first..=last).enumerate() {
+            let nodes = self.model.elements[self.f].nodes(seg);
+            w.segments[k] = [(base + nodes[0]) * p + o, (base + nodes[1]) * p + o];
+        }
+        w.count = (last - first + 1) as u8;
+        w.current = (e - first) as u8;
+        w.home = w.current;
+        w.open = [first == 0, last == ne - 1];
+        w
     }
     /// The particle on the section contour at s facing direction `n`.
     pub fn particle(&self, s: f64, n: &Vector3<f64>) -> Particle {
@@ -200,6 +229,8 @@ pub(crate) struct BeamDetection<'a> {
     /// Largest error of a crossing's sampled gap, × the smaller radius (`Stage::
     /// crossing_sampling`; None: `spacing` everywhere).
     pub crossing_sampling: Option<f64>,
+    /// Whether the elements slide (`ContactPoint::Closest` where it applies: the engine decides).
+    pub sliding: bool,
 }
 
 /// Proximity zones whose elements are built together (in parallel) before they are appended.
@@ -519,9 +550,20 @@ impl BeamDetection<'_> {
             };
             let key = (s_a * ca.element_length(s_a) / spacing).round() as i64;
             let scale = LawScale::new(self.modulus, rmin);
-            out.push(ContactElement::new(
-                pair, key, pa, pb, normal, weight, scale, rel,
-            ));
+            let mut el = ContactElement::new(pair, key, pa, pb, normal, weight, scale, rel);
+            if self.sliding {
+                el.slide = Some(Box::new(Slide::new(
+                    cb.slide_side(s_b),
+                    ca.slide_side(s_a),
+                    cb.window(s_b),
+                    m.layout
+                        .directors
+                        .get(..2)
+                        .map(|d| [d[0] - m.layout.position, d[1] - m.layout.position]),
+                    shift,
+                )));
+            }
+            out.push(el);
         }
         out
     }

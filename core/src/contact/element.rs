@@ -14,6 +14,7 @@
 //!
 //! D = ∂(x_b − x_a)/∂q (docs/contact.md).
 
+use super::sliding::Slide;
 use super::{ContactLaw, FrictionState, GapReduction, LawScale};
 use crate::bc::TangentSink;
 use nalgebra::{Matrix3, Vector3};
@@ -175,6 +176,16 @@ impl Particle {
 /// Where the gap of an element is measured on the sections.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum ContactPoint {
+    /// Between filaments in stages whose normals follow the geometry (standard normals, the
+    /// full law, no friction): a section of filament I fixed in the material and the section of
+    /// filament J closest to it, found again at every evaluation on the segment the detection
+    /// paired, the normal along their centroids, the gap that of the sections' extreme points
+    /// along it ([`super::sliding`]). Crossings slide within the increment without leaving their
+    /// elements, and no normal is tilted by the sliding. Elsewhere (weave-driven normals, reduced
+    /// gaps, friction, tools) as `Extreme`. Not yet the default: on the piecewise-linear
+    /// centrelines a crossing faces the concave side of the other filament's kink, where the
+    /// closest point jumps between two segments (docs/contact.md, "Sliding elements").
+    Closest,
     /// The point of each deformed section contour furthest along the normal, found again at
     /// every evaluation: the gap is g = N·(x₀ᴶ − x₀ᴵ) − rᴵ|Gᴵᵀ N| − rᴶ|Gᴶᵀ N| (the support
     /// functions of the two sections). A spin of a section about its axis moves no contact point,
@@ -241,6 +252,10 @@ pub struct ContactElement {
     pub point: ContactPoint,
     /// What the tangent needs from the last evaluation.
     pub linearisation: Linearisation,
+    /// The sliding geometry of a [`ContactPoint::Closest`] element between filaments (set by
+    /// the detection where it applies): then the normal follows the geometry at every
+    /// evaluation and `b` is only the section the detection paired.
+    pub slide: Option<Box<Slide>>,
 }
 
 /// What the tangent of a contact element needs from its last evaluation, kept by
@@ -296,6 +311,7 @@ impl ContactElement {
             status_violation: 0.0,
             point: ContactPoint::Material,
             linearisation: Linearisation::default(),
+            slide: None,
         }
     }
 
@@ -330,7 +346,7 @@ impl ContactElement {
 
     /// The contour whose extreme point carries the gap of particle `p`, if it does.
     fn extreme<'p>(&self, p: &'p Particle) -> Option<ContourView<'p>> {
-        p.contour().filter(|_| self.point == ContactPoint::Extreme)
+        p.contour().filter(|_| self.point != ContactPoint::Material)
     }
 
     /// ∂g/∂u_k = c_k N for the nodal 3-vectors u_k: calls `f(side, DOF of u_k, c_k)`, side 0
@@ -430,10 +446,17 @@ impl ContactElement {
         gap: &dyn GapReduction,
         share: f64,
     ) -> FrictionState {
-        let n = self.normal;
         let rel = self.b.position(q) - self.a.position(q);
         let mut support = [[0.0; 3]; 2];
-        let g = self.normal_gap(q, &mut support);
+        let g = match self.slide.as_deref_mut() {
+            Some(s) => {
+                let (g, n) = s.evaluate(q);
+                self.normal = n;
+                g
+            }
+            None => self.normal_gap(q, &mut support),
+        };
+        let n = self.normal;
         let g_star = gap.adjusted_gap(g, self.g_initial, share) - self.shift;
         let (fn_unit, dfn_unit) = match self.frozen_active {
             // Frozen open: no force whatever the gap.
@@ -482,6 +505,14 @@ impl ContactElement {
         let n = self.normal;
         let f_n = lin.f_n;
         let on = |s: usize| side.is_none_or(|t| t == s);
+        if let Some(sl) = &self.slide {
+            sl.for_gradient(|s, d, g| {
+                if on(s) && f_n != 0.0 {
+                    r(d, g * (-f_n));
+                }
+            });
+            return;
+        }
         self.for_gradient(lin, |s, d, c| {
             if on(s) && c != 0.0 {
                 r(d, n * (-c * f_n));
@@ -519,6 +550,10 @@ impl ContactElement {
     /// The blocks (particle i, particle j) that `keep` selects.
     fn add_tangent_part(&self, t: &mut dyn TangentSink, keep: &dyn Fn(usize, usize) -> bool) {
         let lin = &self.linearisation;
+        if let Some(sl) = &self.slide {
+            sl.for_tangent(lin.f_n, lin.df_n, keep, |di, dj, m| t.add_block(di, dj, m));
+            return;
+        }
         let n = self.normal;
         let nn = n * n.transpose();
         let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| t.add_block(di, dj, m);
@@ -580,6 +615,9 @@ impl ContactElement {
         let Support::Section(sec) = &p.support else {
             return None;
         };
+        if self.slide.is_some() {
+            return None;
+        }
         let mut c = [[0.0; 3]; 2];
         let mut i = 0;
         self.for_side_gradient(&self.linearisation, side, |_, v| {
@@ -592,6 +630,9 @@ impl ContactElement {
     /// ∇g · x over each particle's DOFs, [b, a]: the gap rates that [`Self::apply_cross_with`]
     /// needs, computed once per element and product.
     pub fn gap_rates(&self, x: &[f64]) -> [f64; 2] {
+        if let Some(sl) = &self.slide {
+            return sl.gap_rates(x);
+        }
         let lin = &self.linearisation;
         let n = self.normal;
         let mut s = [0.0; 2];
@@ -612,6 +653,10 @@ impl ContactElement {
         mut y: impl FnMut(usize, Vector3<f64>),
     ) {
         let lin = &self.linearisation;
+        if let Some(sl) = &self.slide {
+            sl.apply_cross(out, lin.f_n, lin.df_n, x, y);
+            return;
+        }
         let n = self.normal;
         let other = 1 - out;
         if lin.df_n != 0.0 && s != 0.0 {
@@ -639,6 +684,9 @@ impl ContactElement {
         let mut v = Vec::with_capacity(12);
         self.a.for_terms(|d, _| v.push(d / per_node));
         self.b.for_terms(|d, _| v.push(d / per_node));
+        if let Some(sl) = &self.slide {
+            v.extend(sl.window_nodes().map(|d| d / per_node));
+        }
         v.sort_unstable();
         v.dedup();
         v

@@ -64,9 +64,12 @@ pub struct ContactSettings {
     /// (`Topology::periods`; `contact::periodic`). False: the cell's borders are free.
     #[serde(default = "yes")]
     pub periodic: bool,
-    /// Where gaps are measured on the sections: `Extreme` (default; the contour point furthest
-    /// along the normal, found at every evaluation) or `Material` (the particles chosen at the
-    /// detection, fixed for the increment).
+    /// Where gaps are measured on the sections: `Extreme` (default; the contour points furthest
+    /// along a normal fixed for the increment, found at every evaluation), `Closest` (between
+    /// filaments, in stages with standard normals, the full law and no friction: the section of
+    /// J closest to a material section of I, found at every evaluation with the normal between
+    /// them; elsewhere as `Extreme`) or `Material` (the particles chosen at the detection, fixed
+    /// for the increment).
     #[serde(default)]
     pub point: ContactPoint,
     /// Augmented-Lagrangian (Uzawa) passes at the end of every stage that gives the full law's
@@ -426,6 +429,17 @@ impl<'s> ContactEngine<'s> {
         !self.off && self.full_law()
     }
 
+    /// Whether the current stage's filament elements slide (`ContactPoint::Closest`): its
+    /// normals are the geometry's (standard), its gaps the full law's, and it has no friction
+    /// (the sliding element carries no friction yet: docs/contact.md, "Known limits").
+    pub fn slides(&self) -> bool {
+        let s = self.settings;
+        s.point == ContactPoint::Closest
+            && (self.standard || s.normal.follows_geometry())
+            && self.full_law()
+            && (s.law.symmetric() || self.friction_factor == 0.0)
+    }
+
     /// Whether [`Self::add_new_pairs`] may replace zones that slid away from their elements
     /// (the stage replaces them and samples its crossings to a known error).
     pub fn replaces_moved_zones(&self) -> bool {
@@ -612,6 +626,7 @@ impl<'s> ContactEngine<'s> {
                 images: self.images.as_ref(),
                 within_yarns: self.within_yarns,
                 crossing_sampling: self.crossing_sampling,
+                sliding: self.slides(),
             }
             .detect();
         }

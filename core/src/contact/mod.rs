@@ -19,6 +19,7 @@ pub mod element;
 pub mod engine;
 pub mod operator;
 pub mod periodic;
+pub mod sliding;
 mod standard;
 
 pub use engine::{Augmentation, ContactEngine, ContactReport, ContactSettings, ContactState};
@@ -55,6 +56,13 @@ pub struct ContactElementGeometry {
 pub trait NormalDirectionPolicy: PluginObject {
     /// Unit normal pointing from filament I towards filament J.
     fn normal(&self, g: &ContactElementGeometry, model: &crate::model::Model) -> Vector3<f64>;
+    /// Whether the normal is the one the current geometry gives (the standard normal): then
+    /// a stage with the full law may let it follow the geometry within the increment
+    /// (`ContactPoint::Closest`). A policy that imposes a direction (the weave's ±e_z) says
+    /// false, the default.
+    fn follows_geometry(&self) -> bool {
+        false
+    }
 }
 
 /// Adjusts the gap used by the law.

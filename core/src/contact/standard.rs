@@ -19,6 +19,9 @@ impl NormalDirectionPolicy for Standard {
     fn normal(&self, g: &ContactElementGeometry, _model: &crate::model::Model) -> Vector3<f64> {
         standard_normal(g)
     }
+    fn follows_geometry(&self) -> bool {
+        true
+    }
 }
 
 /// The standard normal, for reuse by other policies (eq. 10's "S = 0" case).

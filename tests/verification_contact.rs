@@ -177,11 +177,12 @@ fn crossing_filaments_share_the_load_as_crossed_beams() {
 
 /// The same crossed beams with sliding elements (`point: Closest`): the closest section of the
 /// other filament and the normal between the two, found at every evaluation, carry the
-/// crossed-beam force 24 EI δ / L³ within 1 % and the fixed-normal elements' force within
-/// 10⁻⁴. The normals of the elements beside the crossing point lean along I (the sections of I
-/// they stand for are off the crossing): where the crossing lies between them sets a small
-/// force along I — the sampling's cogging, 0.3 % of the normal force at this scenario's
-/// spacing of 0.5 r; the in-plane reactions stay below 0.5 % of the vertical ones.
+/// crossed-beam force 24 EI δ / L³ within 1 %, and the fixed-normal elements' force within
+/// 5·10⁻⁴ (they differ by their penetrations: a sliding element stands for I's length between
+/// its neighbours, 1/cos 45° of the intermediate geometry's here). The normals of the elements
+/// beside the crossing point lean along I (the sections of I they stand for are off the
+/// crossing): where the crossing lies between them sets a small force along I — the
+/// sampling's cogging; the in-plane reactions stay below 0.5 % of the vertical ones.
 #[test]
 fn sliding_elements_carry_the_crossed_beam_force() {
     let r = run_modified(
@@ -194,7 +195,7 @@ fn sliding_elements_carry_the_crossed_beam_force() {
     let total = last(&r, "contact.normal_force");
     assert!((total / fc - 1.0).abs() < 0.01, "{total} vs {fc}");
     assert!(
-        (total / GOLD_CROSSING - 1.0).abs() < 1e-4,
+        (total / GOLD_CROSSING - 1.0).abs() < 5e-4,
         "{total} vs fixed normals' {GOLD_CROSSING}"
     );
     for c in ["lower_a", "lower_b", "upper_a", "upper_b"] {

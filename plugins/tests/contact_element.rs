@@ -471,3 +471,172 @@ fn sliding_element_finds_the_closest_section_and_its_tangent_is_exact() {
         );
     }
 }
+
+/// A sliding element's tangent against central differences of its residual, and its banded
+/// blocks plus applied blocks against the whole product (relative errors).
+fn sliding_errors(
+    law: &PenaltyCoulomb,
+    q: &[f64],
+    make: &dyn Fn() -> ContactElement,
+) -> (f64, f64) {
+    let n = q.len();
+    let mut el = make();
+    el.evaluate(q, law, &NoReduction, 1.0, &mut vec![0.0; n]);
+    assert!(el.normal_force > 0.0, "in contact: gap {}", el.gap);
+    let mut k = Dense(n, vec![0.0; n * n]);
+    el.add_tangent(&mut k, false);
+    let h = 1e-7;
+    let scale = k.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let mut qp = q.to_vec();
+        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        qp[j] += h;
+        make().evaluate(&qp, law, &NoReduction, 1.0, &mut rp);
+        qp[j] -= 2.0 * h;
+        make().evaluate(&qp, law, &NoReduction, 1.0, &mut rm);
+        for i in 0..n {
+            worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
+        }
+    }
+    let x: Vec<f64> = (0..n).map(|i| ((i * 13 % 7) as f64 - 3.0) * 0.1).collect();
+    let mul = |k: &Dense| -> Vec<f64> {
+        (0..n)
+            .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
+            .collect()
+    };
+    let mut within = Dense(n, vec![0.0; n * n]);
+    el.add_tangent(&mut within, true);
+    let mut sides = Dense(n, vec![0.0; n * n]);
+    for side in 0..2 {
+        el.add_side_tangent(&mut sides, side);
+    }
+    assert_eq!(within.1, sides.1, "the banded blocks are the two sides'");
+    let expected = mul(&k);
+    let mut y = mul(&within);
+    for side in 0..2 {
+        el.apply_cross(side, &x, |d, v| {
+            for c in 0..3 {
+                y[d + c] += v[c];
+            }
+        });
+    }
+    let sc = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let err = y
+        .iter()
+        .zip(&expected)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    (worst / scale, err / sc)
+}
+
+/// Filament b bent over a (its centreline z = 0.19 − 0.1 y², the crossing facing the concave
+/// side of b's bend) on four nodes, three segments: the closest section lies on the Catmull–Rom
+/// curve through b's nodes (computed here from its matrix form), in the detection's segment or,
+/// past its node, in the next one; the tangent is exact and the split whole in both cases.
+#[test]
+fn sliding_element_follows_a_c1_curve_over_its_window() {
+    use tela_core::contact::sliding::{Slide, SlideSide, Window, NONE};
+    let law = PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        zone: Default::default(),
+        friction: 0.0,
+        slip_length: 0.01,
+    };
+    let ys = [-0.9, -0.3, 0.3, 0.9];
+    for y_a in [0.05, 0.4] {
+        // Nodes 0, 1: a along x at y = y_a; nodes 2–5: b along y.
+        let mut q = Vec::new();
+        for (x, d1, d2) in [
+            ([-0.5, y_a, 0.0], [0.0, 1.03, 0.02], [0.01, -0.02, 0.98]),
+            (
+                [0.5, y_a + 0.01, 0.0],
+                [0.0, 0.99, -0.03],
+                [-0.02, 0.03, 1.01],
+            ),
+        ] {
+            q.extend(x.iter().chain(&d1).chain(&d2));
+        }
+        for (k, y) in ys.iter().enumerate() {
+            let x = [0.01 * k as f64, *y, 0.19 - 0.1 * y * y];
+            let d1 = [1.0 + 0.01 * k as f64, 0.02, 0.01];
+            let d2 = [0.0, 0.2 * y, 0.97 + 0.01 * k as f64];
+            q.extend(x.iter().chain(&d1).chain(&d2));
+        }
+        let dof = |node: usize| 9 * node;
+        let mut window = Window::single([dof(3), dof(4)]);
+        window.segments = [
+            [NONE, dof(2), dof(3), dof(4)],
+            [dof(2), dof(3), dof(4), dof(5)],
+            [dof(3), dof(4), dof(5), NONE],
+        ];
+        window.count = 3;
+        (window.home, window.current) = (1, 1);
+        let q0 = q.clone();
+        let make = || {
+            let mut el = crossing(ContactPoint::Closest, &crossing_state());
+            el.slide = Some(Box::new(Slide::new(
+                SlideSide {
+                    nodes: [dof(3), dof(4)],
+                    xi: 0.5,
+                    radius: 0.1,
+                },
+                SlideSide {
+                    nodes: [dof(0), dof(1)],
+                    xi: 0.5,
+                    radius: 0.1,
+                },
+                window,
+                Some([3, 6]),
+                Vector3::zeros(),
+            )));
+            el
+        };
+        let mut el = make();
+        el.evaluate(&q0, &law, &NoReduction, 1.0, &mut vec![0.0; q0.len()]);
+        // The closest section by brute force over the three Catmull–Rom segments.
+        let node =
+            |k: usize, o: usize| Vector3::new(q0[9 * k + o], q0[9 * k + o + 1], q0[9 * k + o + 2]);
+        let point = |k: Option<usize>, o: usize, lo: usize, hi: usize| {
+            k.map(|k| node(k, o))
+                .unwrap_or_else(|| node(lo, o) * 2.0 - node(hi, o))
+        };
+        let curve = |seg: usize, o: usize, t: f64| {
+            let (p1, p2) = (seg + 2, seg + 3);
+            let p0 = point((seg > 0).then_some(seg + 1), o, p1, p2);
+            let p3 = point((seg < 2).then_some(seg + 4), o, p2, p1);
+            let (p1, p2) = (node(p1, o), node(p2, o));
+            (p1 * 2.0
+                + (p2 - p0) * t
+                + (p0 * 2.0 - p1 * 5.0 + p2 * 4.0 - p3) * (t * t)
+                + (p1 * 3.0 - p0 - p2 * 3.0 + p3) * (t * t * t))
+                * 0.5
+        };
+        let xa = (node(0, 0) + node(1, 0)) * 0.5;
+        let (da1, da2) = (
+            (node(0, 3) + node(1, 3)) * 0.5,
+            (node(0, 6) + node(1, 6)) * 0.5,
+        );
+        let gap = |seg: usize, t: f64| {
+            let d = curve(seg, 0, t) - xa;
+            let nn = d.normalize();
+            let sup = |d1: Vector3<f64>, d2: Vector3<f64>| 0.1 * d1.dot(&nn).hypot(d2.dot(&nn));
+            d.norm() - sup(da1, da2) - sup(curve(seg, 3, t), curve(seg, 6, t))
+        };
+        let (best, best_seg) = (0..3)
+            .flat_map(|seg| (0..=20000).map(move |i| (seg, i as f64 / 20000.0)))
+            .map(|(seg, t)| (gap(seg, t), seg))
+            .fold((f64::MAX, 0), |m, v| if v.0 < m.0 { v } else { m });
+        assert!(
+            el.gap <= best + 1e-14 && best - el.gap < 1e-8,
+            "y_a {y_a}: gap {} vs closest {best}",
+            el.gap
+        );
+        let slid = el.slide.as_ref().unwrap();
+        assert_eq!(slid.window.current as usize, best_seg, "y_a {y_a}: segment");
+        assert_eq!(best_seg, if y_a < 0.3 { 1 } else { 2 });
+        let (tangent, split) = sliding_errors(&law, &q0, &make);
+        assert!(tangent < 1e-6, "y_a {y_a}: tangent {tangent:e}");
+        assert!(split < 1e-12, "y_a {y_a}: split {split:e}");
+    }
+}

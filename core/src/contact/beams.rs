@@ -18,7 +18,7 @@
 use super::broad::{candidate_pairs, Aabb};
 use super::element::{ContactElement, Pair, Particle, Section, Support};
 use super::periodic::Images;
-use super::sliding::{Slide, SlideSide, Window};
+use super::sliding::{Slide, SlideSide, Window, NONE};
 use super::{ContactElementGeometry, LawScale, NormalDirectionPolicy};
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -85,13 +85,24 @@ impl Centreline<'_> {
         let base = self.model.filaments[self.f].first_node;
         let mut w = Window::single([0, 0]);
         for (k, seg) in (first..=last).enumerate() {
-            let nodes = self.model.elements[self.f].nodes(seg);
-            w.segments[k] = [(base + nodes[0]) * p + o, (base + nodes[1]) * p + o];
+            let el = &self.model.elements[self.f];
+            let dof = |n: usize| (base + n) * p + o;
+            let nodes = el.nodes(seg);
+            let before = if seg > 0 {
+                dof(el.nodes(seg - 1)[0])
+            } else {
+                NONE
+            };
+            let after = if seg + 1 < ne {
+                dof(el.nodes(seg + 1)[1])
+            } else {
+                NONE
+            };
+            w.segments[k] = [before, dof(nodes[0]), dof(nodes[1]), after];
         }
         w.count = (last - first + 1) as u8;
         w.current = (e - first) as u8;
         w.home = w.current;
-        w.open = [first == 0, last == ne - 1];
         w
     }
     /// The particle on the section contour at s facing direction `n`.
@@ -552,6 +563,9 @@ impl BeamDetection<'_> {
             let scale = LawScale::new(self.modulus, rmin);
             let mut el = ContactElement::new(pair, key, pa, pb, normal, weight, scale, rel);
             if self.sliding {
+                // A sliding element stands for the sections of I between its neighbours',
+                // which the planes normal to the intermediate geometry cut h / cos apart.
+                el.weight = weight / t.dot(&ca.tangent(s_a)).abs().max(0.1);
                 el.slide = Some(Box::new(Slide::new(
                     cb.slide_side(s_b),
                     ca.slide_side(s_a),

@@ -14,7 +14,7 @@
 //!
 //! D = ∂(x_b − x_a)/∂q (docs/contact.md).
 
-use super::sliding::Slide;
+use super::sliding::{Part, Slide};
 use super::{ContactLaw, FrictionState, GapReduction, LawScale};
 use crate::bc::TangentSink;
 use nalgebra::{Matrix3, Vector3};
@@ -535,6 +535,12 @@ impl ContactElement {
     /// all of it, or (`within`) only the blocks that couple a particle's DOFs with its own —
     /// the part inside one filament's band; the rest is [`Self::apply_cross`].
     pub fn add_tangent(&self, t: &mut dyn TangentSink, within: bool) {
+        if let Some(sl) = &self.slide {
+            let part = if within { Part::Banded } else { Part::Whole };
+            let lin = &self.linearisation;
+            sl.for_tangent(lin.f_n, lin.df_n, part, |di, dj, m| t.add_block(di, dj, m));
+            return;
+        }
         if within {
             self.add_tangent_part(t, &|si, sj| si == sj);
         } else {
@@ -544,16 +550,18 @@ impl ContactElement {
 
     /// The within-particle block of particle `side` (0: b, 1: a) alone.
     pub fn add_side_tangent(&self, t: &mut dyn TangentSink, side: usize) {
+        if let Some(sl) = &self.slide {
+            let lin = &self.linearisation;
+            let part = Part::BandedSide(side);
+            sl.for_tangent(lin.f_n, lin.df_n, part, |di, dj, m| t.add_block(di, dj, m));
+            return;
+        }
         self.add_tangent_part(t, &|si, sj| si == side && sj == side);
     }
 
     /// The blocks (particle i, particle j) that `keep` selects.
     fn add_tangent_part(&self, t: &mut dyn TangentSink, keep: &dyn Fn(usize, usize) -> bool) {
         let lin = &self.linearisation;
-        if let Some(sl) = &self.slide {
-            sl.for_tangent(lin.f_n, lin.df_n, keep, |di, dj, m| t.add_block(di, dj, m));
-            return;
-        }
         let n = self.normal;
         let nn = n * n.transpose();
         let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| t.add_block(di, dj, m);

@@ -69,6 +69,12 @@ impl Compact {
             df_n: lin.df_n,
             ..Default::default()
         };
+        if el.slide.is_some() {
+            // Its cross blocks carry f_N's geometric terms too, and b's stencil spans more than
+            // two nodes: the element's own product.
+            c.general = true;
+            return c;
+        }
         if lin.df_n == 0.0 && lin.friction.is_none() {
             return c;
         }

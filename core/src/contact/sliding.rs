@@ -1,7 +1,7 @@
 //! Sliding contact elements ([`ContactPoint::Closest`](super::element::ContactPoint)): a
 //! section of filament I fixed in the material (the element's particle a), and the section of
-//! filament J closest to it, found again at every evaluation on the segment of J the detection
-//! paired with it, the normal along the two centroids.
+//! filament J closest to it, found again at every evaluation over a window of J's segments
+//! around the one the detection paired, the normal along the two centroids.
 //!
 //! With z = (Δ, d₁ᵃ, d₂ᵃ, d₁ᵇ, d₂ᵇ), Δ = x₀ᵇ − x₀ᵃ the centroids' difference and d the
 //! interpolated directors, n = Δ/ρ, ρ = |Δ|, the gap is that of the two deformed sections'
@@ -9,20 +9,27 @@
 //!
 //!   g(z) = ρ − rᵃ|Gᵃᵀn| − rᵇ|Gᵇᵀn|,   G = [d₁ d₂],
 //!
-//! (a rigid circular section without director DOFs: ρ − rᵃ − rᵇ), and J's abscissa ξ minimises
-//! it: G(ξ) = g(z(q, ξ)), G′(ξ*) = 0, z linear in q and in ξ. By the envelope theorem
+//! (a rigid circular section without director DOFs: ρ − rᵃ − rᵇ). J's centroids and directors
+//! are interpolated by Catmull–Rom cubics over four consecutive nodes ([`Window`]): a C¹ curve,
+//! so that the closest point moves smoothly where a crossing faces the concave side of J's
+//! bend. J's abscissa ξ minimises G(ξ) = g(z(q, ξ)), G′(ξ*) = 0, z linear in q. By the
+//! envelope theorem
 //!
 //!   dg/dq = ∂g/∂q,   d²g/dq² = Lᵀ H L − c cᵀ / G″,   c = ∂G′/∂q = Lᵀ H z_ξ + (∂z_ξ/∂q)ᵀ ∂g/∂z,
 //!
-//! L = ∂z/∂q, H = ∂²g/∂z², z_ξ = ∂z/∂ξ (J's nodal differences); at a bound of the segment (ξ
-//! clamped to [0, 1]) the correction is absent. Only particle a is material: two sliding
-//! points would both run to the one closest point of a crossing, which the elements along I
-//! sample (docs/contact.md, "Sliding elements").
+//! L = ∂z/∂q, H = ∂²g/∂z², z_ξ = ∂z/∂ξ, G″ = z_ξᵀ H z_ξ + ∂g/∂z · z_ξξ; at a bound (a node
+//! where the minimum stops, the end of the window or of the filament) the correction is
+//! absent. Only particle a is material: two sliding points would both run to the one closest
+//! point of a crossing, which the elements along I sample (docs/contact.md, `point`).
 
 use nalgebra::{Matrix2, Matrix3, Vector3};
 
 /// Number of 3-vector blocks of z: Δ, d₁ᵃ, d₂ᵃ, d₁ᵇ, d₂ᵇ.
 const BLOCKS: usize = 5;
+
+/// The most nodal 3-vectors an element depends on: b's four stencil nodes and a's two, each
+/// with a centroid and two directors.
+const MAX_ENTRIES: usize = 18;
 
 /// One side of a sliding element: a section between two nodes of a filament.
 #[derive(Debug, Clone, Copy)]
@@ -35,33 +42,73 @@ pub struct SlideSide {
 }
 
 /// The segments of filament J that b's closest section may slide over: the segment the
-/// detection paired and its neighbours.
+/// detection paired and its neighbours, each with the nodes before and after it, over which
+/// J's centreline and directors are interpolated by Catmull–Rom cubics — C¹ across the nodes,
+/// so that the closest point moves smoothly where a crossing faces the concave side of J's
+/// bend (a piecewise-linear centreline's kink there has two closest points, one on each
+/// segment, and the closest point jumps between them).
 #[derive(Debug, Clone, Copy)]
 pub struct Window {
-    /// Centroid DOFs of each segment's two nodes (consecutive segments of J).
-    pub segments: [[usize; 2]; 3],
+    /// Centroid DOFs of each segment's stencil P₀, P₁, P₂, P₃ (the segment runs from P₁ to P₂;
+    /// `usize::MAX` where the filament ends: P₀ = 2P₁ − P₂, P₃ = 2P₂ − P₁).
+    pub segments: [[usize; 4]; 3],
     pub count: u8,
     /// The segment the detection paired, where every search starts.
     pub home: u8,
     /// The segment b is on now.
     pub current: u8,
-    /// Whether the window's first and last segments end the filament: there the closest point
-    /// may run half a segment past the end along the segment's line, into where a periodic
-    /// cell's yarn continues into its image (at an interior node it goes on to the next
-    /// segment).
-    pub open: [bool; 2],
 }
 
+/// No node.
+pub const NONE: usize = usize::MAX;
+
 impl Window {
-    /// A window of a single segment, closed at both ends.
+    /// A window of a single segment from node P₁ to P₂, closed at both ends.
     pub fn single(nodes: [usize; 2]) -> Self {
         Self {
-            segments: [nodes; 3],
+            segments: [[NONE, nodes[0], nodes[1], NONE]; 3],
             count: 1,
             home: 0,
             current: 0,
-            open: [false; 2],
         }
+    }
+
+    /// Per stencil node of segment `seg` at t: (DOF, weight, ∂/∂t, ∂²/∂t²); a missing end
+    /// node's weights are folded onto the two segment nodes.
+    fn stencil(&self, seg: usize, t: f64) -> [(usize, f64, f64, f64); 4] {
+        let (t2, t3) = (t * t, t * t * t);
+        let mut w = [
+            (-t3 + 2.0 * t2 - t) * 0.5,
+            (3.0 * t3 - 5.0 * t2 + 2.0) * 0.5,
+            (-3.0 * t3 + 4.0 * t2 + t) * 0.5,
+            (t3 - t2) * 0.5,
+        ];
+        let mut dw = [
+            (-3.0 * t2 + 4.0 * t - 1.0) * 0.5,
+            (9.0 * t2 - 10.0 * t) * 0.5,
+            (-9.0 * t2 + 8.0 * t + 1.0) * 0.5,
+            (3.0 * t2 - 2.0 * t) * 0.5,
+        ];
+        let mut ddw = [
+            (-6.0 * t + 4.0) * 0.5,
+            (18.0 * t - 10.0) * 0.5,
+            (-18.0 * t + 8.0) * 0.5,
+            (6.0 * t - 2.0) * 0.5,
+        ];
+        let nodes = self.segments[seg];
+        for v in [&mut w, &mut dw, &mut ddw] {
+            if nodes[0] == NONE {
+                v[1] += 2.0 * v[0];
+                v[2] -= v[0];
+                v[0] = 0.0;
+            }
+            if nodes[3] == NONE {
+                v[2] += 2.0 * v[3];
+                v[1] -= v[3];
+                v[3] = 0.0;
+            }
+        }
+        std::array::from_fn(|k| (nodes[k], w[k], dw[k], ddw[k]))
     }
 }
 
@@ -96,6 +143,16 @@ struct Entry {
     dw: f64,
 }
 
+impl Entry {
+    /// Whether the block (self, other) lies within one filament's band: the same particle, its
+    /// nodes at most three apart (a run with sliding elements puts those in every filament's
+    /// band: `Run::prepare`) — what is assembled with the beams in a matrix-free solve; the
+    /// rest is applied ([`Slide::apply_cross`]).
+    fn banded(&self, other: &Entry) -> bool {
+        self.side == other.side
+    }
+}
+
 fn v3(q: &[f64], d: usize) -> Vector3<f64> {
     Vector3::new(q[d], q[d + 1], q[d + 2])
 }
@@ -121,40 +178,33 @@ impl Slide {
         }
     }
 
-    /// The nodal 3-vectors z depends on (at most 12).
+    /// The nodal 3-vectors z depends on (at most 18): b's stencil on its current segment, a's
+    /// two nodes.
     fn entries(&self) -> impl Iterator<Item = Entry> + '_ {
-        (0..2).flat_map(move |side| {
-            let s = self.sides[side];
-            let sign = if side == 0 { 1.0 } else { -1.0 };
-            (0..2).flat_map(move |k| {
-                let w = if k == 0 { 1.0 - s.xi } else { s.xi };
-                // Only b's abscissa slides.
-                let dw = if side == 1 {
-                    0.0
-                } else if k == 0 {
-                    -1.0
-                } else {
-                    1.0
-                };
-                let d = s.nodes[k];
+        let seg = self.window.current as usize;
+        let b = self
+            .window
+            .stencil(seg, self.sides[0].xi)
+            .map(|(d, w, dw, _)| (0usize, d, w, dw));
+        let a = self.sides[1];
+        let a = [
+            (1usize, a.nodes[0], 1.0 - a.xi, 0.0),
+            (1, a.nodes[1], a.xi, 0.0),
+        ];
+        b.into_iter()
+            .chain(a)
+            .filter(|e| e.1 != NONE && (e.2 != 0.0 || e.3 != 0.0))
+            .flat_map(move |(side, d, w, dw)| {
+                let sign = if side == 0 { 1.0 } else { -1.0 };
                 let first = if side == 0 { 3 } else { 1 };
                 let dirs = self.directors.map(|[o1, o2]| {
-                    [
-                        Entry {
-                            side,
-                            block: first,
-                            dof: d + o1,
-                            w,
-                            dw,
-                        },
-                        Entry {
-                            side,
-                            block: first + 1,
-                            dof: d + o2,
-                            w,
-                            dw,
-                        },
-                    ]
+                    [first, first + 1].map(|block| Entry {
+                        side,
+                        block,
+                        dof: d + if block == first { o1 } else { o2 },
+                        w,
+                        dw,
+                    })
                 });
                 std::iter::once(Entry {
                     side,
@@ -165,61 +215,69 @@ impl Slide {
                 })
                 .chain(dirs.into_iter().flatten())
             })
-        })
     }
 
-    /// z and z_ξ at q for b's abscissa `xi`.
-    fn z_at(&self, q: &[f64], xi: f64) -> ([Vector3<f64>; BLOCKS], [Vector3<f64>; BLOCKS]) {
-        let [b, a] = self.sides;
-        let lerp = |s: &SlideSide, xi: f64, o: usize| {
-            v3(q, s.nodes[0] + o) * (1.0 - xi) + v3(q, s.nodes[1] + o) * xi
+    /// z, z_ξ and z_ξξ at q for b at abscissa `xi` of window segment `seg`.
+    #[allow(clippy::type_complexity)]
+    fn z_at(
+        &self,
+        q: &[f64],
+        seg: usize,
+        xi: f64,
+    ) -> (
+        [Vector3<f64>; BLOCKS],
+        [Vector3<f64>; BLOCKS],
+        [Vector3<f64>; BLOCKS],
+    ) {
+        let a = self.sides[1];
+        let lerp = |o: usize| v3(q, a.nodes[0] + o) * (1.0 - a.xi) + v3(q, a.nodes[1] + o) * a.xi;
+        let st = self.window.stencil(seg, xi);
+        let curve = |o: usize| {
+            let mut v = [Vector3::zeros(); 3];
+            for &(d, w, dw, ddw) in st.iter().filter(|s| s.0 != NONE) {
+                let x = v3(q, d + o);
+                v[0] += x * w;
+                v[1] += x * dw;
+                v[2] += x * ddw;
+            }
+            v
         };
-        let diff = |s: &SlideSide, o: usize| v3(q, s.nodes[1] + o) - v3(q, s.nodes[0] + o);
         let mut z = [Vector3::zeros(); BLOCKS];
         let mut t = [Vector3::zeros(); BLOCKS];
-        z[0] = lerp(&b, xi, 0) + self.shift - lerp(&a, a.xi, 0);
-        t[0] = diff(&b, 0);
+        let mut tt = [Vector3::zeros(); BLOCKS];
+        let c = curve(0);
+        z[0] = c[0] + self.shift - lerp(0);
+        t[0] = c[1];
+        tt[0] = c[2];
         if let Some([o1, o2]) = self.directors {
-            z[1] = lerp(&a, a.xi, o1);
-            z[2] = lerp(&a, a.xi, o2);
-            z[3] = lerp(&b, xi, o1);
-            z[4] = lerp(&b, xi, o2);
-            t[3] = diff(&b, o1);
-            t[4] = diff(&b, o2);
+            z[1] = lerp(o1);
+            z[2] = lerp(o2);
+            for (k, o) in [(3, o1), (4, o2)] {
+                let c = curve(o);
+                (z[k], t[k], tt[k]) = (c[0], c[1], c[2]);
+            }
         }
-        (z, t)
+        (z, t, tt)
     }
 
     /// G′ and G″ of b's section at abscissa `xi` of window segment `seg`.
-    fn slope(&mut self, q: &[f64], seg: usize, xi: f64) -> (f64, f64) {
-        self.sides[0].nodes = self.window.segments[seg];
-        let (z, t) = self.z_at(q, xi);
+    fn slope(&self, q: &[f64], seg: usize, xi: f64) -> (f64, f64) {
+        let (z, t, tt) = self.z_at(q, seg, xi);
         let radii = [self.sides[1].radius, self.sides[0].radius];
         let d = gap_derivatives(&z, radii, self.directors.is_some());
         let ht = mul(&d.2, &t);
         let g1: f64 = (0..BLOCKS).map(|j| d.1[j].dot(&t[j])).sum();
-        let g2: f64 = (0..BLOCKS).map(|j| t[j].dot(&ht[j])).sum();
+        let g2: f64 = (0..BLOCKS)
+            .map(|j| t[j].dot(&ht[j]) + d.1[j].dot(&tt[j]))
+            .sum();
         (g1, g2)
     }
 
-    /// The abscissa bounds of window segment `seg`: [0, 1], or half a segment further along
-    /// the segment's line where it ends the filament.
-    fn bounds(&self, seg: usize) -> (f64, f64) {
-        let w = &self.window;
-        let lo = if seg == 0 && w.open[0] { -0.5 } else { 0.0 };
-        let hi = if seg + 1 == w.count as usize && w.open[1] {
-            1.5
-        } else {
-            1.0
-        };
-        (lo, hi)
-    }
-
-    /// The minimum of G over segment `seg`: a bound where G′ points out of the segment there,
-    /// else the root of G′ between them (Newton safeguarded by bisection). Returns the
-    /// abscissa and whether it is interior.
-    fn segment_min(&mut self, q: &[f64], seg: usize) -> (f64, bool) {
-        let (lo, hi) = self.bounds(seg);
+    /// The minimum of G over segment `seg` (ξ ∈ [0, 1]): a bound where G′ points out of the
+    /// segment there, else the root of G′ between them (Newton safeguarded by bisection).
+    /// Returns the abscissa and whether it is interior.
+    fn segment_min(&self, q: &[f64], seg: usize) -> (f64, bool) {
+        let (lo, hi) = (0.0, 1.0);
         let (f_lo, _) = self.slope(q, seg, lo);
         if f_lo >= 0.0 {
             return (lo, false);
@@ -270,10 +328,9 @@ impl Slide {
         let (mut xi, mut interior) = self.segment_min(q, seg);
         for dir in [1i8, -1] {
             loop {
-                let (lo, hi) = self.bounds(seg);
                 let next = match dir {
-                    1 if !interior && xi == hi && hi == 1.0 && seg < last => seg + 1,
-                    -1 if !interior && xi == lo && lo == 0.0 && seg > 0 => seg - 1,
+                    1 if !interior && xi == 1.0 && seg < last => seg + 1,
+                    -1 if !interior && xi == 0.0 && seg > 0 => seg - 1,
                     _ => break,
                 };
                 let (x, inside) = self.segment_min(q, next);
@@ -287,12 +344,15 @@ impl Slide {
         }
         // The linearisation at the abscissa found.
         let radii = [self.sides[1].radius, self.sides[0].radius];
-        self.sides[0].nodes = self.window.segments[seg];
-        let (z, t) = self.z_at(q, xi);
+        let (z, t, tt) = self.z_at(q, seg, xi);
         let (g, g_z, h, n) = gap_derivatives(&z, radii, self.directors.is_some());
         let ht = mul(&h, &t);
-        let g2: f64 = (0..BLOCKS).map(|j| t[j].dot(&ht[j])).sum();
+        let g2: f64 = (0..BLOCKS)
+            .map(|j| t[j].dot(&ht[j]) + g_z[j].dot(&tt[j]))
+            .sum();
         self.sides[0].xi = xi;
+        let seg_nodes = self.window.segments[seg];
+        self.sides[0].nodes = [seg_nodes[1], seg_nodes[2]];
         self.window.current = seg as u8;
         self.g_z = g_z;
         self.h = h;
@@ -308,6 +368,7 @@ impl Slide {
             .iter()
             .flatten()
             .copied()
+            .filter(|&d| d != NONE)
     }
 
     /// Per nodal 3-vector of the last evaluation: (side, DOF, ∂g/∂u, c) with c the closest
@@ -320,6 +381,25 @@ impl Slide {
         })
     }
 
+    /// [`Self::gradient_entries`] in a fixed array (no allocation per product), and their count.
+    #[allow(clippy::type_complexity)]
+    fn gathered(&self) -> ([(Entry, Vector3<f64>, Vector3<f64>); MAX_ENTRIES], usize) {
+        let none = Entry {
+            side: 0,
+            block: 0,
+            dof: 0,
+            w: 0.0,
+            dw: 0.0,
+        };
+        let mut out = [(none, Vector3::zeros(), Vector3::zeros()); MAX_ENTRIES];
+        let mut n = 0;
+        for e in self.gradient_entries() {
+            out[n] = e;
+            n += 1;
+        }
+        (out, n)
+    }
+
     /// Calls `f(side, DOF, ∂g/∂u)` for the nodal 3-vectors.
     pub fn for_gradient(&self, mut f: impl FnMut(usize, usize, Vector3<f64>)) {
         for (e, g, _) in self.gradient_entries() {
@@ -327,25 +407,39 @@ impl Slide {
         }
     }
 
-    /// −df_N ∇g ∇gᵀ − f_N ∇²g on the blocks (side i, side j) that `keep` selects:
-    /// `block(DOF i, DOF j, 3 × 3)`.
+    /// The tangent block K_ij (3 × 3) of two entries.
+    fn block(
+        &self,
+        (ei, gi, ci): &(Entry, Vector3<f64>, Vector3<f64>),
+        (ej, gj, cj): &(Entry, Vector3<f64>, Vector3<f64>),
+        f_n: f64,
+        df_n: f64,
+    ) -> Matrix3<f64> {
+        self.h[ei.block][ej.block] * (-f_n * ei.w * ej.w)
+            + ci * cj.transpose() * (f_n * self.inv_curvature)
+            - gi * gj.transpose() * df_n
+    }
+
+    /// −df_N ∇g ∇gᵀ − f_N ∇²g on the blocks that `part` selects: `block(DOF i, DOF j, 3 × 3)`.
     pub fn for_tangent(
         &self,
         f_n: f64,
         df_n: f64,
-        keep: &dyn Fn(usize, usize) -> bool,
+        part: Part,
         mut block: impl FnMut(usize, usize, &Matrix3<f64>),
     ) {
-        let entries: Vec<_> = self.gradient_entries().collect();
-        for (ei, gi, ci) in &entries {
-            for (ej, gj, cj) in &entries {
-                if !keep(ei.side, ej.side) {
-                    continue;
+        let (entries, count) = self.gathered();
+        let entries = &entries[..count];
+        for i in entries {
+            for j in entries {
+                let keep = match part {
+                    Part::Whole => true,
+                    Part::Banded => i.0.banded(&j.0),
+                    Part::BandedSide(side) => i.0.side == side && i.0.banded(&j.0),
+                };
+                if keep {
+                    block(i.0.dof, j.0.dof, &self.block(i, j, f_n, df_n));
                 }
-                let m = self.h[ei.block][ej.block] * (-f_n * ei.w * ej.w)
-                    + ci * cj.transpose() * (f_n * self.inv_curvature)
-                    - gi * gj.transpose() * df_n;
-                block(ei.dof, ej.dof, &m);
             }
         }
     }
@@ -359,8 +453,8 @@ impl Slide {
         s
     }
 
-    /// y_out += K_(out, other) x, the blocks of −df_N ∇g ∇gᵀ − f_N ∇²g coupling side `out`
-    /// to the other side, without forming them.
+    /// y_out += K_(out, other) x: the blocks that couple side `out`'s DOFs to the other side's
+    /// (the rest, [`Part::Banded`], is assembled with the beams), without forming them.
     pub fn apply_cross(
         &self,
         out: usize,
@@ -369,21 +463,33 @@ impl Slide {
         x: &[f64],
         mut y: impl FnMut(usize, Vector3<f64>),
     ) {
+        let (entries, count) = self.gathered();
+        let entries = &entries[..count];
         let mut v = [Vector3::zeros(); BLOCKS];
         let (mut sc, mut sg) = (0.0, 0.0);
-        for (e, g, c) in self.gradient_entries().filter(|e| e.0.side != out) {
+        for (e, g, c) in entries.iter().filter(|e| e.0.side != out) {
             let xe = v3(x, e.dof);
             v[e.block] += xe * e.w;
             sc += c.dot(&xe);
             sg += g.dot(&xe);
         }
         let hv = mul(&self.h, &v);
-        for (e, g, c) in self.gradient_entries().filter(|e| e.0.side == out) {
+        for (e, g, c) in entries.iter().filter(|e| e.0.side == out) {
             let val =
                 hv[e.block] * (-f_n * e.w) + c * (f_n * self.inv_curvature * sc) - g * (df_n * sg);
             y(e.dof, val);
         }
     }
+}
+
+/// Which blocks of a sliding element's tangent to visit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    Whole,
+    /// The blocks within one filament's band ([`Entry::banded`]).
+    Banded,
+    /// Those of one side (0: b, 1: a).
+    BandedSide(usize),
 }
 
 /// H v for the block matrix H and the block vector v.

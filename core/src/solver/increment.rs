@@ -527,8 +527,27 @@ impl Run {
         let ls0 = cx.load_state(0, 0.0);
         let (condition_dofs, all) = prescribed_set(cx, &ls0)?;
         let dofmap = DofMap::new(model.n_dofs(), &all);
-        let base_extra: Vec<[usize; 2]> =
+        let mut base_extra: Vec<[usize; 2]> =
             conditions.iter().flat_map(|c| c.couplings(&bcx)).collect();
+        // Sliding elements interpolate the other filament over four consecutive nodes
+        // (`contact::sliding::Window`): each filament's band holds nodes up to three apart, so
+        // that their within-particle blocks are assembled (and precondition a matrix-free
+        // solve) like a beam's.
+        if contact.is_some_and(|c| {
+            c.settings.between_filaments
+                && c.settings.point == crate::contact::element::ContactPoint::Closest
+        }) {
+            for fil in &model.filaments {
+                let nodes = fil.first_node..fil.first_node + fil.n_nodes;
+                for n in nodes.clone() {
+                    for d in 2..=3 {
+                        if nodes.contains(&(n + d)) {
+                            base_extra.push([n, n + d]);
+                        }
+                    }
+                }
+            }
+        }
         let contact_pairs: Vec<[usize; 2]> =
             resume.map(|r| r.contact_pairs.clone()).unwrap_or_default();
         let all: Vec<[usize; 2]> = base_extra.iter().chain(&contact_pairs).copied().collect();

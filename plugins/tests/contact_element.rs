@@ -420,55 +420,9 @@ fn sliding_element_finds_the_closest_section_and_its_tangent_is_exact() {
             (xi - 0.55).abs() > 1e-3 && xi > 0.0 && xi < 1.0,
             "b slid to {xi}"
         );
-        // Tangent against central differences of the residual.
-        let mut k = Dense(n, vec![0.0; n * n]);
-        el.add_tangent(&mut k, false);
-        let h = 1e-7;
-        let scale = k.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let mut worst: f64 = 0.0;
-        for j in 0..n {
-            let mut qp = q.to_vec();
-            let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
-            qp[j] += h;
-            sliding(&q, directors).evaluate(&qp, &law, &NoReduction, 1.0, &mut rp);
-            qp[j] -= 2.0 * h;
-            sliding(&q, directors).evaluate(&qp, &law, &NoReduction, 1.0, &mut rm);
-            for i in 0..n {
-                worst = worst.max(((rp[i] - rm[i]) / (2.0 * h) - k.1[j * n + i]).abs());
-            }
-        }
-        assert!(
-            worst / scale < 1e-6,
-            "directors {directors}: {:e}",
-            worst / scale
-        );
-        // Within blocks + applied cross blocks = the whole product.
-        let x: Vec<f64> = (0..n).map(|i| ((i * 13 % 7) as f64 - 3.0) * 0.1).collect();
-        let mul = |k: &Dense| -> Vec<f64> {
-            (0..n)
-                .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
-                .collect()
-        };
-        let mut within = Dense(n, vec![0.0; n * n]);
-        el.add_tangent(&mut within, true);
-        let expected = mul(&k);
-        let mut y = mul(&within);
-        for side in 0..2 {
-            el.apply_cross(side, &x, |d, v| {
-                for c in 0..3 {
-                    y[d + c] += v[c];
-                }
-            });
-        }
-        let sc = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let err = y
-            .iter()
-            .zip(&expected)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        assert!(
-            err <= 1e-12 * sc,
-            "split, directors {directors}: {err:e} of {sc:e}"
-        );
+        let (tangent, split) = sliding_errors(&law, &q, &|| sliding(&q, directors));
+        assert!(tangent < 1e-6, "directors {directors}: tangent {tangent:e}");
+        assert!(split <= 1e-12, "directors {directors}: split {split:e}");
     }
 }
 

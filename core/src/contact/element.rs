@@ -178,13 +178,13 @@ impl Particle {
 pub enum ContactPoint {
     /// Between filaments in stages whose normals follow the geometry (standard normals, the
     /// full law, no friction): a section of filament I fixed in the material and the section of
-    /// filament J closest to it, found again at every evaluation on the segment the detection
-    /// paired, the normal along their centroids, the gap that of the sections' extreme points
-    /// along it ([`super::sliding`]). Crossings slide within the increment without leaving their
-    /// elements, and no normal is tilted by the sliding. Elsewhere (weave-driven normals, reduced
-    /// gaps, friction, tools) as `Extreme`. Not yet the default: on the piecewise-linear
-    /// centrelines a crossing faces the concave side of the other filament's kink, where the
-    /// closest point jumps between two segments (docs/contact.md, "Sliding elements").
+    /// filament J closest to it, found again at every evaluation on a C¹ curve through J's
+    /// nodes around the segment the detection paired, the normal along their centroids, the gap
+    /// that of the sections' extreme points along it ([`super::sliding`]). Crossings slide
+    /// within the increment without leaving their elements, and no normal is tilted by the
+    /// sliding. Elsewhere (weave-driven normals, reduced gaps, friction, tools) as `Extreme`.
+    /// Not yet the default: the settlings of the quick start and of the 8 × 8 × 1 cell do not
+    /// converge under the geometric stiffness it carries (docs/contact.md, Detection, `point`).
     Closest,
     /// The point of each deformed section contour furthest along the normal, found again at
     /// every evaluation: the gap is g = N·(x₀ᴶ − x₀ᴵ) − rᴵ|Gᴵᵀ N| − rᴶ|Gᴶᵀ N| (the support

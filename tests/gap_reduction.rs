@@ -20,6 +20,15 @@ use tela::core::contact::ContactEngine;
 
 const R: f64 = 0.1;
 
+/// The single stage's load state at λ.
+fn load(lambda: f64) -> LoadState<'static> {
+    LoadState {
+        stage: 0,
+        stage_name: "load",
+        lambda,
+    }
+}
+
 fn scenario(ratchet: bool) -> tela::core::scenario::Scenario {
     crossing(
         5.0,
@@ -72,12 +81,7 @@ fn deepest_in(
     l1: f64,
 ) -> f64 {
     let names = vec!["load".to_string()];
-    let ls = |lambda| LoadState {
-        stage: 0,
-        stage_name: "load",
-        lambda,
-    };
-    engine.detect(model, q, &ls(l0), &ls(l1), &names);
+    engine.detect(model, q, &load(l0), &load(l1), &names);
     assert!(
         !engine.elements.is_empty(),
         "the filaments must be in contact"
@@ -321,11 +325,6 @@ fn the_detected_penetration_leaves_the_engine_as_it_was() {
     let model = s.build().unwrap();
     let settings = s.contact.as_ref().unwrap();
     let names = vec!["load".to_string()];
-    let ls = |lambda| LoadState {
-        stage: 0,
-        stage_name: "load",
-        lambda,
-    };
     let q0 = model.reference.clone();
     let q1 = lowered(&model, &q0, 0.2 * R);
     let run = |check: bool| {
@@ -338,7 +337,7 @@ fn the_detected_penetration_leaves_the_engine_as_it_was() {
             .iter()
             .map(|e| (e.gap, e.g_initial))
             .collect();
-        let detected = check.then(|| engine.detected_penetration(&model, &q1, &ls(0.1), &names));
+        let detected = check.then(|| engine.detected_penetration(&model, &q1, &load(0.1), &names));
         let after: Vec<(f64, f64)> = engine
             .elements
             .iter()
@@ -384,11 +383,6 @@ fn a_zone_that_slid_away_from_its_elements_is_replaced() {
     let model = s.build().unwrap();
     let settings = s.contact.as_ref().unwrap();
     let names = vec!["load".to_string()];
-    let ls = |lambda| LoadState {
-        stage: 0,
-        stage_name: "load",
-        lambda,
-    };
     let p = model.layout.per_node;
     let q0 = model.reference.clone();
     let mut q1 = q0.clone();
@@ -407,14 +401,14 @@ fn a_zone_that_slid_away_from_its_elements_is_replaced() {
         engine.set_stage_contact(StageContact::Standard);
         engine.crossing_sampling = Some(0.005);
         engine.replace_moved_zones = replace;
-        engine.detect(&model, &q0, &ls(0.0), &ls(0.1), &names);
+        engine.detect(&model, &q0, &load(0.0), &load(0.1), &names);
         assert!(!engine.elements.is_empty());
         engine.evaluate_all(q1);
         let before = engine.max_penetration();
-        let found = engine.add_new_pairs(&model, q1, &q0, &ls(0.0), &ls(0.1), &names);
+        let found = engine.add_new_pairs(&model, q1, &q0, &load(0.0), &load(0.1), &names);
         engine.evaluate_all(q1);
         let after = engine.max_penetration();
-        let detected = engine.detected_penetration(&model, q1, &ls(0.1), &names);
+        let detected = engine.detected_penetration(&model, q1, &load(0.1), &names);
         println!("replaced {found:?}: elements {before} r → {after} r, detected {detected} r");
         (found, before, after, detected)
     };

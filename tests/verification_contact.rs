@@ -194,8 +194,11 @@ fn sliding_elements_carry_the_crossed_beam_force() {
     let fc = 24.0 * ei * 0.1 / 1000.0;
     let total = last(&r, "contact.normal_force");
     assert!((total / fc - 1.0).abs() < 0.01, "{total} vs {fc}");
+    // Close to the fixed normals' force, and not it: the sliding elements are in use (their
+    // weights, I's length, are 1/cos 45° of the fixed ones' at this crossing: 1.4·10⁻⁴ apart).
+    let apart = (total / GOLD_CROSSING - 1.0).abs();
     assert!(
-        (total / GOLD_CROSSING - 1.0).abs() < 5e-4,
+        apart < 5e-4 && apart > 2e-5,
         "{total} vs fixed normals' {GOLD_CROSSING}"
     );
     for c in ["lower_a", "lower_b", "upper_a", "upper_b"] {

@@ -273,6 +273,39 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
     }
 }
 
+/// The largest difference between the whole tangent's product K x and the split a
+/// matrix-free solve uses — the within-particle blocks assembled (`add_tangent(within)`) plus
+/// the cross blocks applied (`apply_cross` for both particles) — relative to the largest entry
+/// of K x; and the within part's product.
+fn split_error(el: &ContactElement, x: &[f64]) -> (f64, Vec<f64>) {
+    let n = x.len();
+    let mul = |k: &Dense| -> Vec<f64> {
+        (0..n)
+            .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
+            .collect()
+    };
+    let mut full = Dense(n, vec![0.0; n * n]);
+    el.add_tangent(&mut full, false);
+    let mut within = Dense(n, vec![0.0; n * n]);
+    el.add_tangent(&mut within, true);
+    let expected = mul(&full);
+    let w = mul(&within);
+    let mut y = w.clone();
+    for side in 0..2 {
+        el.apply_cross(side, x, |d, v| {
+            for k in 0..3 {
+                y[d + k] += v[k];
+            }
+        });
+    }
+    let scale = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let err = y
+        .iter()
+        .zip(&expected)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    (err / scale, w)
+}
+
 /// The split a matrix-free solve uses: the within-particle blocks assembled
 /// (`add_tangent(within)`) plus the cross blocks applied (`apply_cross` for both particles)
 /// give the product of the whole assembled tangent, with the extreme-point Hessian and with
@@ -317,30 +350,13 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
             let mut el = crossing(point, &q);
             el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; n]);
             assert!(el.normal_force > 0.0);
+            let (err, w) = split_error(&el, &x);
+            assert!(err <= 1e-13, "{what} {point:?}: {err:e}");
+            // The cross blocks are not empty: the split has something to apply.
             let mut full = Dense(n, vec![0.0; n * n]);
             el.add_tangent(&mut full, false);
-            let mut within = Dense(n, vec![0.0; n * n]);
-            el.add_tangent(&mut within, true);
             let expected = mul(&full);
-            let mut y = mul(&within);
-            for side in 0..2 {
-                el.apply_cross(side, &x, |d, v| {
-                    for k in 0..3 {
-                        y[d + k] += v[k];
-                    }
-                });
-            }
             let scale = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let err = y
-                .iter()
-                .zip(&expected)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-            assert!(
-                err <= 1e-13 * scale,
-                "{what} {point:?}: {err:e} of {scale:e}"
-            );
-            // The cross blocks are not empty: the split has something to apply.
-            let w = mul(&within);
             let differ = w
                 .iter()
                 .zip(&expected)
@@ -454,11 +470,6 @@ fn sliding_errors(
         }
     }
     let x: Vec<f64> = (0..n).map(|i| ((i * 13 % 7) as f64 - 3.0) * 0.1).collect();
-    let mul = |k: &Dense| -> Vec<f64> {
-        (0..n)
-            .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
-            .collect()
-    };
     let mut within = Dense(n, vec![0.0; n * n]);
     el.add_tangent(&mut within, true);
     let mut sides = Dense(n, vec![0.0; n * n]);
@@ -466,21 +477,7 @@ fn sliding_errors(
         el.add_side_tangent(&mut sides, side);
     }
     assert_eq!(within.1, sides.1, "the banded blocks are the two sides'");
-    let expected = mul(&k);
-    let mut y = mul(&within);
-    for side in 0..2 {
-        el.apply_cross(side, &x, |d, v| {
-            for c in 0..3 {
-                y[d + c] += v[c];
-            }
-        });
-    }
-    let sc = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let err = y
-        .iter()
-        .zip(&expected)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    (worst / scale, err / sc)
+    (worst / scale, split_error(&el, &x).0)
 }
 
 /// Filament b bent over a (its centreline z = 0.19 − 0.1 y², the crossing facing the concave

@@ -146,7 +146,10 @@ impl Operator for CrossCoupling<'_> {
             .zip(self.elements.par_iter())
             .with_min_len(1024)
             .map(|(c, el)| {
-                if c.general {
+                if c.general && el.slide.is_some() {
+                    // A sliding element's product needs no rates (`Slide::apply_cross`).
+                    [0.0; 2]
+                } else if c.general {
                     el.gap_rates(xg)
                 } else if c.df_n == 0.0 {
                     [0.0; 2]

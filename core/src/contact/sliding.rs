@@ -115,7 +115,8 @@ impl Window {
 /// The geometry and last linearisation of a sliding element.
 #[derive(Debug, Clone)]
 pub struct Slide {
-    /// Side 0: b (filament J, its ξ the closest point's), side 1: a (filament I, material).
+    /// Side 0: b (filament J, its ξ the closest point's on the window's current segment; its
+    /// `nodes` are the detection's segment), side 1: a (filament I, material).
     pub sides: [SlideSide; 2],
     /// Where b may slide.
     pub window: Window,
@@ -351,8 +352,6 @@ impl Slide {
             .map(|j| t[j].dot(&ht[j]) + g_z[j].dot(&tt[j]))
             .sum();
         self.sides[0].xi = xi;
-        let seg_nodes = self.window.segments[seg];
-        self.sides[0].nodes = [seg_nodes[1], seg_nodes[2]];
         self.window.current = seg as u8;
         self.g_z = g_z;
         self.h = h;

@@ -175,14 +175,19 @@ fn crossing_filaments_share_the_load_as_crossed_beams() {
     assert!(last(&r, "contact.max_penetration") < 0.01);
 }
 
-/// The same crossed beams with sliding elements (`point: Closest`): the closest section of the
-/// other filament and the normal between the two, found at every evaluation, carry the
-/// crossed-beam force 24 EI δ / L³ within 1 %, and the fixed-normal elements' force within
-/// 5·10⁻⁴ (they differ by their penetrations: a sliding element stands for I's length between
-/// its neighbours, 1/cos 45° of the intermediate geometry's here). The normals of the elements
-/// beside the crossing point lean along I (the sections of I they stand for are off the
-/// crossing): where the crossing lies between them sets a small force along I — the
-/// sampling's cogging; the in-plane reactions stay below 0.5 % of the vertical ones.
+/// The same crossed beams with sliding elements (`point: Closest`): the crossing is one
+/// crossing element, whose sections on both beams are the closest ones, found at every
+/// evaluation, and whose force is the law's line load integrated over the crossing's gap
+/// profile g(u) = g₀ + κu² along the bisector. It carries the crossed-beam force 24 EI δ / L³
+/// within 1 %; its penetration is the point law's for that force — computed here in closed
+/// form for the regularised penalty's quadratic zone, F = (8/15) ε a⁵ / (g_r √κ), a² = −g₀,
+/// with the profile of two straight axes crossing at a right angle: sections moved by δᴵ, δᴶ
+/// along their axes are √(δᴵ² + δᴶ²) apart across the normal n, whose tilt n_x = δᴵ/ρ out of
+/// I's section plane shortens I's support rᴵ√(1 − n_x²) (J's alike), so that the gap grows by
+/// (δᴵ² + δᴶ²)(1 + r/ρ)/(2ρ), ρ = rᴵ + rᴶ; along the bisector δᴵ = δᴶ = √2 u, κ = 2(1 + r/ρ)/ρ
+/// (the element measures κ from the gaps beside the crossing) — within 1 %; and the in-plane
+/// reactions are at the solve's tolerance, below 10⁻⁵ of the vertical ones (the fixed
+/// elements' sampling of the crossing along I leaves up to 0.3 %: its cogging).
 #[test]
 fn sliding_elements_carry_the_crossed_beam_force() {
     let r = run_modified(
@@ -194,22 +199,27 @@ fn sliding_elements_carry_the_crossed_beam_force() {
     let fc = 24.0 * ei * 0.1 / 1000.0;
     let total = last(&r, "contact.normal_force");
     assert!((total / fc - 1.0).abs() < 0.01, "{total} vs {fc}");
-    // Close to the fixed normals' force, and not it: the sliding elements are in use (their
-    // weights, I's length, are 1/cos 45° of the fixed ones' at this crossing: 1.4·10⁻⁴ apart).
-    let apart = (total / GOLD_CROSSING - 1.0).abs();
+    let report = r.summary.contact.last().unwrap();
+    assert_eq!(report.elements, 1, "one crossing element");
+    // The point law's penetration for the force carried (the quadratic zone: −g₀ < g_r).
+    let (eps, g_r, radius, rho) = (276000.0, 0.01 * 0.1, 0.1, 0.2);
+    let kappa = 2.0 * (1.0 + radius / rho) / rho;
+    let a = (total * 15.0 * g_r * f64::sqrt(kappa) / (8.0 * eps)).powf(0.2);
+    assert!(a * a < g_r, "in the quadratic zone");
+    let expected = a * a / radius;
+    let deepest = last(&r, "contact.max_penetration");
     assert!(
-        apart < 5e-4 && apart > 2e-5,
-        "{total} vs fixed normals' {GOLD_CROSSING}"
+        (deepest / expected - 1.0).abs() < 0.01,
+        "penetration {deepest} r vs the point law's {expected} r"
     );
     for c in ["lower_a", "lower_b", "upper_a", "upper_b"] {
         let fz = last(&r, &format!("{c}.Fz")).abs();
         assert!((fz / (total / 2.0) - 1.0).abs() < 1e-3, "{c}: {fz}");
         for a in ["Fx", "Fy"] {
             let f = last(&r, &format!("{c}.{a}")).abs();
-            assert!(f < 5e-3 * fz, "{c}.{a} = {f} against Fz {fz}");
+            assert!(f < 1e-5 * fz, "{c}.{a} = {f} against Fz {fz}");
         }
     }
-    assert!(last(&r, "contact.max_penetration") < 0.01);
 }
 
 /// Crossed beams that come into contact within one increment, from 2 r apart (four times the

@@ -591,3 +591,199 @@ fn sliding_element_follows_a_c1_curve_over_its_window() {
         assert!(split < 1e-12, "y_a {y_a}: split {split:e}");
     }
 }
+
+/// A crossing element's force against the law integrated over the crossing's gap profile by
+/// an independent midpoint sum, ∫ f_N(g + κu²) du (2·10⁵ points), for both zones of the
+/// regularised penalty and the linear penalty (whose closed form is ε (4/3)(−g)^{3/2}/√κ);
+/// its derivative against central differences of the force.
+#[test]
+fn crossing_force_is_the_line_load_integrated_over_the_crossing() {
+    use tela_core::contact::sliding::crossing_force;
+    use tela_core::contact::ContactLaw;
+    use tela_plugins::contact::penalty_coulomb::Zone;
+    use tela_plugins::contact::LinearPenalty;
+    let scale = LawScale::new(1000.0, 0.1);
+    let laws: Vec<Box<dyn ContactLaw>> = vec![
+        Box::new(PenaltyCoulomb {
+            penalty: Penalty::Auto,
+            regularisation: 0.5,
+            zone: Zone::Penetration,
+            friction: 0.0,
+            slip_length: 0.01,
+        }),
+        Box::new(PenaltyCoulomb {
+            penalty: Penalty::Relative(0.02),
+            regularisation: 0.2,
+            zone: Zone::Centred,
+            friction: 0.0,
+            slip_length: 0.01,
+        }),
+        Box::new(LinearPenalty {
+            penalty: Penalty::Auto,
+        }),
+    ];
+    let kappa = 7.0;
+    for law in &laws {
+        let pieces = law.pieces(&scale).expect("pieces");
+        for g in [-0.02, -0.004, -1e-4, 0.003, 0.02] {
+            let (f, df) = crossing_force(&**law, g, kappa, &scale, &pieces);
+            let reach = *pieces.last().unwrap();
+            let u_max = ((reach - g).max(0.0) / kappa).sqrt();
+            let m = 200_000;
+            let du = 2.0 * u_max / m as f64;
+            let sum: f64 = (0..m)
+                .map(|i| {
+                    let u = -u_max + (i as f64 + 0.5) * du;
+                    law.normal_force(g + kappa * u * u, &scale).0 * du
+                })
+                .sum();
+            let tol = 1e-7 * f.abs().max(1e-12);
+            assert!((f - sum).abs() <= tol.max(1e-14), "g {g}: {f} vs {sum}");
+            let h = 1e-8;
+            let fd = (crossing_force(&**law, g + h, kappa, &scale, &pieces).0
+                - crossing_force(&**law, g - h, kappa, &scale, &pieces).0)
+                / (2.0 * h);
+            assert!(
+                (fd - df).abs() <= 1e-6 * df.abs().max(1e-9),
+                "g {g}: F′ {df} vs {fd}"
+            );
+            if pieces.len() == 1 && g < 0.0 {
+                let closed = 1000.0 * 4.0 / 3.0 * (-g).powf(1.5) / kappa.sqrt();
+                assert!((f - closed).abs() < 1e-12 * closed, "{f} vs {closed}");
+            }
+        }
+    }
+}
+
+/// The crossing of [`crossing`] as a crossing element: a and b both slide to the crossing's
+/// closest sections, with directors or as rigid circles.
+fn crossing_element(q: &[f64], directors: bool) -> ContactElement {
+    use tela_core::contact::sliding::{Slide, SlideSide, Window};
+    let mut el = crossing(ContactPoint::Closest, q);
+    el.weight = 1.0;
+    let side = |n0: usize, xi: f64| SlideSide {
+        nodes: [9 * n0, 9 * (n0 + 1)],
+        xi,
+        radius: 0.1,
+    };
+    el.slide = Some(Box::new(Slide::crossing(
+        side(2, 0.55),
+        side(0, 0.4),
+        (Window::single([18, 27]), Window::single([0, 9])),
+        10.0,
+        directors.then_some([3, 6]),
+        Vector3::new(0.0, 0.0, -0.002),
+    )));
+    el
+}
+
+/// The crossing element: its gap is the least gap over both filaments' sections (a brute-force
+/// minimum over a grid of both abscissae, refined), both sections having slid from the
+/// detection's; its tangent is the exact derivative of its residual (both closest points'
+/// motion included) and its within-particle blocks plus applied cross blocks the whole tangent.
+#[test]
+fn crossing_element_finds_the_closest_sections_and_its_tangent_is_exact() {
+    let law = PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        zone: Default::default(),
+        friction: 0.0,
+        slip_length: 0.01,
+    };
+    let q = crossing_state();
+    for directors in [true, false] {
+        let mut el = crossing_element(&q, directors);
+        el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
+        assert!(el.normal_force > 0.0, "in contact: gap {}", el.gap);
+        let node =
+            |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
+        let lerp = |k: usize, o: usize, xi: f64| node(k, o) * (1.0 - xi) + node(k + 1, o) * xi;
+        let gap_at = |xa: f64, xb: f64| {
+            let d = lerp(2, 0, xb) + Vector3::new(0.0, 0.0, -0.002) - lerp(0, 0, xa);
+            let nn = d.normalize();
+            let support = |k, x| {
+                if directors {
+                    0.1 * lerp(k, 3, x).dot(&nn).hypot(lerp(k, 6, x).dot(&nn))
+                } else {
+                    0.1
+                }
+            };
+            d.norm() - support(0, xa) - support(2, xb)
+        };
+        let grid = |(a0, a1): (f64, f64), (b0, b1): (f64, f64), m: usize| {
+            let mut best = (f64::MAX, 0.0, 0.0);
+            for i in 0..=m {
+                for j in 0..=m {
+                    let xa = a0 + (a1 - a0) * i as f64 / m as f64;
+                    let xb = b0 + (b1 - b0) * j as f64 / m as f64;
+                    let g = gap_at(xa, xb);
+                    if g < best.0 {
+                        best = (g, xa, xb);
+                    }
+                }
+            }
+            best
+        };
+        let (_, xa, xb) = grid((0.0, 1.0), (0.0, 1.0), 400);
+        let (best, ..) = grid((xa - 0.005, xa + 0.005), (xb - 0.005, xb + 0.005), 400);
+        assert!(
+            el.gap <= best + 1e-14 && best - el.gap < 1e-9,
+            "gap {} vs closest {best}",
+            el.gap
+        );
+        let sl = el.slide.as_ref().unwrap();
+        let (sa, sb) = (sl.sides[1].xi, sl.sides[0].xi);
+        assert!(
+            (sa - 0.4).abs() > 1e-2 && (sb - 0.55).abs() > 1e-3,
+            "a at {sa}, b at {sb}"
+        );
+        let (tangent, split) = sliding_errors(&law, &q, &|| crossing_element(&q, directors));
+        assert!(tangent < 1e-6, "directors {directors}: tangent {tangent:e}");
+        assert!(split <= 1e-12, "directors {directors}: split {split:e}");
+    }
+}
+
+/// Straight filaments crossing: moving either along its own axis leaves the crossing element's
+/// gap and force unchanged (the element follows the crossing on both filaments; elements on a
+/// material section of I lose the crossing as I slides).
+#[test]
+fn crossing_element_is_invariant_to_sliding_along_either_filament() {
+    let law = PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        zone: Default::default(),
+        friction: 0.0,
+        slip_length: 0.01,
+    };
+    // Rigid circles on straight axes: a along x, b along y above it.
+    let mut q = crossing_state();
+    let base = q.clone();
+    let mut el = crossing_element(&base, false);
+    el.evaluate(&base, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
+    let (g0, f0) = (el.gap, el.normal_force);
+    let a_axis = (Vector3::new(q[9], q[10], q[11]) - Vector3::new(q[0], q[1], q[2])).normalize();
+    let b_axis =
+        (Vector3::new(q[27], q[28], q[29]) - Vector3::new(q[18], q[19], q[20])).normalize();
+    for (nodes, axis) in [([0usize, 1], a_axis), ([2, 3], b_axis)] {
+        for u in [-0.08, 0.05] {
+            q.copy_from_slice(&base);
+            for n in nodes {
+                for k in 0..3 {
+                    q[9 * n + k] += u * axis[k];
+                }
+            }
+            let mut el = crossing_element(&base, false);
+            el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
+            assert!(
+                (el.gap - g0).abs() < 1e-12,
+                "moved {u}: gap {} vs {g0}",
+                el.gap
+            );
+            assert!(
+                (el.normal_force - f0).abs() < 1e-9 * f0,
+                "moved {u}: force {} vs {f0}",
+                el.normal_force
+            );
+        }
+    }
+}

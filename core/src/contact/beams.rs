@@ -242,7 +242,13 @@ pub(crate) struct BeamDetection<'a> {
     pub crossing_sampling: Option<f64>,
     /// Whether the elements slide (`ContactPoint::Closest` where it applies: the engine decides).
     pub sliding: bool,
+    /// Whether sliding zones whose filaments cross get one crossing element (the law says how
+    /// to integrate itself over a crossing: `ContactLaw::pieces`).
+    pub crossings: bool,
 }
+
+/// Filaments cross, for a crossing element, where their tangents are at least 30° apart.
+const CROSSING_COSINE: f64 = 0.866;
 
 /// Proximity zones whose elements are built together (in parallel) before they are appended.
 const ZONES_PER_CHUNK: usize = 4096;
@@ -520,9 +526,14 @@ impl BeamDetection<'_> {
         // about the closest points) pair the closest sections: the crossing point.
         let n = ((len / spacing).ceil() as usize).max(1) | 1;
         let weight = len.max(spacing) / n as f64;
-        let mut out = Vec::new();
-        for k in 0..n {
-            let z = (k as f64 + 0.5) / n as f64;
+        let directors = m
+            .layout
+            .directors
+            .get(..2)
+            .map(|d| [d[0] - m.layout.position, d[1] - m.layout.position]);
+        // The element at ζ: its sections where the plane normal to the intermediate geometry
+        // cuts both centrelines, and their abscissae; none where their gap exceeds the margin.
+        let element_at = |z: f64| {
             let x = x_int(z);
             let h = 0.5 / n as f64;
             let dt = x_int((z + h).min(1.0)) - x_int((z - h).max(0.0));
@@ -550,9 +561,8 @@ impl BeamDetection<'_> {
             let mut pb = cb.particle(s_b, &(-normal));
             pb.constant += shift;
             let rel = pb.position(self.q) - pa.position(self.q);
-            let gap = normal.dot(&rel);
-            if gap > self.margin * rmin {
-                continue;
+            if normal.dot(&rel) > self.margin * rmin {
+                return None;
             }
             let pair = Pair::Filaments {
                 a: fa,
@@ -570,16 +580,66 @@ impl BeamDetection<'_> {
                     cb.slide_side(s_b),
                     ca.slide_side(s_a),
                     cb.window(s_b),
-                    m.layout
-                        .directors
-                        .get(..2)
-                        .map(|d| [d[0] - m.layout.position, d[1] - m.layout.position]),
+                    directors,
                     shift,
                 )));
             }
-            out.push(el);
+            Some((el, s_a, s_b))
+        };
+        let out: Vec<_> = (0..n)
+            .filter_map(|k| {
+                let z = (k as f64 + 0.5) / n as f64;
+                element_at(z).map(|(el, s_a, s_b)| (el, s_a, s_b, z))
+            })
+            .collect();
+        let crosses = ca.tangent(sa(0.5)).dot(&cb.tangent(sb(0.5))).abs() < CROSSING_COSINE;
+        if self.crossings && crosses {
+            if let Some(el) = self.crossing_element(&out, (&ca, &cb), directors, shift) {
+                return vec![el];
+            }
         }
-        out
+        out.into_iter().map(|(el, ..)| el).collect()
+    }
+
+    /// The crossing element of a zone whose filaments cross, from its sampled elements
+    /// `sampled` (with their abscissae on I and J and their ζ): the deepest one's sections,
+    /// both sliding to the crossing's closest sections, and the curvature κ of the gap profile
+    /// along the crossing's bisector there, g(u) = g₀ + κu² (`Slide::profile_curvature`, from
+    /// gaps 0.1 r of arclength apart). None where the profile is not convex enough to be a
+    /// point contact (κ r < 0.05: filaments that wrap round each other) or leaves the
+    /// windows.
+    fn crossing_element(
+        &self,
+        sampled: &[(ContactElement, f64, f64, f64)],
+        (ca, cb): (&Centreline, &Centreline),
+        directors: Option<[usize; 2]>,
+        shift: Vector3<f64>,
+    ) -> Option<ContactElement> {
+        let (deepest, s_a, s_b, _) = sampled
+            .iter()
+            .min_by(|x, y| x.0.gap.total_cmp(&y.0.gap))?
+            .clone();
+        let rmin = deepest.scale.radius;
+        let mut slide = Slide::crossing(
+            cb.slide_side(s_b),
+            ca.slide_side(s_a),
+            (cb.window(s_b), ca.window(s_a)),
+            1.0,
+            directors,
+            shift,
+        );
+        slide.evaluate(self.q);
+        let kappa = slide.profile_curvature(self.q, 0.1 * rmin)?;
+        if !(kappa * rmin >= 0.05) {
+            return None;
+        }
+        if let Some(c) = &mut slide.crossing {
+            c.kappa = kappa;
+        }
+        let mut el = deepest;
+        el.weight = 1.0;
+        el.slide = Some(Box::new(slide));
+        Some(el)
     }
 }
 

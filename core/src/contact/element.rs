@@ -14,7 +14,7 @@
 //!
 //! D = ∂(x_b − x_a)/∂q (docs/contact.md).
 
-use super::sliding::{Part, Slide};
+use super::sliding::{crossing_force, Part, Slide};
 use super::{ContactLaw, FrictionState, GapReduction, LawScale};
 use crate::bc::TangentSink;
 use nalgebra::{Matrix3, Vector3};
@@ -458,16 +458,26 @@ impl ContactElement {
         };
         let n = self.normal;
         let g_star = gap.adjusted_gap(g, self.g_initial, share) - self.shift;
+        // A crossing element's force is the law integrated over the crossing (weight 1).
+        let crossing = self
+            .slide
+            .as_ref()
+            .and_then(|s| s.kappa())
+            .zip(law.pieces(&self.scale));
+        let force = |g: f64| match &crossing {
+            Some((kappa, pieces)) => crossing_force(law, g, *kappa, &self.scale, pieces),
+            None => law.normal_force(g, &self.scale),
+        };
         let (fn_unit, dfn_unit) = match self.frozen_active {
             // Frozen open: no force whatever the gap.
             Some(false) => (0.0, 0.0),
             // Frozen closed beyond zero gap: the law's branch at 0⁻ extended linearly.
             Some(true) if g_star >= 0.0 => {
                 let g_e = -1e-9 * self.scale.radius;
-                let (f_e, d_e) = law.normal_force(g_e, &self.scale);
+                let (f_e, d_e) = force(g_e);
                 (f_e + d_e * (g_star - g_e), d_e)
             }
-            _ => law.normal_force(g_star, &self.scale),
+            _ => force(g_star),
         };
         self.status_violation = match self.frozen_active {
             Some(true) => g_star.max(0.0) / self.scale.radius,
@@ -684,6 +694,15 @@ impl ContactElement {
                     y(d, v * (-w));
                 }
             });
+        }
+    }
+
+    /// Where the element's particle a is at q: its material point, or, for a crossing element
+    /// (whose a slides), the centroid of a's closest section at the last evaluation.
+    pub fn a_location(&self, q: &[f64]) -> Vector3<f64> {
+        match &self.slide {
+            Some(sl) if sl.crossing.is_some() => sl.a_position(q),
+            _ => self.a.position(q),
         }
     }
 

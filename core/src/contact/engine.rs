@@ -504,7 +504,7 @@ impl<'s> ContactEngine<'s> {
             known
                 .entry(e.pair)
                 .or_default()
-                .push((e.a.position(q), e.gap, i));
+                .push((e.a_location(q), e.gap, i));
         }
         let margin = self.settings.margin;
         let reach = |e: &ContactElement| (2.0 + margin) * e.scale.radius;
@@ -520,7 +520,7 @@ impl<'s> ContactEngine<'s> {
         let mut moved: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         for e in &fresh {
-            let x = e.a.position(q);
+            let x = e.a_location(q);
             // The shallowest gap of the pair's elements within reach, if any is.
             let shallowest = known.get(&e.pair).and_then(|at| {
                 at.iter()
@@ -549,7 +549,7 @@ impl<'s> ContactEngine<'s> {
             };
         let replaced: Vec<bool> = kept
             .iter()
-            .map(|e| within(moved.get(&e.pair), &e.a.position(q), 2.0 * reach(e)))
+            .map(|e| within(moved.get(&e.pair), &e.a_location(q), 2.0 * reach(e)))
             .collect();
         let new_zones = loaded.len();
         let moved_zones = moved.len();
@@ -558,7 +558,7 @@ impl<'s> ContactEngine<'s> {
         // increment's elements stay and the fresh ones there do not join, so that no contact is
         // counted twice).
         fresh.retain(|e| {
-            let x = e.a.position(q);
+            let x = e.a_location(q);
             let d = 2.0 * reach(e);
             let clear = known.get(&e.pair).is_none_or(|at| {
                 at.iter()
@@ -627,6 +627,7 @@ impl<'s> ContactEngine<'s> {
                 within_yarns: self.within_yarns,
                 crossing_sampling: self.crossing_sampling,
                 sliding: self.slides(),
+                crossings: self.slides() && s.law.pieces(&super::LawScale::new(1.0, 1.0)).is_some(),
             }
             .detect();
         }

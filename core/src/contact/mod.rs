@@ -182,6 +182,14 @@ pub trait ContactLaw: PluginObject {
     fn normal_smooth(&self) -> bool {
         false
     }
+    /// The gaps, ascending, where f_N changes its expression, the last the gap beyond which
+    /// f_N is zero: what the force of a crossing element — the line load integrated over the
+    /// crossing's gap profile, exactly by quadrature on each piece
+    /// ([`sliding::crossing_force`]) — needs. `None` (the default): the law does not say, and
+    /// sliding elements sample crossings as they do other zones.
+    fn pieces(&self, _scale: &LawScale) -> Option<Vec<f64>> {
+        None
+    }
 }
 
 /// A rigid tool: an analytical surface with a prescribed rigid motion.

@@ -22,14 +22,15 @@
 //! absent. Only particle a is material: two sliding points would both run to the one closest
 //! point of a crossing, which the elements along I sample (docs/contact.md, `point`).
 
-use nalgebra::{Matrix2, Matrix3, Vector3};
+use super::{ContactLaw, LawScale};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// Number of 3-vector blocks of z: Δ, d₁ᵃ, d₂ᵃ, d₁ᵇ, d₂ᵇ.
 const BLOCKS: usize = 5;
 
-/// The most nodal 3-vectors an element depends on: b's four stencil nodes and a's two, each
-/// with a centroid and two directors.
-const MAX_ENTRIES: usize = 18;
+/// The most nodal 3-vectors an element depends on: b's four stencil nodes and a's four (a
+/// crossing's) or two, each with a centroid and two directors.
+const MAX_ENTRIES: usize = 24;
 
 /// One side of a sliding element: a section between two nodes of a filament.
 #[derive(Debug, Clone, Copy)]
@@ -116,25 +117,51 @@ impl Window {
 #[derive(Debug, Clone)]
 pub struct Slide {
     /// Side 0: b (filament J, its ξ the closest point's on the window's current segment; its
-    /// `nodes` are the detection's segment), side 1: a (filament I, material).
+    /// `nodes` are the detection's segment), side 1: a (filament I: material, or in a
+    /// [`Crossing`] sliding too, its ξ then on the crossing window's current segment).
     pub sides: [SlideSide; 2],
     /// Where b may slide.
     pub window: Window,
+    /// A crossing element's second sliding side and its gap profile.
+    pub crossing: Option<Crossing>,
     /// Offsets of d₁, d₂ from the centroid DOF; `None` for rigid sections (rotational DOFs):
     /// circles of the radius about the centroids.
     pub directors: Option<[usize; 2]>,
     /// Constant added to b's centroid (the translation of a periodic image).
     pub shift: Vector3<f64>,
-    /// ∂g/∂z, ∂²g/∂z², ∂z/∂ξ and H z_ξ at the last evaluation, and 1/G″ (0 at a bound).
+    /// ∂g/∂z and ∂²g/∂z² at the last evaluation; per abscissa [ξᵇ, ξᵃ] ∂z/∂ξ and H z_ξ (a's
+    /// zero where a is material); G″⁻¹ over the interior abscissae (zero at a bound).
     g_z: [Vector3<f64>; BLOCKS],
     h: [[Matrix3<f64>; BLOCKS]; BLOCKS],
-    t_z: [Vector3<f64>; BLOCKS],
-    ht: [Vector3<f64>; BLOCKS],
-    inv_curvature: f64,
+    t_z: [[Vector3<f64>; BLOCKS]; 2],
+    ht: [[Vector3<f64>; BLOCKS]; 2],
+    inv_curvature: Matrix2<f64>,
 }
 
+/// What makes a sliding element a crossing element: a slides over I as b over J, both to the
+/// crossing's closest sections, and the element carries the crossing's whole force, the law's
+/// line load integrated over the crossing's gap profile ([`crossing_force`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Crossing {
+    /// The segments of filament I that a may slide over.
+    pub window: Window,
+    /// a's abscissa on the window's home segment at the detection, where every search starts.
+    pub home_xi: f64,
+    /// Curvature κ of the gap profile g(u) = g₀ + κu² along the crossing's bisector at the
+    /// detection [1/length], kept for the increment.
+    pub kappa: f64,
+}
+
+/// A side's position: (window segment, local abscissa).
+type At = (usize, f64);
+
+/// Block-coordinate sweeps of a crossing's closest-point search at most, and the change of
+/// abscissa below which a sweep has converged.
+const MAX_SWEEPS: usize = 200;
+const SWEEP_TOLERANCE: f64 = 1e-14;
+
 /// One nodal 3-vector the element's z depends on: its side (0: b, 1: a), block of z, DOF,
-/// ∂z_block/∂u and ∂²z_block/∂u∂ξ.
+/// ∂z_block/∂u and ∂²z_block/∂u∂ξ (ξ that side's abscissa).
 #[derive(Debug, Clone, Copy)]
 struct Entry {
     side: usize,
@@ -154,8 +181,25 @@ impl Entry {
     }
 }
 
+/// A gradient entry: the nodal 3-vector, ∂g/∂u and the closest point's correction vectors
+/// ∂G′/∂u for both abscissae [ξᵇ, ξᵃ].
+type Gradient = (Entry, Vector3<f64>, [Vector3<f64>; 2]);
+
 fn v3(q: &[f64], d: usize) -> Vector3<f64> {
     Vector3::new(q[d], q[d + 1], q[d + 2])
+}
+
+/// A window's curve at (segment, t) for the 3-vectors at offset `o` of its nodes: value, first
+/// and second derivative in t.
+fn curve(w: &Window, q: &[f64], (seg, t): At, o: usize) -> [Vector3<f64>; 3] {
+    let mut v = [Vector3::zeros(); 3];
+    for &(d, w, dw, ddw) in w.stencil(seg, t).iter().filter(|s| s.0 != NONE) {
+        let x = v3(q, d + o);
+        v[0] += x * w;
+        v[1] += x * dw;
+        v[2] += x * ddw;
+    }
+    v
 }
 
 impl Slide {
@@ -169,29 +213,63 @@ impl Slide {
         Self {
             sides: [b, a],
             window,
+            crossing: None,
             directors,
             shift,
             g_z: [Vector3::zeros(); BLOCKS],
             h: [[Matrix3::zeros(); BLOCKS]; BLOCKS],
-            t_z: [Vector3::zeros(); BLOCKS],
-            ht: [Vector3::zeros(); BLOCKS],
-            inv_curvature: 0.0,
+            t_z: [[Vector3::zeros(); BLOCKS]; 2],
+            ht: [[Vector3::zeros(); BLOCKS]; 2],
+            inv_curvature: Matrix2::zeros(),
         }
     }
 
-    /// The nodal 3-vectors z depends on (at most 18): b's stencil on its current segment, a's
-    /// two nodes.
+    /// A crossing element: b slides over `window` (on J), a over `a_window` (on I) from its
+    /// section `a`; `kappa` the gap profile's curvature along the bisector.
+    pub fn crossing(
+        b: SlideSide,
+        a: SlideSide,
+        (window, a_window): (Window, Window),
+        kappa: f64,
+        directors: Option<[usize; 2]>,
+        shift: Vector3<f64>,
+    ) -> Self {
+        let mut s = Self::new(b, a, window, directors, shift);
+        s.crossing = Some(Crossing {
+            window: a_window,
+            home_xi: a.xi,
+            kappa,
+        });
+        s
+    }
+
+    /// The crossing's gap-profile curvature, for a crossing element.
+    pub fn kappa(&self) -> Option<f64> {
+        self.crossing.map(|c| c.kappa)
+    }
+
+    /// The nodal 3-vectors z depends on (at most 24): b's stencil on its current segment, a's
+    /// (its two nodes where it is material).
     fn entries(&self) -> impl Iterator<Item = Entry> + '_ {
-        let seg = self.window.current as usize;
         let b = self
             .window
-            .stencil(seg, self.sides[0].xi)
+            .stencil(self.window.current as usize, self.sides[0].xi)
             .map(|(d, w, dw, _)| (0usize, d, w, dw));
-        let a = self.sides[1];
-        let a = [
-            (1usize, a.nodes[0], 1.0 - a.xi, 0.0),
-            (1, a.nodes[1], a.xi, 0.0),
-        ];
+        let a = match &self.crossing {
+            Some(c) => c
+                .window
+                .stencil(c.window.current as usize, self.sides[1].xi)
+                .map(|(d, w, dw, _)| (1usize, d, w, dw)),
+            None => {
+                let a = self.sides[1];
+                [
+                    (1, a.nodes[0], 1.0 - a.xi, 0.0),
+                    (1, a.nodes[1], a.xi, 0.0),
+                    (1, NONE, 0.0, 0.0),
+                    (1, NONE, 0.0, 0.0),
+                ]
+            }
+        };
         b.into_iter()
             .chain(a)
             .filter(|e| e.1 != NONE && (e.2 != 0.0 || e.3 != 0.0))
@@ -218,79 +296,86 @@ impl Slide {
             })
     }
 
-    /// z, z_ξ and z_ξξ at q for b at abscissa `xi` of window segment `seg`.
+    /// a's curve at `at` for the 3-vectors at offset `o`: the crossing window's, or the
+    /// material section's interpolation (no derivatives).
+    fn a_curve(&self, q: &[f64], at: At, o: usize) -> [Vector3<f64>; 3] {
+        match &self.crossing {
+            Some(c) => curve(&c.window, q, at, o),
+            None => {
+                let a = self.sides[1];
+                let x = v3(q, a.nodes[0] + o) * (1.0 - a.xi) + v3(q, a.nodes[1] + o) * a.xi;
+                [x, Vector3::zeros(), Vector3::zeros()]
+            }
+        }
+    }
+
+    /// z and, per abscissa [ξᵇ, ξᵃ], z_ξ and z_ξξ at q for b and a at `at`.
     #[allow(clippy::type_complexity)]
     fn z_at(
         &self,
         q: &[f64],
-        seg: usize,
-        xi: f64,
+        at: [At; 2],
     ) -> (
         [Vector3<f64>; BLOCKS],
-        [Vector3<f64>; BLOCKS],
-        [Vector3<f64>; BLOCKS],
+        [[Vector3<f64>; BLOCKS]; 2],
+        [[Vector3<f64>; BLOCKS]; 2],
     ) {
-        let a = self.sides[1];
-        let lerp = |o: usize| v3(q, a.nodes[0] + o) * (1.0 - a.xi) + v3(q, a.nodes[1] + o) * a.xi;
-        let st = self.window.stencil(seg, xi);
-        let curve = |o: usize| {
-            let mut v = [Vector3::zeros(); 3];
-            for &(d, w, dw, ddw) in st.iter().filter(|s| s.0 != NONE) {
-                let x = v3(q, d + o);
-                v[0] += x * w;
-                v[1] += x * dw;
-                v[2] += x * ddw;
-            }
-            v
-        };
         let mut z = [Vector3::zeros(); BLOCKS];
-        let mut t = [Vector3::zeros(); BLOCKS];
-        let mut tt = [Vector3::zeros(); BLOCKS];
-        let c = curve(0);
-        z[0] = c[0] + self.shift - lerp(0);
-        t[0] = c[1];
-        tt[0] = c[2];
+        let mut t = [[Vector3::zeros(); BLOCKS]; 2];
+        let mut tt = [[Vector3::zeros(); BLOCKS]; 2];
+        let cb = curve(&self.window, q, at[0], 0);
+        let ca = self.a_curve(q, at[1], 0);
+        z[0] = cb[0] + self.shift - ca[0];
+        (t[0][0], tt[0][0]) = (cb[1], cb[2]);
+        (t[1][0], tt[1][0]) = (-ca[1], -ca[2]);
         if let Some([o1, o2]) = self.directors {
-            z[1] = lerp(o1);
-            z[2] = lerp(o2);
+            for (k, o) in [(1, o1), (2, o2)] {
+                let c = self.a_curve(q, at[1], o);
+                (z[k], t[1][k], tt[1][k]) = (c[0], c[1], c[2]);
+            }
             for (k, o) in [(3, o1), (4, o2)] {
-                let c = curve(o);
-                (z[k], t[k], tt[k]) = (c[0], c[1], c[2]);
+                let c = curve(&self.window, q, at[0], o);
+                (z[k], t[0][k], tt[0][k]) = (c[0], c[1], c[2]);
             }
         }
         (z, t, tt)
     }
 
-    /// G′ and G″ of b's section at abscissa `xi` of window segment `seg`.
-    fn slope(&self, q: &[f64], seg: usize, xi: f64) -> (f64, f64) {
-        let (z, t, tt) = self.z_at(q, seg, xi);
+    /// ∂G/∂ξ and ∂²G/∂ξ² of abscissa `side` (0: ξᵇ, 1: ξᵃ) at `at`.
+    fn slope(&self, q: &[f64], side: usize, at: [At; 2]) -> (f64, f64) {
+        let (z, t, tt) = self.z_at(q, at);
         let radii = [self.sides[1].radius, self.sides[0].radius];
         let d = gap_derivatives(&z, radii, self.directors.is_some());
-        let ht = mul(&d.2, &t);
-        let g1: f64 = (0..BLOCKS).map(|j| d.1[j].dot(&t[j])).sum();
+        let ht = mul(&d.2, &t[side]);
+        let g1: f64 = (0..BLOCKS).map(|j| d.1[j].dot(&t[side][j])).sum();
         let g2: f64 = (0..BLOCKS)
-            .map(|j| t[j].dot(&ht[j]) + d.1[j].dot(&tt[j]))
+            .map(|j| t[side][j].dot(&ht[j]) + d.1[j].dot(&tt[side][j]))
             .sum();
         (g1, g2)
     }
 
-    /// The minimum of G over segment `seg` (ξ ∈ [0, 1]): a bound where G′ points out of the
-    /// segment there, else the root of G′ between them (Newton safeguarded by bisection).
-    /// Returns the abscissa and whether it is interior.
-    fn segment_min(&self, q: &[f64], seg: usize) -> (f64, bool) {
+    /// The minimum of G over segment `seg` of side `side`'s window (ξ ∈ [0, 1]), the other
+    /// side at `at`: a bound where G′ points out of the segment there, else the root of G′
+    /// between them (Newton safeguarded by bisection). Returns the abscissa and whether it is
+    /// interior.
+    fn segment_min(&self, q: &[f64], side: usize, seg: usize, mut at: [At; 2]) -> (f64, bool) {
+        let mut slope = |x: f64| {
+            at[side] = (seg, x);
+            self.slope(q, side, at)
+        };
         let (lo, hi) = (0.0, 1.0);
-        let (f_lo, _) = self.slope(q, seg, lo);
+        let (f_lo, _) = slope(lo);
         if f_lo >= 0.0 {
             return (lo, false);
         }
-        let (f_hi, _) = self.slope(q, seg, hi);
+        let (f_hi, _) = slope(hi);
         if f_hi <= 0.0 {
             return (hi, false);
         }
         let (mut a, mut b) = (lo, hi);
         let mut x = lo - f_lo * (hi - lo) / (f_hi - f_lo);
         for _ in 0..60 {
-            let (f, c) = self.slope(q, seg, x);
+            let (f, c) = slope(x);
             if f == 0.0 {
                 break;
             }
@@ -314,19 +399,18 @@ impl Slide {
         (x, true)
     }
 
-    /// Finds b's closest section at q and keeps the linearisation there; returns the gap and
-    /// the normal n (from a to b).
-    ///
-    /// The minimum over the segment the detection paired; where it lies at a node shared with
-    /// the next segment of the window, that segment's, and so on while the minimum runs on.
-    /// Where it stops at a node (the convex side of a kink) the closest point is the node, a
-    /// bound of both segments, and the tangent has no correction there. The search starts
-    /// from the detection's segment at every evaluation: the result does not depend on the
-    /// states Newton and its line search evaluated before.
-    pub fn evaluate(&mut self, q: &[f64]) -> (f64, Vector3<f64>) {
-        let last = self.window.count as usize - 1;
-        let mut seg = self.window.home as usize;
-        let (mut xi, mut interior) = self.segment_min(q, seg);
+    /// The closest section of side `side` to the other at `at`: the minimum over the window's
+    /// home segment and, where it lies at a node shared with the next segment of the window,
+    /// that segment's, and so on while the minimum runs on. Where it stops at a node (the
+    /// convex side of a kink) the closest point is the node, a bound of both segments.
+    fn walk(&self, q: &[f64], side: usize, at: [At; 2]) -> (At, bool) {
+        let window = match side {
+            0 => &self.window,
+            _ => &self.crossing.as_ref().expect("a crossing element").window,
+        };
+        let last = window.count as usize - 1;
+        let mut seg = window.home as usize;
+        let (mut xi, mut interior) = self.segment_min(q, side, seg, at);
         for dir in [1i8, -1] {
             loop {
                 let next = match dir {
@@ -334,7 +418,7 @@ impl Slide {
                     -1 if !interior && xi == 0.0 && seg > 0 => seg - 1,
                     _ => break,
                 };
-                let (x, inside) = self.segment_min(q, next);
+                let (x, inside) = self.segment_min(q, side, next, at);
                 // Back at the shared node: the minimum is there.
                 let at_node = !inside && x == if dir == 1 { 0.0 } else { 1.0 };
                 if at_node {
@@ -343,46 +427,188 @@ impl Slide {
                 (seg, xi, interior) = (next, x, inside);
             }
         }
-        // The linearisation at the abscissa found.
+        ((seg, xi), interior)
+    }
+
+    /// The crossing's closest sections on both filaments: each abscissa minimised in turn with
+    /// the other held (block coordinate descent, each step exact), finished by Newton on both
+    /// where both are interior.
+    fn closest_pair(&self, q: &[f64], at: &mut [At; 2], interior: &mut [bool; 2]) {
+        for sweep in 0..MAX_SWEEPS {
+            let mut moved = false;
+            for side in [1, 0] {
+                let (next, inside) = self.walk(q, side, *at);
+                moved |= next.0 != at[side].0 || (next.1 - at[side].1).abs() > SWEEP_TOLERANCE;
+                (at[side], interior[side]) = (next, inside);
+            }
+            if !moved {
+                return;
+            }
+            if sweep >= 2 && *interior == [true, true] && self.polish(q, at) {
+                return;
+            }
+        }
+    }
+
+    /// Newton on both abscissae within their current segments; whether it converged there
+    /// (`at` is left unchanged otherwise).
+    fn polish(&self, q: &[f64], at: &mut [At; 2]) -> bool {
+        let mut x = *at;
+        for _ in 0..20 {
+            let (grad, hess) = self.abscissa_derivatives(q, x);
+            let Some(inv) = hess.try_inverse().filter(|_| hess.determinant() > 0.0) else {
+                return false;
+            };
+            let step = -(inv * grad);
+            for s in 0..2 {
+                x[s].1 += step[s];
+                if !(0.0..=1.0).contains(&x[s].1) {
+                    return false;
+                }
+            }
+            if step.amax() <= SWEEP_TOLERANCE {
+                *at = x;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// G′ and G″ in both abscissae [ξᵇ, ξᵃ] at `at`.
+    fn abscissa_derivatives(&self, q: &[f64], at: [At; 2]) -> (Vector2<f64>, Matrix2<f64>) {
+        let (z, t, tt) = self.z_at(q, at);
         let radii = [self.sides[1].radius, self.sides[0].radius];
-        let (z, t, tt) = self.z_at(q, seg, xi);
+        let (_, g_z, h, _) = gap_derivatives(&z, radii, self.directors.is_some());
+        let ht = [mul(&h, &t[0]), mul(&h, &t[1])];
+        second_derivatives(&g_z, &t, &tt, &ht)
+    }
+
+    /// Finds the closest sections at q — b's to a (material), or both for a crossing element —
+    /// and keeps the linearisation there; returns the gap and the normal n (from a to b).
+    ///
+    /// Every search starts from the detection's segments (and a crossing's a from its
+    /// detected abscissa): the result does not depend on the states Newton and its line
+    /// search evaluated before.
+    pub fn evaluate(&mut self, q: &[f64]) -> (f64, Vector3<f64>) {
+        let a_start = match &self.crossing {
+            Some(c) => (c.window.home as usize, c.home_xi),
+            None => (0, self.sides[1].xi),
+        };
+        let mut at = [(self.window.home as usize, 0.0), a_start];
+        let mut interior = [false; 2];
+        (at[0], interior[0]) = self.walk(q, 0, at);
+        if self.crossing.is_some() {
+            self.closest_pair(q, &mut at, &mut interior);
+        }
+        // The linearisation at the abscissae found.
+        let radii = [self.sides[1].radius, self.sides[0].radius];
+        let (z, t, tt) = self.z_at(q, at);
         let (g, g_z, h, n) = gap_derivatives(&z, radii, self.directors.is_some());
-        let ht = mul(&h, &t);
-        let g2: f64 = (0..BLOCKS)
-            .map(|j| t[j].dot(&ht[j]) + g_z[j].dot(&tt[j]))
-            .sum();
-        self.sides[0].xi = xi;
-        self.window.current = seg as u8;
+        let ht = [mul(&h, &t[0]), mul(&h, &t[1])];
+        let (_, g2) = second_derivatives(&g_z, &t, &tt, &ht);
+        self.inv_curvature = match interior {
+            [true, true] => g2
+                .try_inverse()
+                .filter(|_| g2.determinant() > 0.0 && g2[(0, 0)] > 0.0)
+                .unwrap_or_else(Matrix2::zeros),
+            [b, a] => {
+                let inv = |on: bool, v: f64| if on && v > 0.0 { 1.0 / v } else { 0.0 };
+                Matrix2::new(inv(b, g2[(0, 0)]), 0.0, 0.0, inv(a, g2[(1, 1)]))
+            }
+        };
+        (self.sides[0].xi, self.window.current) = (at[0].1, at[0].0 as u8);
+        if let Some(c) = &mut self.crossing {
+            (self.sides[1].xi, c.window.current) = (at[1].1, at[1].0 as u8);
+        }
         self.g_z = g_z;
         self.h = h;
         self.t_z = t;
         self.ht = ht;
-        self.inv_curvature = if interior && g2 > 0.0 { 1.0 / g2 } else { 0.0 };
         (g, n)
     }
 
-    /// The centroid DOFs of every node b may slide over (for the tangent's pattern).
+    /// The curvature κ of a crossing's gap profile along its bisector at the last evaluation:
+    /// both closest sections moved by ±δ of arclength along their filaments (J's in the sense
+    /// of I's: the acute angle's bisector, as the intermediate geometry pairs them), the gap
+    /// there g₀ + κu², u = δ|tᴵ + σtᴶ|/2 the move of their midpoint, σ = sign(tᴵ·tᴶ); for two
+    /// straight axes crossing at θ, κ = 2 tan²(θ/2)/(rᴵ + rᴶ), and the filaments' own
+    /// curvature round each other flattens it. None for an element that is not a crossing, or
+    /// where a moved section leaves its window.
+    pub fn profile_curvature(&self, q: &[f64], delta: f64) -> Option<f64> {
+        let c = self.crossing.as_ref()?;
+        let windows = [&self.window, &c.window];
+        let at = [
+            (self.window.current as usize, self.sides[0].xi),
+            (c.window.current as usize, self.sides[1].xi),
+        ];
+        let tangent = |s: usize| curve(windows[s], q, at[s], 0)[1];
+        let (tb, ta) = (tangent(0), tangent(1));
+        let sigma = if ta.dot(&tb) >= 0.0 { 1.0 } else { -1.0 };
+        let steps = [sigma * delta / tb.norm(), delta / ta.norm()];
+        let moved = |sign: f64| -> Option<[At; 2]> {
+            let mut out = at;
+            for s in 0..2 {
+                let (seg, xi) = (at[s].0, at[s].1 + sign * steps[s]);
+                out[s] = if (0.0..=1.0).contains(&xi) {
+                    (seg, xi)
+                } else if xi > 1.0 && seg + 1 < windows[s].count as usize {
+                    (seg + 1, xi - 1.0)
+                } else if xi < 0.0 && seg > 0 {
+                    (seg - 1, xi + 1.0)
+                } else {
+                    return None;
+                };
+            }
+            Some(out)
+        };
+        let radii = [self.sides[1].radius, self.sides[0].radius];
+        let gap =
+            |at: [At; 2]| gap_derivatives(&self.z_at(q, at).0, radii, self.directors.is_some()).0;
+        let u = 0.5 * delta * (ta.normalize() + tb.normalize() * sigma).norm();
+        let (plus, minus) = (gap(moved(1.0)?), gap(moved(-1.0)?));
+        Some((plus + minus - 2.0 * gap(at)) / (2.0 * u * u))
+    }
+
+    /// Where a's centroid is at the last evaluation (a crossing's a slides).
+    pub fn a_position(&self, q: &[f64]) -> Vector3<f64> {
+        let at = match &self.crossing {
+            Some(c) => (c.window.current as usize, self.sides[1].xi),
+            None => (0, self.sides[1].xi),
+        };
+        self.a_curve(q, at, 0)[0]
+    }
+
+    /// The centroid DOFs of every node b (and a crossing's a) may slide over (for the
+    /// tangent's pattern).
     pub fn window_nodes(&self) -> impl Iterator<Item = usize> + '_ {
+        let a = self.crossing.iter().flat_map(|c| {
+            c.window.segments[..c.window.count as usize]
+                .iter()
+                .flatten()
+        });
         self.window.segments[..self.window.count as usize]
             .iter()
             .flatten()
+            .chain(a)
             .copied()
             .filter(|&d| d != NONE)
     }
 
-    /// Per nodal 3-vector of the last evaluation: (side, DOF, ∂g/∂u, c) with c the closest
-    /// point's correction vector ∂G′/∂u.
-    fn gradient_entries(&self) -> impl Iterator<Item = (Entry, Vector3<f64>, Vector3<f64>)> + '_ {
+    /// Per nodal 3-vector of the last evaluation: ∂g/∂u and the closest point's correction
+    /// vectors ∂G′/∂u for both abscissae.
+    fn gradient_entries(&self) -> impl Iterator<Item = Gradient> + '_ {
         self.entries().map(|e| {
             let g = self.g_z[e.block] * e.w;
-            let c = self.ht[e.block] * e.w + self.g_z[e.block] * e.dw;
+            let c = [0, 1].map(|s| {
+                let own = if e.side == s { e.dw } else { 0.0 };
+                self.ht[s][e.block] * e.w + self.g_z[e.block] * own
+            });
             (e, g, c)
         })
     }
 
     /// [`Self::gradient_entries`] in a fixed array (no allocation per product), and their count.
-    #[allow(clippy::type_complexity)]
-    fn gathered(&self) -> ([(Entry, Vector3<f64>, Vector3<f64>); MAX_ENTRIES], usize) {
+    fn gathered(&self) -> ([Gradient; MAX_ENTRIES], usize) {
         let none = Entry {
             side: 0,
             block: 0,
@@ -390,7 +616,7 @@ impl Slide {
             w: 0.0,
             dw: 0.0,
         };
-        let mut out = [(none, Vector3::zeros(), Vector3::zeros()); MAX_ENTRIES];
+        let mut out = [(none, Vector3::zeros(), [Vector3::zeros(); 2]); MAX_ENTRIES];
         let mut n = 0;
         for e in self.gradient_entries() {
             out[n] = e;
@@ -409,14 +635,21 @@ impl Slide {
     /// The tangent block K_ij (3 × 3) of two entries.
     fn block(
         &self,
-        (ei, gi, ci): &(Entry, Vector3<f64>, Vector3<f64>),
-        (ej, gj, cj): &(Entry, Vector3<f64>, Vector3<f64>),
+        (ei, gi, ci): &Gradient,
+        (ej, gj, cj): &Gradient,
         f_n: f64,
         df_n: f64,
     ) -> Matrix3<f64> {
-        self.h[ei.block][ej.block] * (-f_n * ei.w * ej.w)
-            + ci * cj.transpose() * (f_n * self.inv_curvature)
-            - gi * gj.transpose() * df_n
+        let mut k = self.h[ei.block][ej.block] * (-f_n * ei.w * ej.w) - gi * gj.transpose() * df_n;
+        for s in 0..2 {
+            for u in 0..2 {
+                let m = self.inv_curvature[(s, u)];
+                if m != 0.0 {
+                    k += ci[s] * cj[u].transpose() * (f_n * m);
+                }
+            }
+        }
+        k
     }
 
     /// −df_N ∇g ∇gᵀ − f_N ∇²g on the blocks that `part` selects: `block(DOF i, DOF j, 3 × 3)`.
@@ -465,20 +698,88 @@ impl Slide {
         let (entries, count) = self.gathered();
         let entries = &entries[..count];
         let mut v = [Vector3::zeros(); BLOCKS];
-        let (mut sc, mut sg) = (0.0, 0.0);
+        let (mut sc, mut sg) = (Vector2::zeros(), 0.0);
         for (e, g, c) in entries.iter().filter(|e| e.0.side != out) {
             let xe = v3(x, e.dof);
             v[e.block] += xe * e.w;
-            sc += c.dot(&xe);
+            sc += Vector2::new(c[0].dot(&xe), c[1].dot(&xe));
             sg += g.dot(&xe);
         }
         let hv = mul(&self.h, &v);
+        let m = self.inv_curvature * sc * f_n;
         for (e, g, c) in entries.iter().filter(|e| e.0.side == out) {
-            let val =
-                hv[e.block] * (-f_n * e.w) + c * (f_n * self.inv_curvature * sc) - g * (df_n * sg);
+            let val = hv[e.block] * (-f_n * e.w) + c[0] * m[0] + c[1] * m[1] - g * (df_n * sg);
             y(e.dof, val);
         }
     }
+}
+
+/// G′ = (∂g/∂z · z_ξ) and G″ = (z_ξᵀ H z_ξ + δ ∂g/∂z · z_ξξ) for the abscissae [ξᵇ, ξᵃ] (z
+/// has no mixed second derivative: each side's part of z depends on its own abscissa).
+fn second_derivatives(
+    g_z: &[Vector3<f64>; BLOCKS],
+    t: &[[Vector3<f64>; BLOCKS]; 2],
+    tt: &[[Vector3<f64>; BLOCKS]; 2],
+    ht: &[[Vector3<f64>; BLOCKS]; 2],
+) -> (Vector2<f64>, Matrix2<f64>) {
+    let dot = |a: &[Vector3<f64>; BLOCKS], b: &[Vector3<f64>; BLOCKS]| -> f64 {
+        (0..BLOCKS).map(|j| a[j].dot(&b[j])).sum()
+    };
+    let g1 = Vector2::new(dot(g_z, &t[0]), dot(g_z, &t[1]));
+    let mut g2 = Matrix2::zeros();
+    for s in 0..2 {
+        for u in 0..2 {
+            g2[(s, u)] = dot(&t[s], &ht[u]) + if s == u { dot(g_z, &tt[s]) } else { 0.0 };
+        }
+    }
+    (g1, g2)
+}
+
+/// The force of a crossing element and its derivative in the gap: the law's line load
+/// integrated along the crossing's bisector over the gap profile g(u) = g + κu²,
+///
+///   F(g) = ∫ f_N(g + κu²) du = (2/√κ) ∫₀^S f_N(g + s²) ds,   F′(g) = (2/√κ) ∫₀^S f_N′(g + s²) ds,
+///
+/// S = √(g_max − g), f_N zero beyond g_max (the boundary term vanishes: f_N is continuous), by
+/// five-point Gauss–Legendre on each interval between the law's `pieces` (ascending gaps where
+/// its expression changes, the last g_max; [`ContactLaw::pieces`]): exact for laws polynomial
+/// of degree ≤ 4 in g on each piece.
+pub fn crossing_force(
+    law: &dyn ContactLaw,
+    g: f64,
+    kappa: f64,
+    scale: &LawScale,
+    pieces: &[f64],
+) -> (f64, f64) {
+    const X: [f64; 5] = [
+        -0.906_179_845_938_664,
+        -0.538_469_310_105_683_1,
+        0.0,
+        0.538_469_310_105_683_1,
+        0.906_179_845_938_664,
+    ];
+    const W: [f64; 5] = [
+        0.236_926_885_056_189_1,
+        0.478_628_670_499_366_5,
+        0.568_888_888_888_888_9,
+        0.478_628_670_499_366_5,
+        0.236_926_885_056_189_1,
+    ];
+    let (mut f, mut df) = (0.0, 0.0);
+    let mut lo = 0.0;
+    for &b in pieces.iter().filter(|&&b| b > g) {
+        let hi = (b - g).sqrt();
+        let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        for (x, w) in X.iter().zip(W) {
+            let s = mid + half * x;
+            let (fs, dfs) = law.normal_force(g + s * s, scale);
+            f += w * half * fs;
+            df += w * half * dfs;
+        }
+        lo = hi;
+    }
+    let c = 2.0 / kappa.sqrt();
+    (c * f, c * df)
 }
 
 /// Which blocks of a sliding element's tangent to visit.

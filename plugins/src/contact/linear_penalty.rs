@@ -40,4 +40,8 @@ impl ContactLaw for LinearPenalty {
     fn friction(&self, _: Vector3<f64>, _: f64, _: &FrictionState, _: &LawScale) -> Friction {
         Friction::none()
     }
+    /// Linear up to contact, zero beyond.
+    fn pieces(&self, _: &LawScale) -> Option<Vec<f64>> {
+        Some(vec![0.0])
+    }
 }

@@ -211,6 +211,14 @@ impl ContactLaw for PenaltyCoulomb {
     fn normal_smooth(&self) -> bool {
         true
     }
+    /// Linear, then quadratic over the regularisation's width, then zero.
+    fn pieces(&self, scale: &LawScale) -> Option<Vec<f64>> {
+        let g0 = self.regularisation * scale.regularisation * scale.radius;
+        Some(match self.zone {
+            Zone::Penetration => vec![-g0, 0.0],
+            Zone::Centred => vec![-0.5 * g0, 0.5 * g0],
+        })
+    }
 }
 
 #[cfg(test)]

@@ -475,6 +475,13 @@ impl Monitor for RunMonitor<'_> {
         }
     }
     fn cutback(&mut self, stage: &str, from: f64, to: f64, reason: &str) {
+        if from == to {
+            // A settling increment's pseudo-time step cut back.
+            self.log(format!(
+                "  a settling increment of '{stage}' tried again with ten times its drag ({reason})"
+            ));
+            return;
+        }
         self.log(format!(
             "  cut-back in '{stage}': λ {from:.5} → {to:.5} ({reason})"
         ));

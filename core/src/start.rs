@@ -310,6 +310,7 @@ pub fn read_start(
         streak: 0,
         augmentation: (0, false),
         stabilisation: None,
+        settle_raise: 1.0,
         q: s.q.clone(),
         predictor: None,
         conditions,

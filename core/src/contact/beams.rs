@@ -636,6 +636,12 @@ impl BeamDetection<'_> {
         if let Some(c) = &mut slide.crossing {
             c.kappa = kappa;
         }
+        if std::env::var_os("TELA_DEBUG_CROSSING").is_some() {
+            let mut sl = slide.clone();
+            let (g, _) = sl.evaluate(self.q);
+            let rho = (sl.a_position(self.q) - sl.b_position(self.q)).norm();
+            eprintln!("CROSSING {} {} gap {:.4} r (sampled {:.4} r) kappa r {:.3} xi {:.3} {:.3} rho/r {:.3} supports/r {:.3} ta.tb {:.3}", ca.f, cb.f, g / rmin, deepest.gap / rmin, kappa * rmin, sl.sides[1].xi, sl.sides[0].xi, rho / rmin, (rho - g) / rmin, ca.tangent(s_a).dot(&cb.tangent(s_b)));
+        }
         let mut el = deepest;
         el.weight = 1.0;
         el.slide = Some(Box::new(slide));

@@ -578,6 +578,12 @@ impl Slide {
         self.a_curve(q, at, 0)[0]
     }
 
+    /// Where b's centroid is at the last evaluation (with the image's shift).
+    pub fn b_position(&self, q: &[f64]) -> Vector3<f64> {
+        let at = (self.window.current as usize, self.sides[0].xi);
+        curve(&self.window, q, at, 0)[0] + self.shift
+    }
+
     /// The centroid DOFs of every node b (and a crossing's a) may slide over (for the
     /// tangent's pattern).
     pub fn window_nodes(&self) -> impl Iterator<Item = usize> + '_ {

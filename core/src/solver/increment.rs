@@ -98,6 +98,10 @@ pub struct SolverState {
     /// settling increments done at λ = 1, if any.
     #[serde(default)]
     pub stabilisation: Option<(f64, Option<usize>)>,
+    /// The factor (≥ 1) on the settling's drag that its failed increments have set
+    /// (`IncrementControl::settle_raise`).
+    #[serde(default = "one")]
+    pub settle_raise: f64,
     /// The converged DOF vector.
     pub q: Vec<f64>,
     /// The secant predictor's last increment and its Δλ (stages without contact).
@@ -357,6 +361,10 @@ struct IncrementControl {
     /// Increments at λ = 1 after the stage's last, each anchored at the one before, while the
     /// stabilisation's drag exceeds the force tolerance (stages that end in equilibrium).
     settling: Option<usize>,
+    /// Factor (≥ 1, a power of ten) on the settling's drag: a settling increment that fails is
+    /// tried again from the same state with ten times the drag — a pseudo-time step cut back
+    /// — and the settling goes on from there one decade at a time.
+    settle_raise: f64,
 }
 
 impl IncrementControl {
@@ -371,6 +379,7 @@ impl IncrementControl {
             streak: 0,
             raise: 1.0,
             settling: None,
+            settle_raise: 1.0,
         };
         if let Some(r) = resume {
             c.lambda = r.lambda;
@@ -381,6 +390,7 @@ impl IncrementControl {
             if let Some((raise, settling)) = r.stabilisation {
                 (c.raise, c.settling) = (raise, settling);
             }
+            c.settle_raise = r.settle_raise;
         }
         c
     }
@@ -438,6 +448,21 @@ impl IncrementControl {
             Some(n) => Some(n + 1),
             None => Some(0),
         };
+        if self.settling.is_none() {
+            self.settle_raise = 1.0;
+        }
+    }
+    /// A settling increment that did not converge: tried again from the same state with ten
+    /// times its drag (true), unless it was itself such a try (false: the settling ends).
+    fn settling_failed(&mut self) -> bool {
+        if self.cut_here > 0 || self.settle_raise >= MAX_RAISE {
+            self.settling = None;
+            self.settle_raise = 1.0;
+            return false;
+        }
+        self.cut_here += 1;
+        self.settle_raise *= 10.0;
+        true
     }
     /// The stabilisation factor of an increment aiming at `target` (None: the solver's).
     fn stabilisation(&self, stage: &Stage, target: f64) -> Option<f64> {
@@ -446,7 +471,7 @@ impl IncrementControl {
         // Settling: a tenth of the schedule's end for each settling increment, towards the
         // unstabilised equilibrium; a cut-back raises it back.
         let scheduled = match self.settling {
-            Some(n) => scheduled * 10f64.powi(-(n as i32 + 1)),
+            Some(n) => scheduled * 10f64.powi(-(n as i32 + 1)) * self.settle_raise,
             None => scheduled,
         };
         Some((scheduled * self.raise).min(start.max(end)).max(scheduled))
@@ -477,10 +502,14 @@ impl IncrementControl {
     }
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// Converged increments in a row, none hard, after which a cut-back increment grows back.
 const RECOVER_AFTER: usize = 2;
 /// Settling increments at λ = 1 a stage may take (its end is then reported as it is).
-const MAX_SETTLING: usize = 3;
+const MAX_SETTLING: usize = 8;
 /// Largest raise of a stage's scheduled stabilisation (never above the stage's start value).
 const MAX_RAISE: f64 = 1e3;
 /// The drag at rest, relative to the reactions.
@@ -1021,10 +1050,15 @@ impl Run {
             return Ok(Ok(()));
         }
         if inc.settling.is_some() {
-            // The load does not change while settling: nothing to cut back. The stage ends
-            // with its last equilibrium, whose drag summary.json reports.
-            inc.settling = None;
-            monitor.settled(&stage.name, false, Some(&reason));
+            // The load does not change while settling: its pseudo-time step is cut back once
+            // (ten times the drag, from the same state); a second failure ends the stage with
+            // its last equilibrium, whose drag summary.json reports.
+            if inc.settling_failed() {
+                self.outcome.cutbacks += 1;
+                monitor.cutback(&stage.name, inc.lambda, inc.lambda, &reason);
+            } else {
+                monitor.settled(&stage.name, false, Some(&reason));
+            }
             return Ok(Ok(()));
         }
         self.outcome.cutbacks += 1;
@@ -1235,6 +1269,7 @@ impl Run {
             streak: inc.streak,
             augmentation: (inc.passes, inc.augmenting),
             stabilisation: Some((inc.raise, inc.settling)),
+            settle_raise: inc.settle_raise,
             q: o.q.clone(),
             predictor: inc.last_step.clone(),
             conditions: cx.conditions.iter().map(|c| c.state()).collect(),

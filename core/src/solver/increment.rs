@@ -453,9 +453,10 @@ impl IncrementControl {
         }
     }
     /// A settling increment that did not converge: tried again from the same state with ten
-    /// times its drag (true), unless it was itself such a try (false: the settling ends).
-    fn settling_failed(&mut self) -> bool {
-        if self.cut_here > 0 || self.settle_raise >= MAX_RAISE {
+    /// times its drag (true) when `retry`, unless it was itself such a try (false: the
+    /// settling ends).
+    fn settling_failed(&mut self, retry: bool) -> bool {
+        if !retry || self.cut_here > 0 || self.settle_raise >= MAX_RAISE {
             self.settling = None;
             self.settle_raise = 1.0;
             return false;
@@ -767,7 +768,7 @@ impl Run {
         // finds zones moving is not an equilibrium of its elements: it fails (cut back, or the
         // settling ends at the last equilibrium). One whose passes are spent on new zones only
         // is accepted with its last solve's elements (the next detection starts from there).
-        let mut passes = 0;
+        let (mut passes, mut zones_moving) = (0, false);
         while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
             if passes >= c.settings.new_pair_detections
                 || !c.detects_new_pairs()
@@ -788,6 +789,7 @@ impl Run {
                     "contact zones of {} pairs still sliding away from their elements after {passes} detections",
                     added.replaced
                 )));
+                zones_moving = true;
                 break;
             }
             if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
@@ -840,7 +842,8 @@ impl Run {
                 step: self.step,
             })),
             Err(StepError::Failed(reason)) => {
-                self.failed(cx, stage, inc, target, reason, contact, monitor)
+                let retry = !zones_moving;
+                self.failed(cx, stage, inc, target, (reason, retry), contact, monitor)
             }
         }
     }
@@ -1022,7 +1025,9 @@ impl Run {
     }
 
     /// An increment that did not converge: an augmented pass ends the stage with its shifts
-    /// undone, a settling increment ends it at its last equilibrium, any other is cut back.
+    /// undone, a settling increment is tried again with more drag (`retry`: Newton did not
+    /// converge; zones that slide away from their fixed elements are not helped by it) or ends
+    /// the stage at its last equilibrium, any other is cut back.
     #[allow(clippy::too_many_arguments)]
     fn failed(
         &mut self,
@@ -1030,7 +1035,7 @@ impl Run {
         stage: &Stage,
         inc: &mut IncrementControl,
         target: f64,
-        reason: String,
+        (reason, retry): (String, bool),
         contact: Option<&mut ContactEngine>,
         monitor: &mut dyn Monitor,
     ) -> Flow {
@@ -1053,7 +1058,7 @@ impl Run {
             // The load does not change while settling: its pseudo-time step is cut back once
             // (ten times the drag, from the same state); a second failure ends the stage with
             // its last equilibrium, whose drag summary.json reports.
-            if inc.settling_failed() {
+            if inc.settling_failed(retry) {
                 self.outcome.cutbacks += 1;
                 monitor.cutback(&stage.name, inc.lambda, inc.lambda, &reason);
             } else {

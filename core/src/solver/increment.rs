@@ -1521,7 +1521,8 @@ mod tests {
     /// after a hard increment, tenfold at a cut-back, never above the stage's largest, halved
     /// back after any other; at λ = 1 a stage that ends in equilibrium settles — a tenth of the
     /// schedule's end per settling increment — while the drag is above 10⁻³ of the reactions,
-    /// at most `MAX_SETTLING` times; a procedure's stage (the separation) does not.
+    /// at most `MAX_SETTLING` times, a failed settling increment retried once with ten times
+    /// its drag; a procedure's stage (the separation) does not.
     #[test]
     fn stabilisation_follows_difficulty_and_settles_at_rest() {
         let mut stage = Stage::fixed("s", 2, StageContact::AsConfigured);
@@ -1580,6 +1581,38 @@ mod tests {
             n += 1;
         }
         assert_eq!(n, MAX_SETTLING);
+        // A settling increment whose Newton iteration fails is tried again from the same state
+        // with ten times the drag, once; the settling then goes on a decade at a time from the
+        // drag that worked; a failed retry, or a failure of sliding zones, ends it.
+        let mut c = IncrementControl::start(&stage, None);
+        c.lambda = 1.0;
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        assert!(close(at(&c), 0.01));
+        assert!(c.settling_failed(true), "retried");
+        assert!(c.running());
+        assert!(close(at(&c), 0.1), "ten times the failed drag");
+        assert!(!c.settling_failed(true), "a failed retry ends the settling");
+        assert!(!c.running());
+        let mut c = IncrementControl::start(&stage, None);
+        c.lambda = 1.0;
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        assert!(c.settling_failed(true));
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        assert!(close(at(&c), 0.01), "a decade below the drag that worked");
+        assert!(c.settling_failed(true), "a later failure is retried again");
+        c.converged(&converged(3, 5e-4), &s, &stage);
+        assert!(!c.running(), "at rest");
+        assert!(
+            close(c.settle_raise, 1.0),
+            "the factor ends with the settling"
+        );
+        let mut c = IncrementControl::start(&stage, None);
+        c.lambda = 1.0;
+        c.converged(&converged(3, 2e-3), &s, &stage);
+        assert!(!c.settling_failed(false), "sliding zones end it at once");
+        assert!(!c.running());
         // A stage that is a step of a procedure does not settle.
         stage.ends_in_equilibrium = false;
         let mut c = IncrementControl::start(&stage, None);

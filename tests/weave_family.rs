@@ -346,10 +346,12 @@ fn orthogonal_interlock_from_its_pattern() {
         tallest: 5,
         radius: 0.1095,
         rule: interlock_rule(),
+        // At rest since the settling's retry (its first settling increment did not converge
+        // from a drag of 5.3 % of the reactions, which held it 16 % thinner: 1.282 mm).
         gold: [
-            ("thickness", 1.282057110279636),
-            ("total contact force", 0.2035126285124107),
-            ("deepest penetration", 0.006183112333517973),
+            ("thickness", 1.531938622735364),
+            ("total contact force", 0.15798818357081906),
+            ("deepest penetration", 0.005888202171305888),
         ],
     });
 }

@@ -587,10 +587,7 @@ impl BeamDetection<'_> {
             Some((el, s_a, s_b))
         };
         let out: Vec<_> = (0..n)
-            .filter_map(|k| {
-                let z = (k as f64 + 0.5) / n as f64;
-                element_at(z).map(|(el, s_a, s_b)| (el, s_a, s_b, z))
-            })
+            .filter_map(|k| element_at((k as f64 + 0.5) / n as f64))
             .collect();
         let crosses = ca.tangent(sa(0.5)).dot(&cb.tangent(sb(0.5))).abs() < CROSSING_COSINE;
         if self.crossings && crosses {
@@ -602,7 +599,7 @@ impl BeamDetection<'_> {
     }
 
     /// The crossing element of a zone whose filaments cross, from its sampled elements
-    /// `sampled` (with their abscissae on I and J and their ζ): the deepest one's sections,
+    /// `sampled` (with their abscissae on I and J): the deepest one's sections,
     /// both sliding to the crossing's closest sections, and the curvature κ of the gap profile
     /// along the crossing's bisector there, g(u) = g₀ + κu² (`Slide::profile_curvature`, from
     /// gaps 0.1 r of arclength apart). None where the profile is not convex enough to be a
@@ -610,12 +607,12 @@ impl BeamDetection<'_> {
     /// windows.
     fn crossing_element(
         &self,
-        sampled: &[(ContactElement, f64, f64, f64)],
+        sampled: &[(ContactElement, f64, f64)],
         (ca, cb): (&Centreline, &Centreline),
         directors: Option<[usize; 2]>,
         shift: Vector3<f64>,
     ) -> Option<ContactElement> {
-        let (deepest, s_a, s_b, _) = sampled
+        let (deepest, s_a, s_b) = sampled
             .iter()
             .min_by(|x, y| x.0.gap.total_cmp(&y.0.gap))?
             .clone();
@@ -635,12 +632,6 @@ impl BeamDetection<'_> {
         }
         if let Some(c) = &mut slide.crossing {
             c.kappa = kappa;
-        }
-        if std::env::var_os("TELA_DEBUG_CROSSING").is_some() {
-            let mut sl = slide.clone();
-            let (g, _) = sl.evaluate(self.q);
-            let rho = (sl.a_position(self.q) - sl.b_position(self.q)).norm();
-            eprintln!("CROSSING {} {} gap {:.4} r (sampled {:.4} r) kappa r {:.3} xi {:.3} {:.3} rho/r {:.3} supports/r {:.3} ta.tb {:.3}", ca.f, cb.f, g / rmin, deepest.gap / rmin, kappa * rmin, sl.sides[1].xi, sl.sides[0].xi, rho / rmin, (rho - g) / rmin, ca.tangent(s_a).dot(&cb.tangent(s_b)));
         }
         let mut el = deepest;
         el.weight = 1.0;

@@ -180,9 +180,12 @@ pub enum ContactPoint {
     /// full law, no friction): a section of filament I fixed in the material and the section of
     /// filament J closest to it, found again at every evaluation on a C¹ curve through J's
     /// nodes around the segment the detection paired, the normal along their centroids, the gap
-    /// that of the sections' extreme points along it ([`super::sliding`]). Crossings slide
-    /// within the increment without leaving their elements, and no normal is tilted by the
-    /// sliding. Elsewhere (weave-driven normals, reduced gaps, friction, tools) as `Extreme`.
+    /// that of the sections' extreme points along it ([`super::sliding`]); where the two
+    /// filaments cross, one crossing element whose sections on both filaments slide to the
+    /// crossing's closest pair and whose force is the law's line load integrated over the
+    /// crossing's gap profile ([`super::sliding::crossing_force`]). Crossings slide within the
+    /// increment without leaving their elements, and no normal is tilted by the sliding.
+    /// Elsewhere (weave-driven normals, reduced gaps, friction, tools) as `Extreme`.
     /// Not yet the default: the settlings of the quick start and of the 8 × 8 × 1 cell do not
     /// converge under the geometric stiffness it carries (docs/contact.md, Detection, `point`).
     Closest,

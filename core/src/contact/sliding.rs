@@ -19,8 +19,11 @@
 //!
 //! L = ∂z/∂q, H = ∂²g/∂z², z_ξ = ∂z/∂ξ, G″ = z_ξᵀ H z_ξ + ∂g/∂z · z_ξξ; at a bound (a node
 //! where the minimum stops, the end of the window or of the filament) the correction is
-//! absent. Only particle a is material: two sliding points would both run to the one closest
-//! point of a crossing, which the elements along I sample (docs/contact.md, `point`).
+//! absent. In the elements along a zone only particle a is material: two sliding points would
+//! all run to the one closest point of a crossing. A crossing gets one element instead
+//! ([`Crossing`]) whose a slides over I too: (ξᵇ, ξᵃ) minimise G, and with C = [c_b c_a] and
+//! G″ the 2 × 2 Hessian in the two abscissae, d²g/dq² = LᵀHL − C G″⁻¹ Cᵀ; its force is the
+//! line load integrated over the crossing ([`crossing_force`]; docs/contact.md, `point`).
 
 use super::{ContactLaw, LawScale};
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
@@ -576,12 +579,6 @@ impl Slide {
             None => (0, self.sides[1].xi),
         };
         self.a_curve(q, at, 0)[0]
-    }
-
-    /// Where b's centroid is at the last evaluation (with the image's shift).
-    pub fn b_position(&self, q: &[f64]) -> Vector3<f64> {
-        let at = (self.window.current as usize, self.sides[0].xi);
-        curve(&self.window, q, at, 0)[0] + self.shift
     }
 
     /// The centroid DOFs of every node b (and a crossing's a) may slide over (for the

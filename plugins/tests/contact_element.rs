@@ -407,23 +407,8 @@ fn sliding_element_finds_the_closest_section_and_its_tangent_is_exact() {
         el.evaluate(&q, &law, &NoReduction, 1.0, &mut r);
         assert!(el.normal_force > 0.0, "in contact: gap {}", el.gap);
         // The gap, by brute force over b's segment.
-        let node =
-            |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
-        let lerp = |k: usize, o: usize, xi: f64| node(k, o) * (1.0 - xi) + node(k + 1, o) * xi;
-        let gap_at = |xi: f64| {
-            let d = lerp(2, 0, xi) + Vector3::new(0.0, 0.0, -0.002) - lerp(0, 0, 0.49);
-            let nn = d.normalize();
-            let support = |k, x| {
-                if directors {
-                    0.1 * lerp(k, 3, x).dot(&nn).hypot(lerp(k, 6, x).dot(&nn))
-                } else {
-                    0.1
-                }
-            };
-            d.norm() - support(0, 0.49) - support(2, xi)
-        };
         let best = (0..=20000)
-            .map(|i| gap_at(i as f64 / 20000.0))
+            .map(|i| brute_gap(&q, directors, 0.49, i as f64 / 20000.0))
             .fold(f64::MAX, f64::min);
         // At most the sampled minimum, and within its sampling error (curvature × h²/8).
         assert!(
@@ -440,6 +425,25 @@ fn sliding_element_finds_the_closest_section_and_its_tangent_is_exact() {
         assert!(tangent < 1e-6, "directors {directors}: tangent {tangent:e}");
         assert!(split <= 1e-12, "directors {directors}: split {split:e}");
     }
+}
+
+/// The gap of the crossing state's two segments by brute force: between a's section at `xa`
+/// (nodes 0–1) and b's at `xb` (nodes 2–3, shifted by the element's −0.002 e_z), less both
+/// sections' supports along the centroids' line (elliptical with directors, else circles of
+/// radius 0.1).
+fn brute_gap(q: &[f64], directors: bool, xa: f64, xb: f64) -> f64 {
+    let node = |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
+    let lerp = |k: usize, o: usize, xi: f64| node(k, o) * (1.0 - xi) + node(k + 1, o) * xi;
+    let d = lerp(2, 0, xb) + Vector3::new(0.0, 0.0, -0.002) - lerp(0, 0, xa);
+    let nn = d.normalize();
+    let support = |k, x| {
+        if directors {
+            0.1 * lerp(k, 3, x).dot(&nn).hypot(lerp(k, 6, x).dot(&nn))
+        } else {
+            0.1
+        }
+    };
+    d.norm() - support(0, xa) - support(2, xb)
 }
 
 /// A sliding element's tangent against central differences of its residual, and its banded
@@ -695,21 +699,7 @@ fn crossing_element_finds_the_closest_sections_and_its_tangent_is_exact() {
         let mut el = crossing_element(&q, directors);
         el.evaluate(&q, &law, &NoReduction, 1.0, &mut vec![0.0; q.len()]);
         assert!(el.normal_force > 0.0, "in contact: gap {}", el.gap);
-        let node =
-            |k: usize, o: usize| Vector3::new(q[9 * k + o], q[9 * k + o + 1], q[9 * k + o + 2]);
-        let lerp = |k: usize, o: usize, xi: f64| node(k, o) * (1.0 - xi) + node(k + 1, o) * xi;
-        let gap_at = |xa: f64, xb: f64| {
-            let d = lerp(2, 0, xb) + Vector3::new(0.0, 0.0, -0.002) - lerp(0, 0, xa);
-            let nn = d.normalize();
-            let support = |k, x| {
-                if directors {
-                    0.1 * lerp(k, 3, x).dot(&nn).hypot(lerp(k, 6, x).dot(&nn))
-                } else {
-                    0.1
-                }
-            };
-            d.norm() - support(0, xa) - support(2, xb)
-        };
+        let gap_at = |xa: f64, xb: f64| brute_gap(&q, directors, xa, xb);
         let grid = |(a0, a1): (f64, f64), (b0, b1): (f64, f64), m: usize| {
             let mut best = (f64::MAX, 0.0, 0.0);
             for i in 0..=m {

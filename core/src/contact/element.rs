@@ -462,13 +462,13 @@ impl ContactElement {
         let n = self.normal;
         let g_star = gap.adjusted_gap(g, self.g_initial, share) - self.shift;
         // A crossing element's force is the law integrated over the crossing (weight 1).
+        let scale = self.scale;
         let crossing = self
             .slide
-            .as_ref()
-            .and_then(|s| s.kappa())
-            .zip(law.pieces(&self.scale));
-        let force = |g: f64| match &crossing {
-            Some((kappa, pieces)) => crossing_force(law, g, *kappa, &self.scale, pieces),
+            .as_deref_mut()
+            .and_then(|s| s.crossing_law(law, &scale));
+        let force = |g: f64| match crossing {
+            Some((kappa, pieces)) => crossing_force(law, g, kappa, &scale, pieces),
             None => law.normal_force(g, &self.scale),
         };
         let (fn_unit, dfn_unit) = match self.frozen_active {

@@ -139,6 +139,9 @@ pub struct Slide {
     t_z: [[Vector3<f64>; BLOCKS]; 2],
     ht: [[Vector3<f64>; BLOCKS]; 2],
     inv_curvature: Matrix2<f64>,
+    /// A crossing element's law pieces ([`ContactLaw::pieces`] at the element's scale), asked
+    /// of the law at the first evaluation and kept: the scale is fixed once detected.
+    pieces: Option<Vec<f64>>,
 }
 
 /// What makes a sliding element a crossing element: a slides over I as b over J, both to the
@@ -224,6 +227,7 @@ impl Slide {
             t_z: [[Vector3::zeros(); BLOCKS]; 2],
             ht: [[Vector3::zeros(); BLOCKS]; 2],
             inv_curvature: Matrix2::zeros(),
+            pieces: None,
         }
     }
 
@@ -249,6 +253,21 @@ impl Slide {
     /// The crossing's gap-profile curvature, for a crossing element.
     pub fn kappa(&self) -> Option<f64> {
         self.crossing.map(|c| c.kappa)
+    }
+
+    /// A crossing element's κ and its law's pieces at `scale` (asked of the law once), or
+    /// `None` if it is not a crossing element or the law has no pieces.
+    pub fn crossing_law(
+        &mut self,
+        law: &dyn ContactLaw,
+        scale: &LawScale,
+    ) -> Option<(f64, &[f64])> {
+        let kappa = self.kappa()?;
+        if self.pieces.is_none() {
+            self.pieces = Some(law.pieces(scale).unwrap_or_default());
+        }
+        let pieces = self.pieces.as_deref().filter(|p| !p.is_empty())?;
+        Some((kappa, pieces))
     }
 
     /// The nodal 3-vectors z depends on (at most 24): b's stencil on its current segment, a's
@@ -644,11 +663,11 @@ impl Slide {
         df_n: f64,
     ) -> Matrix3<f64> {
         let mut k = self.h[ei.block][ej.block] * (-f_n * ei.w * ej.w) - gi * gj.transpose() * df_n;
-        for s in 0..2 {
-            for u in 0..2 {
+        for (s, c_s) in ci.iter().enumerate() {
+            for (u, c_u) in cj.iter().enumerate() {
                 let m = self.inv_curvature[(s, u)];
                 if m != 0.0 {
-                    k += ci[s] * cj[u].transpose() * (f_n * m);
+                    k += c_s * c_u.transpose() * (f_n * m);
                 }
             }
         }

@@ -397,6 +397,17 @@ fn repeated_names_are_refused() {
             "probes[0] (NodeDisplacement) and probes[1] (NodeDisplacement) both write the column 'tip.ux'",
         ],
     );
+    // A forming stage under the name of the release the load case puts before it.
+    refused(
+        "forming_release_stage",
+        "scenarios/quickstart_forming.ron",
+        &[("(name: \"press\", increments: 14", "(name: \"release\", increments: 14")],
+        INPUT,
+        &[
+            "bad.ron:",
+            "in load case 'Forming': field `stages[0].name`: 'release' is the release's (set `release: 0` to name a stage so)",
+        ],
+    );
     refused(
         "two_series",
         TIP,

@@ -22,12 +22,12 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
         7,
         "interlock_cell_7",
         Gold {
-            thickness: 3.8546204689075614,
-            crimp_warp: 0.05689415779435708,
-            crimp_weft: 0.041531532098532276,
-            contact_force: 15.273038517582824,
-            penetration: 0.014449940184182249,
-            drag_ratio: 0.01749168369090311,
+            thickness: 4.046125560820753,
+            crimp_warp: 0.05711511926144589,
+            crimp_weft: 0.041568781739182006,
+            contact_force: 14.046594266175068,
+            penetration: 0.019003997613046646,
+            drag_ratio: 0.0019232750947032018,
         },
     );
     let csv =
@@ -62,16 +62,12 @@ fn interlock_cell_with_seven_filaments_per_yarn_reaches_equilibrium() {
 /// `scenarios/paper/angle_interlock_cell_7_compression.ron` (issue 12) from the run above: the
 /// planes close to half the initial thickness and the stage settles at rest (drag below 10⁻³ of
 /// the reactions), where the two planes balance to 10⁻⁴; at every step the thickness falls, the
-/// fibre volume fraction rises and the planes' forces differ by no more than the residual and
-/// the drag leave; the penetrations stay below 2 % r_M over the first 90 % of the travel; the
-/// pressure at rest at half thickness is many times the first step's. What it does not show
-/// yet: a monotonic, stiffening equilibrium curve — the steps before the settling carry the
-/// stabilisation's drag (up to 6 % of the reactions), which is what holds the macro-filaments
-/// freed across at the yarns' ends (docs/PERFORMANCE.md, "The 2 × 2 × 7 cell's compression");
-/// nor penetrations below 2 % r_M at the last steps — a known failure, kept: from the relaxation
-/// that samples its crossings finely the cell is 6 % thinner, its half thickness a fibre volume
-/// fraction of 0.437 (0.413 before), and its crossings there, point contacts, penetrate 3.4 %
-/// r_M at the law's 2·10⁻² E (2.6 % at 4·10⁻² E; docs/PERFORMANCE.md, "Crossings that slide").
+/// fibre volume fraction rises, the planes' forces differ by no more than the residual and the
+/// drag leave, and the penetrations stay below 2 % r_M; the pressure at rest at half thickness
+/// is many times the first step's. What it does not show yet: a monotonic, stiffening
+/// equilibrium curve — the steps before the settling carry the stabilisation's drag (up to 6 %
+/// of the reactions), which is what holds the macro-filaments freed across at the yarns' ends
+/// (docs/PERFORMANCE.md, "The 2 × 2 × 7 cell's compression").
 fn compression_to_half_thickness() {
     use tela::plugins::load::transverse_compression::read_curve;
     let (_, out, r) = from_the_initial_configuration(
@@ -79,25 +75,7 @@ fn compression_to_half_thickness() {
         "interlock_cell_7_compression",
     );
     let curve = read_curve(&out.join("compression.csv")).unwrap();
-    common::compression::check_curve(&r, &curve, f64::INFINITY, true);
-    for row in curve.iter().filter(|row| row.compaction <= 0.45) {
-        assert!(
-            row.max_penetration < 0.02,
-            "step {}: {} r",
-            row.step,
-            row.max_penetration
-        );
-    }
-    let deepest = curve
-        .iter()
-        .map(|row| row.max_penetration)
-        .fold(0.0, f64::max);
-    gold(
-        "interlock_cell_7_compression: deepest penetration (known failure: 2 % r_M asked)",
-        deepest,
-        0.0342125552545,
-        0.10,
-    );
+    common::compression::check_curve(&r, &curve, 0.02, true);
     common::compression::check_half_thickness_at_rest(&r, &curve, 1e-4);
     let (first, last) = (&curve[0], curve.last().unwrap());
     assert!(

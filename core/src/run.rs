@@ -504,6 +504,13 @@ impl Monitor for RunMonitor<'_> {
             "  step {step} of '{stage}': {} pairs in contact where its elements did not look (joined), {} whose zones slid away from their elements (replaced); Newton goes on",
             found.joined, found.replaced
         ));
+        if let (true, Some(m)) = (self.verbose, found.most_moved) {
+            let between = pair_names(self.model, &m.pair, &self.tool_labels);
+            self.log(format!(
+                "           most moved: {between} at ({:.4}, {:.4}, {:.4}), a fresh element at gap {:.4} r where the increment's were at {:.4} r",
+                m.at.x, m.at.y, m.at.z, m.fresh_gap, m.kept_gap
+            ));
+        }
     }
     fn settled(&mut self, stage: &str, at_rest: bool, failed: Option<&str>) {
         self.log(match (at_rest, failed) {
@@ -648,21 +655,15 @@ fn history_row(r: &StepRecord, row: &[f64]) -> String {
     csv_line(&fields)
 }
 
-/// "deepest penetration …" of a converged step: where the largest −g/r is, between what, along
-/// which normal (the verbose log's pointer to the pair a separation has not yet resolved).
-fn deepest_contact(
+/// "'weft0.1.f0' and 'warp1.13.f4'", "'warp0.10.f2' and tool punch": what a contact is between.
+fn pair_names(
     model: &Model,
-    q: &[f64],
-    contact: &[ContactElement],
+    pair: &crate::contact::element::Pair,
     tool_labels: &[Option<String>],
-) -> Option<String> {
+) -> String {
     use crate::contact::element::Pair;
-    let el = contact
-        .iter()
-        .filter(|e| e.gap < 0.0)
-        .max_by(|a, b| (-a.gap / a.scale.radius).total_cmp(&(-b.gap / b.scale.radius)))?;
     let name = |f: usize| model.filaments[f].name.as_str();
-    let between = match el.pair {
+    match *pair {
         Pair::Filaments { a, b, .. } => format!("'{}' and '{}'", name(a), name(b)),
         Pair::Tool { filament, tool } => format!(
             "'{}' and tool {}",
@@ -672,7 +673,22 @@ fn deepest_contact(
                 .and_then(|l| l.clone())
                 .unwrap_or_else(|| tool.to_string())
         ),
-    };
+    }
+}
+
+/// "deepest penetration …" of a converged step: where the largest −g/r is, between what, along
+/// which normal (the verbose log's pointer to the pair a separation has not yet resolved).
+fn deepest_contact(
+    model: &Model,
+    q: &[f64],
+    contact: &[ContactElement],
+    tool_labels: &[Option<String>],
+) -> Option<String> {
+    let el = contact
+        .iter()
+        .filter(|e| e.gap < 0.0)
+        .max_by(|a, b| (-a.gap / a.scale.radius).total_cmp(&(-b.gap / b.scale.radius)))?;
+    let between = pair_names(model, &el.pair, tool_labels);
     let x = el.a.position(q);
     let shift = if el.shift > 0.0 {
         format!(", augmented shift {:.3} r", el.shift / el.scale.radius)

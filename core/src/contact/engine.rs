@@ -110,12 +110,27 @@ fn d_passes() -> usize {
 pub const STALE_FACTOR: f64 = 2.0;
 
 /// What a detection at a converged state added ([`ContactEngine::add_new_pairs`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct NewContacts {
     /// Pairs whose new zones joined.
     pub joined: usize,
     /// Pairs whose zones had moved away from their elements, replaced.
     pub replaced: usize,
+    /// Of the replaced zones, the one whose fresh element was deepest below the increment's
+    /// elements there (the verbose log names it).
+    pub most_moved: Option<MovedZone>,
+}
+
+/// A zone that slid away from its elements: its pair, where the fresh element is (a's point),
+/// the gaps over the radius of the fresh element and of the deepest of the increment's elements
+/// within reach of it, and that radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MovedZone {
+    pub pair: Pair,
+    pub at: nalgebra::Vector3<f64>,
+    pub fresh_gap: f64,
+    pub kept_gap: f64,
+    pub radius: f64,
 }
 
 impl NewContacts {
@@ -467,8 +482,9 @@ impl<'s> ContactEngine<'s> {
     ///   element deeper by more than
     ///   [`STALE_FACTOR`] ε r than every element of its pair within reach: the filaments
     ///   have slid along each other within the increment and the elements no longer face
-    ///   where they touch. The pair's elements within reach of it are replaced by the fresh
-    ///   ones there. Without a known sampling error (one element per radius) a fresh
+    ///   where they touch. All the pair's elements are replaced by its fresh ones (about the
+    ///   stale point only, a long zone keeps a seam that the next detection finds stale).
+    ///   Without a known sampling error (one element per radius) a fresh
     ///   sampling of the same crossing differs from the increment's by up to r/8 and says
     ///   nothing about the elements being stale.
     ///
@@ -519,6 +535,7 @@ impl<'s> ContactEngine<'s> {
         // threshold: those elements are replaced), or of a zone the increment has.
         let mut moved: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
+        let mut most_moved = None;
         for e in &fresh {
             let x = e.a_location(q);
             // The shallowest gap of the pair's elements within reach, if any is.
@@ -539,32 +556,45 @@ impl<'s> ContactEngine<'s> {
             };
             if e.normal_force > 0.0 && e.gap < shallowest - t * e.scale.radius {
                 moved.entry(e.pair).or_default().push(x);
+                let zone = MovedZone {
+                    pair: e.pair,
+                    at: x,
+                    fresh_gap: e.gap / e.scale.radius,
+                    kept_gap: shallowest / e.scale.radius,
+                    radius: e.scale.radius,
+                };
+                if most_moved.is_none_or(|m: MovedZone| {
+                    zone.kept_gap - zone.fresh_gap > m.kept_gap - m.fresh_gap
+                }) {
+                    most_moved = Some(zone);
+                }
             }
         }
-        // A moved zone: the increment's elements of the pair within twice the reach of a stale
-        // point go, the fresh ones there come.
+        // A moved zone: all the increment's elements of the pair go, and all the fresh ones of
+        // the pair come. Replaced only about the stale point, a long zone (macro-filaments of
+        // one yarn side by side) keeps a seam where old and fresh elements meet, which the next
+        // solve presses into: the next detection finds it stale, and replacing about it moves
+        // the seam back (the 2 × 2 × 7 cell's relaxation cycled so between two points of one
+        // pair until its increments were cut back).
         let within =
             |at: Option<&Vec<nalgebra::Vector3<f64>>>, x: &nalgebra::Vector3<f64>, d: f64| {
                 at.is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
             };
-        let replaced: Vec<bool> = kept
-            .iter()
-            .map(|e| within(moved.get(&e.pair), &e.a_location(q), 2.0 * reach(e)))
-            .collect();
+        let replaced: Vec<bool> = kept.iter().map(|e| moved.contains_key(&e.pair)).collect();
         let new_zones = loaded.len();
         let moved_zones = moved.len();
-        // A fresh element joins where no element of the increment that stays is within reach
-        // of it: a new zone's, or a moved zone's inside the replaced part (at its border the
-        // increment's elements stay and the fresh ones there do not join, so that no contact is
-        // counted twice).
+        // A fresh element joins if its pair's zones moved, or where no element of the
+        // increment is within reach of it and it belongs to a new zone.
         fresh.retain(|e| {
+            if moved.contains_key(&e.pair) {
+                return true;
+            }
             let x = e.a_location(q);
-            let d = 2.0 * reach(e);
             let clear = known.get(&e.pair).is_none_or(|at| {
                 at.iter()
-                    .all(|&(y, _, i)| replaced[i] || (x - y).norm_squared() > reach(e).powi(2))
+                    .all(|&(y, ..)| (x - y).norm_squared() > reach(e).powi(2))
             });
-            clear && (within(loaded.get(&e.pair), &x, d) || within(moved.get(&e.pair), &x, d))
+            clear && within(loaded.get(&e.pair), &x, 2.0 * reach(e))
         });
         // The increment's elements and their friction states, side by side, less the replaced.
         let (mut kept, mut pending): (Vec<_>, Vec<_>) = kept
@@ -587,6 +617,7 @@ impl<'s> ContactEngine<'s> {
         NewContacts {
             joined: new_zones,
             replaced: moved_zones,
+            most_moved,
         }
     }
 

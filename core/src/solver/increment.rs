@@ -769,6 +769,7 @@ impl Run {
         // settling ends at the last equilibrium). One whose passes are spent on new zones only
         // is accepted with its last solve's elements (the next detection starts from there).
         let (mut passes, mut zones_moving) = (0, false);
+        let mut most_moved = Vec::new();
         while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
             if passes >= c.settings.new_pair_detections
                 || !c.detects_new_pairs()
@@ -791,6 +792,19 @@ impl Run {
                 )));
                 zones_moving = true;
                 break;
+            }
+            // Two placements of a pair's elements answering each other: the same zone found
+            // stale by the same gaps two passes apart. The passes left would repeat them.
+            most_moved.push(added.most_moved);
+            if let [.., Some(then), _, Some(now)] = most_moved[..] {
+                if repeats(&then, &now) {
+                    res = Err(StepError::Failed(format!(
+                        "the elements of a contact pair alternate between two placements (detections {} and {passes} found it stale alike)",
+                        passes - 2
+                    )));
+                    zones_moving = true;
+                    break;
+                }
             }
             if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
                 return Ok(Err(stop));
@@ -1433,10 +1447,63 @@ pub(super) fn check_bodies(
     Ok(())
 }
 
+/// Whether two passes found the same zone stale by the same gaps (within 10⁻⁴ r) at the same
+/// place (within 10⁻³ r): the replacements cycle. A zone still converging towards its place
+/// moves by more between passes two apart.
+fn repeats(
+    then: &crate::contact::engine::MovedZone,
+    now: &crate::contact::engine::MovedZone,
+) -> bool {
+    then.pair == now.pair
+        && (then.fresh_gap - now.fresh_gap).abs() <= 1e-4
+        && (then.kept_gap - now.kept_gap).abs() <= 1e-4
+        && (then.at - now.at).norm() <= 1e-3 * now.radius
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::load::StageContact;
+
+    /// A cycle of replacements is the same pair found stale at the same place by the same
+    /// gaps two passes apart; a zone that still moves, deepens or is another pair's is not.
+    #[test]
+    fn replacements_cycle_only_when_a_zone_repeats() {
+        use crate::contact::element::Pair;
+        use crate::contact::engine::MovedZone;
+        let zone = MovedZone {
+            pair: Pair::Filaments {
+                a: 3,
+                b: 4,
+                image: 0,
+            },
+            at: nalgebra::Vector3::new(0.76, 2.37, 1.26),
+            fresh_gap: -0.0165,
+            kept_gap: -0.0011,
+            radius: 0.11,
+        };
+        assert!(repeats(&zone, &zone));
+        let mut moved = zone;
+        moved.at.x += 0.01 * zone.radius;
+        assert!(!repeats(&zone, &moved), "moved along by 10⁻² r");
+        let mut deeper = zone;
+        deeper.fresh_gap -= 1e-3;
+        assert!(!repeats(&zone, &deeper), "10⁻³ r deeper");
+        let mut other = zone;
+        other.pair = Pair::Filaments {
+            a: 3,
+            b: 5,
+            image: 0,
+        };
+        assert!(!repeats(&zone, &other), "another pair");
+        let mut same = zone;
+        same.at.y += 1e-4 * zone.radius;
+        same.kept_gap += 1e-5;
+        assert!(
+            repeats(&zone, &same),
+            "within round-off of a converged solve"
+        );
+    }
 
     /// The increment control on its own: a stage of 4 increments that may grow to half the
     /// stage; growth after easy increments, halving on failure, the give-up after

@@ -69,7 +69,31 @@ pub struct Forming {
     pub tools: Vec<FormingTool>,
     /// The stages, as `Sequence`'s: `[(name: "press", increments: 10)]`.
     pub stages: Vec<StageDef>,
+    /// Increments of a release before the tools move (default 2; 0: none), as the
+    /// compression's: the start state is another run's end, an equilibrium of that run's
+    /// conditions and contact elements, not of these — the contact detected again at the same
+    /// state is out of balance by up to a few times the reactions (the 2 × 2 × 7 cell's relaxed
+    /// state: 3.5 N against 0.6 N), which no cut-back of the tools' first step removes. With the
+    /// tools in place and the stage's drag (`release_stabilisation`), the cell comes to rest
+    /// under this scenario's conditions and contact first. Its steps are rows of
+    /// `forming.csv` with the tools at the start of their paths.
+    #[serde(default = "d_release")]
+    pub release: usize,
+    /// The release's stabilisation (× E r_min, as `Newton(stabilisation)`; default 10⁻⁶, the
+    /// compression's), held over the release; its increments come to rest at the end.
+    #[serde(default = "d_release_stabilisation")]
+    pub release_stabilisation: f64,
 }
+
+fn d_release() -> usize {
+    2
+}
+fn d_release_stabilisation() -> f64 {
+    1e-6
+}
+
+/// The release stage's name.
+pub const RELEASE: &str = "release";
 
 impl Validate for Forming {
     fn validate(&self) -> Result<(), ParamError> {
@@ -79,6 +103,23 @@ impl Validate for Forming {
         .validate()?;
         if self.tools.is_empty() {
             return Err(ParamError::new("tools", "needs at least one tool"));
+        }
+        if !(self.release_stabilisation > 0.0 && self.release_stabilisation.is_finite()) {
+            return Err(ParamError::new(
+                "release_stabilisation",
+                format!(
+                    "must be a positive finite factor, got {}",
+                    self.release_stabilisation
+                ),
+            ));
+        }
+        if self.release > 0 {
+            if let Some(i) = self.stages.iter().position(|s| s.name == RELEASE) {
+                return Err(ParamError::new(
+                    format!("stages[{i}].name"),
+                    format!("'{RELEASE}' is the release's (set `release: 0` to name a stage so)"),
+                ));
+            }
         }
         for (i, t) in self.tools.iter().enumerate() {
             if self.tools[..i].iter().any(|o| o.name == t.name) {
@@ -123,13 +164,23 @@ fn anchors(model: &Model, q: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
 }
 
 impl LoadCase for Forming {
-    /// `Sequence`'s stages, their crossings sampled for loading
-    /// (`Stage::crossing_sampling`): yarns pressed round the tools slide along those they cross.
+    /// The release (tools in place, held drag, at rest), then `Sequence`'s stages; their
+    /// crossings sampled for loading (`Stage::crossing_sampling`): yarns pressed round the
+    /// tools slide along those they cross.
     fn stages(&self) -> Vec<Stage> {
-        let mut stages = Sequence {
-            stages: self.stages.clone(),
+        let mut stages = Vec::new();
+        if self.release > 0 {
+            let c = self.release_stabilisation;
+            let mut release = Stage::fixed(RELEASE, self.release, Default::default());
+            release.stabilisation = Some((c, c));
+            stages.push(release);
         }
-        .stages();
+        stages.extend(
+            Sequence {
+                stages: self.stages.clone(),
+            }
+            .stages(),
+        );
         for s in &mut stages {
             s.crossing_sampling = Some(tela_core::contact::beams::LOADING_CROSSING_SAMPLING);
             // The tools' forces are a curve of equilibria: a stage's drag, if it has one,

@@ -753,18 +753,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     }
     let _guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
     let checkpoint = if opts.resume {
-        let c = read_checkpoint(&out.join("checkpoint.json"))?;
-        check_checkpoint(&c, &model, &scenario, &stages, tool_labels.len())
-            .map_err(|m| Error::Other(format!("{}: {m}", out.join("checkpoint.json").display())))?;
-        if c.scenario_sha256 != hash {
-            eprintln!(
-                "warning: {} is not the scenario the checkpoint was written with (sha256 {} then, {} now); resuming with it as it is",
-                path.display(),
-                &c.scenario_sha256[..12.min(c.scenario_sha256.len())],
-                &hash[..12.min(hash.len())]
-            );
-        }
-        Some(c)
+        Some(resume_checkpoint(
+            out,
+            (&model, &scenario, &stages),
+            tool_labels.len(),
+            &path,
+            &hash,
+        )?)
     } else {
         None
     };
@@ -804,28 +799,8 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         &out.join(crate::output::guard::TOOLS),
         crate::scenario::fragment_to_ron(tools).as_bytes(),
     )?;
-    let mut writers = Vec::new();
-    for mut w in scenario.load.writers(&load_cx, out)? {
-        if let Some(c) = &checkpoint {
-            w.resume(&c.state.records)?;
-        }
-        writers.push(w);
-    }
-    for o in &scenario.outputs {
-        let mut w = o.open(out, &model)?;
-        if let Some(c) = &checkpoint {
-            w.resume(&c.state.records)?;
-        }
-        writers.push(w);
-    }
-    let bar = opts.progress.then(|| {
-        let b = ProgressBar::new(1000);
-        b.set_style(
-            ProgressStyle::with_template("{prefix} [{elapsed_precise}] {bar:30} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b
-    });
+    let writers = open_writers(&scenario, &load_cx, out, checkpoint.as_ref())?;
+    let bar = opts.progress.then(progress_bar);
     let mut monitor = RunMonitor {
         model: &model,
         out,
@@ -854,13 +829,10 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     }
     monitor.start_history()?;
     let mut engine = match &scenario.contact {
-        Some(c) => {
-            let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-            Some(
-                ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names)
-                    .map_err(|e| e.in_scenario(&path, &text))?,
-            )
-        }
+        Some(c) => Some(
+            ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names)
+                .map_err(|e| e.in_scenario(&path, &text))?,
+        ),
         None => None,
     };
     let outcome = solver::solve(
@@ -879,35 +851,13 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     if let Some(b) = &monitor.bar {
         b.finish_and_clear();
     }
-    // The last converged frame is always in the series, whatever `every` says. Its contact is
-    // the engine's: the converged increment's elements, or, for a run stopped inside an
-    // increment, the contact detected again at the last converged state
-    // (`ContactEngine::show_converged`).
-    if let Some(rec) = monitor.records.last().cloned() {
-        let reactions = std::mem::take(&mut monitor.last_reactions);
-        let contact = engine.as_ref().map_or(&[][..], |e| &e.elements[..]);
-        let frame = Frame {
-            model: &model,
-            record: &rec,
-            q: &outcome.q,
-            reactions: &reactions,
-            contact,
-            penetration: outcome.detected_penetration.map(|detected| Penetration {
-                elements: outcome
-                    .contact
-                    .last()
-                    .map_or(0.0, |r| r.max_penetration_ratio),
-                detected,
-            }),
-            last: true,
-            units: &scenario.units,
-            tools: monitor.tools,
-            stages: &names,
-        };
-        for w in &mut monitor.writers {
-            w.write(&frame)?;
-        }
-    }
+    write_last_frame(
+        &mut monitor,
+        engine.as_ref(),
+        &outcome,
+        &scenario.units,
+        &names,
+    )?;
     let mut files = vec![
         PathBuf::from("summary.json"),
         PathBuf::from("history.csv"),
@@ -920,34 +870,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         w.finish()?;
         files.extend(w.files());
     }
-    let mut stopped_by = None;
-    let (status, message) = match &outcome.status {
-        Ok(()) => ("converged".to_string(), None),
-        Err(e @ Error::Interrupted { .. }) => {
-            let by_signal = opts
-                .interrupt
-                .as_ref()
-                .is_some_and(|f| f.load(Ordering::SeqCst));
-            stopped_by = Some(if by_signal { "signal" } else { "max_steps" }.to_string());
-            let why = if by_signal {
-                e.to_string()
-            } else {
-                format!(
-                    "{e} (--max-steps {}: continue with --resume)",
-                    opts.max_steps.unwrap_or(0)
-                )
-            };
-            ("interrupted".to_string(), Some(why))
-        }
-        Err(e @ Error::Solver { .. }) => {
-            // The stage it names is the load case's: where the scenario writes it.
-            let at = crate::scenario::locate(&text, "load").map_or(String::new(), |(l, c)| {
-                format!(" (the load case: {}:{l}:{c})", path.display())
-            });
-            ("failed".to_string(), Some(format!("{e}{at}")))
-        }
-        Err(e) => ("failed".to_string(), Some(e.to_string())),
-    };
+    let (status, message, stopped_by) = run_status(&outcome.status, opts, &text, &path);
     let last = monitor.records.last();
     let mut probes = serde_json::Map::new();
     if let Some(row) = monitor.rows.last() {
@@ -955,40 +878,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
             probes.insert(c.clone(), serde_json::json!(v));
         }
     }
-    let constraints = {
-        let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-        let rmin = model.smallest_radius();
-        let ls = match last {
-            Some(r) => crate::bc::LoadState {
-                stage: r.stage,
-                stage_name: &r.stage_name,
-                lambda: r.lambda,
-            },
-            None => crate::bc::LoadState {
-                stage: 0,
-                stage_name: &names[0],
-                lambda: 0.0,
-            },
-        };
-        let cx = crate::bc::BcContext {
-            model: &model,
-            stages: &names,
-        };
-        scenario
-            .conditions
-            .iter()
-            .enumerate()
-            .filter_map(|(i, c)| {
-                let v = c.violation(&cx, &ls, &outcome.q)?;
-                let label = c.label().map_or(String::new(), |l| format!(" '{l}'"));
-                Some(ConstraintReport {
-                    condition: format!("conditions[{i}] ({}){label}", c.plugin_name()),
-                    largest_violation: v,
-                    relative_to_radius: v / rmin,
-                })
-            })
-            .collect()
-    };
+    let constraints = constraint_reports(&model, &scenario, &names, last, &outcome.q);
     let summary = Summary {
         status,
         message,
@@ -1052,4 +942,173 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         probe_columns: columns,
         probe_rows: rows,
     })
+}
+
+/// The run's progress bar (`--progress`): elapsed time, a bar of the run's steps, the last
+/// step's message.
+fn progress_bar() -> ProgressBar {
+    let b = ProgressBar::new(1000);
+    b.set_style(
+        ProgressStyle::with_template("{prefix} [{elapsed_precise}] {bar:30} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// The checkpoint of the run in `out`, to resume: checked against the model, the scenario and
+/// its stages; a scenario changed since it was written is said and used as it is.
+fn resume_checkpoint(
+    out: &Path,
+    (model, scenario, stages): (&Model, &crate::scenario::Scenario, &[crate::load::Stage]),
+    n_tools: usize,
+    path: &Path,
+    hash: &str,
+) -> Result<Checkpoint> {
+    let c = read_checkpoint(&out.join("checkpoint.json"))?;
+    check_checkpoint(&c, model, scenario, stages, n_tools)
+        .map_err(|m| Error::Other(format!("{}: {m}", out.join("checkpoint.json").display())))?;
+    if c.scenario_sha256 != hash {
+        eprintln!(
+            "warning: {} is not the scenario the checkpoint was written with (sha256 {} then, {} now); resuming with it as it is",
+            path.display(),
+            &c.scenario_sha256[..12.min(c.scenario_sha256.len())],
+            &hash[..12.min(hash.len())]
+        );
+    }
+    Ok(c)
+}
+
+/// The load case's writers, then the outputs', each resumed from the checkpoint's records.
+fn open_writers(
+    scenario: &crate::scenario::Scenario,
+    load_cx: &crate::load::LoadContext,
+    out: &Path,
+    checkpoint: Option<&Checkpoint>,
+) -> Result<Vec<Box<dyn OutputWriter>>> {
+    let mut writers = Vec::new();
+    for w in scenario.load.writers(load_cx, out)? {
+        writers.push(w);
+    }
+    for o in &scenario.outputs {
+        writers.push(o.open(out, load_cx.model)?);
+    }
+    if let Some(c) = checkpoint {
+        for w in &mut writers {
+            w.resume(&c.state.records)?;
+        }
+    }
+    Ok(writers)
+}
+
+/// The last converged frame, always in the series whatever `every` says. Its contact is the
+/// engine's: the converged increment's elements, or, for a run stopped inside an increment,
+/// the contact detected again at the last converged state (`ContactEngine::show_converged`).
+fn write_last_frame(
+    monitor: &mut RunMonitor,
+    engine: Option<&ContactEngine>,
+    outcome: &solver::SolveOutcome,
+    units: &crate::scenario::Units,
+    stages: &[String],
+) -> Result<()> {
+    let Some(rec) = monitor.records.last().cloned() else {
+        return Ok(());
+    };
+    let reactions = std::mem::take(&mut monitor.last_reactions);
+    let frame = Frame {
+        model: monitor.model,
+        record: &rec,
+        q: &outcome.q,
+        reactions: &reactions,
+        contact: engine.map_or(&[][..], |e| &e.elements[..]),
+        penetration: outcome.detected_penetration.map(|detected| Penetration {
+            elements: outcome
+                .contact
+                .last()
+                .map_or(0.0, |r| r.max_penetration_ratio),
+            detected,
+        }),
+        last: true,
+        units,
+        tools: monitor.tools,
+        stages,
+    };
+    for w in &mut monitor.writers {
+        w.write(&frame)?;
+    }
+    Ok(())
+}
+
+/// `summary.json`'s status, message and what stopped an interrupted run (`signal` or
+/// `max_steps`). A solver's failure names the load case's place in the scenario.
+fn run_status(
+    status: &Result<()>,
+    opts: &RunOptions,
+    text: &str,
+    path: &Path,
+) -> (String, Option<String>, Option<String>) {
+    match status {
+        Ok(()) => ("converged".to_string(), None, None),
+        Err(e @ Error::Interrupted { .. }) => {
+            let by_signal = opts
+                .interrupt
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::SeqCst));
+            let why = if by_signal {
+                e.to_string()
+            } else {
+                format!(
+                    "{e} (--max-steps {}: continue with --resume)",
+                    opts.max_steps.unwrap_or(0)
+                )
+            };
+            let by = if by_signal { "signal" } else { "max_steps" };
+            ("interrupted".to_string(), Some(why), Some(by.to_string()))
+        }
+        Err(e @ Error::Solver { .. }) => {
+            // The stage it names is the load case's: where the scenario writes it.
+            let at = crate::scenario::locate(text, "load").map_or(String::new(), |(l, c)| {
+                format!(" (the load case: {}:{l}:{c})", path.display())
+            });
+            ("failed".to_string(), Some(format!("{e}{at}")), None)
+        }
+        Err(e) => ("failed".to_string(), Some(e.to_string()), None),
+    }
+}
+
+/// Each condition's largest violation at the last converged state (at the start if none).
+fn constraint_reports(
+    model: &Model,
+    scenario: &crate::scenario::Scenario,
+    stages: &[String],
+    last: Option<&StepRecord>,
+    q: &[f64],
+) -> Vec<ConstraintReport> {
+    let rmin = model.smallest_radius();
+    let ls = match last {
+        Some(r) => crate::bc::LoadState {
+            stage: r.stage,
+            stage_name: &r.stage_name,
+            lambda: r.lambda,
+        },
+        None => crate::bc::LoadState {
+            stage: 0,
+            stage_name: &stages[0],
+            lambda: 0.0,
+        },
+    };
+    let cx = crate::bc::BcContext { model, stages };
+    scenario
+        .conditions
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let v = c.violation(&cx, &ls, q)?;
+            let label = c.label().map_or(String::new(), |l| format!(" '{l}'"));
+            Some(ConstraintReport {
+                condition: format!("conditions[{i}] ({}){label}", c.plugin_name()),
+                largest_violation: v,
+                relative_to_radius: v / rmin,
+            })
+        })
+        .collect()
 }

@@ -430,3 +430,114 @@ fn a_zone_that_slid_away_from_its_elements_is_replaced() {
     assert_eq!(before, after);
     assert!((detected - after).abs() < 1e-9);
 }
+
+/// **A long zone that slid is replaced whole.** Two parallel filaments side by side along x
+/// (40 r long, touching 0.02 r deep, as two macro-filaments of one yarn), their one zone of
+/// contact sampled at one element per half radius. By the converged state the upper one has slid
+/// 0.5 r along itself — the zone's intermediate geometry, and with it the fresh elements'
+/// sections on the lower one, move by 0.25 r — and the lower one has risen 0.1 r at one node
+/// of its first quarter (the one nearest a fresh section and furthest from the increment's),
+/// into the upper: a dent two elements wide that the increment's elements, on their sections,
+/// see 0.098 r deep and the fresh ones 0.113 r. The zone moved: every element
+/// of the pair goes and every fresh one comes, so that the pair's elements are a fresh
+/// detection's — the same places, weights and gaps — all along the zone, also beyond twice a
+/// contact's reach of the dent. (Replaced only within that reach, the zone kept a seam of
+/// the increment's elements beside the fresh ones, which the next solve pressed into and the
+/// next detection found stale: the 2 × 2 × 7 cell's relaxation cycled so.)
+#[test]
+fn a_long_zone_that_slid_is_replaced_whole() {
+    use tela::core::load::StageContact;
+    tela::init();
+    let text = format!(
+        r#"Scenario(
+    title: "side by side",
+    topology: Explicit(filaments: [
+        (name: "lower", from: (-2, 0, -0.1), to: (2, 0, -0.1), elements: 40, radius: {R}),
+        (name: "upper", from: (-2, 0, 0.098), to: (2, 0, 0.098), elements: 40, radius: {R}),
+    ]),
+    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
+    beam: EnhancedDirectorBeam(),
+    contact: (law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01), spacing: 0.5),
+    load: Ramp(increments: 10),
+)"#
+    );
+    let s = tela::core::scenario::parse(&text, std::path::Path::new("parallel.ron")).unwrap();
+    let model = s.build().unwrap();
+    let settings = s.contact.as_ref().unwrap();
+    let names = vec!["load".to_string()];
+    let p = model.layout.per_node;
+    let q0 = model.reference.clone();
+    let mut q1 = q0.clone();
+    let (lower, upper) = (&model.filaments[0], &model.filaments[1]);
+    for n in upper.first_node..upper.first_node + upper.n_nodes {
+        q1[n * p] += 0.5 * R;
+    }
+    let engine_at = |q: &[f64], at: &[f64]| {
+        let mut engine = ContactEngine::new(settings, 276000.0, &model, &names).unwrap();
+        engine.set_stage_contact(StageContact::Standard);
+        engine.crossing_sampling = Some(0.005);
+        engine.replace_moved_zones = true;
+        engine.detect(&model, q, &load(0.0), &load(0.1), &names);
+        engine.evaluate_all(at);
+        engine
+    };
+    // The dent: at the lower one's node, in its first quarter, nearest a fresh element's
+    // section and furthest from the increment's.
+    let xs = |e: &ContactEngine| -> Vec<f64> {
+        e.elements.iter().map(|e| e.a_location(&q1).x).collect()
+    };
+    let (kept_x, fresh_x) = (xs(&engine_at(&q0, &q1)), xs(&engine_at(&q1, &q1)));
+    let off = |x: f64, at: &[f64]| at.iter().map(|y| (x - y).abs()).fold(f64::MAX, f64::min);
+    let dent = (lower.first_node..lower.first_node + lower.n_nodes)
+        .filter(|&n| q0[n * p] < -1.0 && q0[n * p] > -1.9)
+        .max_by(|&m, &n| {
+            let gain = |n: usize| off(q0[n * p], &kept_x) - off(q0[n * p], &fresh_x);
+            gain(m).total_cmp(&gain(n))
+        })
+        .unwrap();
+    q1[dent * p + 2] += 0.1 * R;
+    let engine_at = |q: &[f64]| engine_at(q, &q1);
+    let mut engine = engine_at(&q0);
+    let before = engine.max_penetration();
+    let found = engine.add_new_pairs(&model, &q1, &q0, &load(0.0), &load(0.1), &names);
+    engine.evaluate_all(&q1);
+    let fresh = engine_at(&q1);
+    let key = |e: &tela::core::contact::element::ContactElement| {
+        let x = e.a_location(&q1);
+        (x.x, x.y, x.z, e.weight, e.gap)
+    };
+    let sorted = |e: &ContactEngine| {
+        let mut v: Vec<_> = e.elements.iter().map(key).collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        v
+    };
+    let (got, want) = (sorted(&engine), sorted(&fresh));
+    println!(
+        "{} elements, {} fresh; deepest {before} r before, {} r after, {} r fresh",
+        got.len(),
+        want.len(),
+        engine.max_penetration(),
+        fresh.max_penetration()
+    );
+    assert_eq!((found.replaced, found.joined), (1, 0), "{found:?}");
+    assert!(want.len() >= 80, "{} elements along 40 r", want.len());
+    // The increment's elements far from the dent (their sections 0.25 r from the fresh ones').
+    let kept_far = engine_at(&q0)
+        .elements
+        .iter()
+        .filter(|e| e.a_location(&q1).x > 0.0)
+        .map(key)
+        .collect::<Vec<_>>();
+    assert!(
+        kept_far.iter().all(|k| !want.contains(k)),
+        "the increment's elements differ from the fresh ones"
+    );
+    assert_eq!(got, want, "the pair's elements are the fresh detection's");
+    // The dent, seen deeper by the fresh sampling than by the increment's elements by more
+    // than the stale threshold (2ε r, ε = 0.005).
+    assert!(
+        fresh.max_penetration() > before + 2.0 * 0.005,
+        "{} against {before}",
+        fresh.max_penetration()
+    );
+}

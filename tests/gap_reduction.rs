@@ -46,13 +46,35 @@ fn crossing(
     upper_z: f64,
     contact: &str,
 ) -> tela::core::scenario::Scenario {
+    two_filaments(
+        (
+            &format!("(0, -{half}, -0.1)"),
+            &format!("(0, {half}, -0.1)"),
+        ),
+        (
+            &format!("(-{half}, 0, {upper_z})"),
+            &format!("({half}, 0, {upper_z})"),
+        ),
+        elements,
+        contact,
+    )
+}
+
+/// Filaments "lower" and "upper" of radius R, each straight from its first point to its second
+/// in `elements` elements, with `contact`, loaded by a ramp.
+fn two_filaments(
+    (lower_from, lower_to): (&str, &str),
+    (upper_from, upper_to): (&str, &str),
+    elements: usize,
+    contact: &str,
+) -> tela::core::scenario::Scenario {
     tela::init();
     let text = format!(
         r#"Scenario(
-    title: "crossing",
+    title: "two filaments",
     topology: Explicit(filaments: [
-        (name: "lower", from: (0, -{half}, -0.1), to: (0, {half}, -0.1), elements: {elements}, radius: {R}),
-        (name: "upper", from: (-{half}, 0, {upper_z}), to: ({half}, 0, {upper_z}), elements: {elements}, radius: {R}),
+        (name: "lower", from: {lower_from}, to: {lower_to}, elements: {elements}, radius: {R}),
+        (name: "upper", from: {upper_from}, to: {upper_to}, elements: {elements}, radius: {R}),
     ]),
     material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
     beam: EnhancedDirectorBeam(),
@@ -60,7 +82,25 @@ fn crossing(
     load: Ramp(increments: 10),
 )"#
     );
-    tela::core::scenario::parse(&text, std::path::Path::new("crossing.ron")).unwrap()
+    tela::core::scenario::parse(&text, std::path::Path::new("two_filaments.ron")).unwrap()
+}
+
+/// An engine of the relaxation's kind — standard contact, crossings sampled to ε = 0.5 % r,
+/// moved zones replaced if `replace` — with the elements detected at `q` for the increment
+/// 0 → 0.1.
+fn replacing_engine<'s>(
+    settings: &'s tela::core::contact::ContactSettings,
+    model: &tela::core::model::Model,
+    names: &[String],
+    q: &[f64],
+    replace: bool,
+) -> ContactEngine<'s> {
+    let mut engine = ContactEngine::new(settings, 276000.0, model, names).unwrap();
+    engine.set_stage_contact(tela::core::load::StageContact::Standard);
+    engine.crossing_sampling = Some(0.005);
+    engine.replace_moved_zones = replace;
+    engine.detect(model, q, &load(0.0), &load(0.1), names);
+    engine
 }
 
 /// The deepest reference gap g_ini of the elements built from `q` for the increment 0 → 0.1.
@@ -373,7 +413,6 @@ fn the_detected_penetration_leaves_the_engine_as_it_was() {
 /// elements; where the filaments have not moved, nothing is replaced.
 #[test]
 fn a_zone_that_slid_away_from_its_elements_is_replaced() {
-    use tela::core::load::StageContact;
     let s = crossing(
         2.0,
         40,
@@ -397,11 +436,7 @@ fn a_zone_that_slid_away_from_its_elements_is_replaced() {
         }
     }
     let run = |replace: bool, q1: &[f64]| {
-        let mut engine = ContactEngine::new(settings, 276000.0, &model, &names).unwrap();
-        engine.set_stage_contact(StageContact::Standard);
-        engine.crossing_sampling = Some(0.005);
-        engine.replace_moved_zones = replace;
-        engine.detect(&model, &q0, &load(0.0), &load(0.1), &names);
+        let mut engine = replacing_engine(settings, &model, &names, &q0, replace);
         assert!(!engine.elements.is_empty());
         engine.evaluate_all(q1);
         let before = engine.max_penetration();
@@ -446,22 +481,12 @@ fn a_zone_that_slid_away_from_its_elements_is_replaced() {
 /// next detection found stale: the 2 × 2 × 7 cell's relaxation cycled so.)
 #[test]
 fn a_long_zone_that_slid_is_replaced_whole() {
-    use tela::core::load::StageContact;
-    tela::init();
-    let text = format!(
-        r#"Scenario(
-    title: "side by side",
-    topology: Explicit(filaments: [
-        (name: "lower", from: (-2, 0, -0.1), to: (2, 0, -0.1), elements: 40, radius: {R}),
-        (name: "upper", from: (-2, 0, 0.098), to: (2, 0, 0.098), elements: 40, radius: {R}),
-    ]),
-    material: StVenantKirchhoff(young: 276000.0, poisson: 0.3),
-    beam: EnhancedDirectorBeam(),
-    contact: (law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01), spacing: 0.5),
-    load: Ramp(increments: 10),
-)"#
+    let s = two_filaments(
+        ("(-2, 0, -0.1)", "(2, 0, -0.1)"),
+        ("(-2, 0, 0.098)", "(2, 0, 0.098)"),
+        40,
+        "(law: PenaltyCoulomb(penalty: Auto, regularisation: 0.01), spacing: 0.5)",
     );
-    let s = tela::core::scenario::parse(&text, std::path::Path::new("parallel.ron")).unwrap();
     let model = s.build().unwrap();
     let settings = s.contact.as_ref().unwrap();
     let names = vec!["load".to_string()];
@@ -473,11 +498,7 @@ fn a_long_zone_that_slid_is_replaced_whole() {
         q1[n * p] += 0.5 * R;
     }
     let engine_at = |q: &[f64], at: &[f64]| {
-        let mut engine = ContactEngine::new(settings, 276000.0, &model, &names).unwrap();
-        engine.set_stage_contact(StageContact::Standard);
-        engine.crossing_sampling = Some(0.005);
-        engine.replace_moved_zones = true;
-        engine.detect(&model, q, &load(0.0), &load(0.1), &names);
+        let mut engine = replacing_engine(settings, &model, &names, q, true);
         engine.evaluate_all(at);
         engine
     };

@@ -533,19 +533,19 @@ impl<'s> ContactEngine<'s> {
         // Each fresh element: of a new zone (no element of its pair within reach), of a moved
         // zone (deeper than every element of its pair within reach by more than the stale
         // threshold: those elements are replaced), or of a zone the increment has.
-        let mut moved: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
+        let mut moved: std::collections::HashSet<Pair> = Default::default();
         let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
         let mut most_moved = None;
         for e in &fresh {
             let x = e.a_location(q);
-            // The shallowest gap of the pair's elements within reach, if any is.
-            let shallowest = known.get(&e.pair).and_then(|at| {
+            // The deepest gap of the pair's elements within reach, if any is.
+            let deepest_kept = known.get(&e.pair).and_then(|at| {
                 at.iter()
                     .filter(|(y, _, _)| (x - y).norm_squared() <= reach(e).powi(2))
                     .map(|n| n.1)
                     .reduce(f64::min)
             });
-            let Some(shallowest) = shallowest else {
+            let Some(deepest_kept) = deepest_kept else {
                 if e.normal_force > 0.0 {
                     loaded.entry(e.pair).or_default().push(x);
                 }
@@ -554,13 +554,13 @@ impl<'s> ContactEngine<'s> {
             let Some(t) = stale.filter(|_| matches!(e.pair, Pair::Filaments { .. })) else {
                 continue;
             };
-            if e.normal_force > 0.0 && e.gap < shallowest - t * e.scale.radius {
-                moved.entry(e.pair).or_default().push(x);
+            if e.normal_force > 0.0 && e.gap < deepest_kept - t * e.scale.radius {
+                moved.insert(e.pair);
                 let zone = MovedZone {
                     pair: e.pair,
                     at: x,
                     fresh_gap: e.gap / e.scale.radius,
-                    kept_gap: shallowest / e.scale.radius,
+                    kept_gap: deepest_kept / e.scale.radius,
                     radius: e.scale.radius,
                 };
                 if most_moved.is_none_or(|m: MovedZone| {
@@ -576,17 +576,13 @@ impl<'s> ContactEngine<'s> {
         // solve presses into: the next detection finds it stale, and replacing about it moves
         // the seam back (the 2 × 2 × 7 cell's relaxation cycled so between two points of one
         // pair until its increments were cut back).
-        let within =
-            |at: Option<&Vec<nalgebra::Vector3<f64>>>, x: &nalgebra::Vector3<f64>, d: f64| {
-                at.is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
-            };
-        let replaced: Vec<bool> = kept.iter().map(|e| moved.contains_key(&e.pair)).collect();
+        let replaced: Vec<bool> = kept.iter().map(|e| moved.contains(&e.pair)).collect();
         let new_zones = loaded.len();
         let moved_zones = moved.len();
         // A fresh element joins if its pair's zones moved, or where no element of the
         // increment is within reach of it and it belongs to a new zone.
         fresh.retain(|e| {
-            if moved.contains_key(&e.pair) {
+            if moved.contains(&e.pair) {
                 return true;
             }
             let x = e.a_location(q);
@@ -594,7 +590,11 @@ impl<'s> ContactEngine<'s> {
                 at.iter()
                     .all(|&(y, ..)| (x - y).norm_squared() > reach(e).powi(2))
             });
-            clear && within(loaded.get(&e.pair), &x, 2.0 * reach(e))
+            let d = 2.0 * reach(e);
+            clear
+                && loaded
+                    .get(&e.pair)
+                    .is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
         });
         // The increment's elements and their friction states, side by side, less the replaced.
         let (mut kept, mut pending): (Vec<_>, Vec<_>) = kept

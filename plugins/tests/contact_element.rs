@@ -306,6 +306,17 @@ fn split_error(el: &ContactElement, x: &[f64]) -> (f64, Vec<f64>) {
     (err / scale, w)
 }
 
+/// The crossing tests' law without friction.
+fn frictionless() -> PenaltyCoulomb {
+    PenaltyCoulomb {
+        penalty: Penalty::Auto,
+        regularisation: 0.5,
+        zone: Default::default(),
+        friction: 0.0,
+        slip_length: 0.01,
+    }
+}
+
 /// The split a matrix-free solve uses: the within-particle blocks assembled
 /// (`add_tangent(within)`) plus the cross blocks applied (`apply_cross` for both particles)
 /// give the product of the whole assembled tangent, with the extreme-point Hessian and with
@@ -320,13 +331,7 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
             .map(|i| (0..n).map(|j| k.1[j * n + i] * x[j]).sum())
             .collect()
     };
-    let base = PenaltyCoulomb {
-        penalty: Penalty::Auto,
-        regularisation: 0.5,
-        zone: Default::default(),
-        friction: 0.0,
-        slip_length: 0.01,
-    };
+    let base = frictionless();
     for (law, what) in [
         (base.clone(), "frictionless"),
         (
@@ -776,4 +781,112 @@ fn crossing_element_is_invariant_to_sliding_along_either_filament() {
             );
         }
     }
+}
+
+/// The coarse level's Galerkin product of the contact couplings between filaments, built
+/// element by element (`CrossCoupling::galerkin`: the rank-one normal part for elements in
+/// compact form, the element's own product column by column with friction), is Pᵀ C P with
+/// C the whole tangent less its within-particle blocks, formed densely — for a coarse space
+/// that sums two nodes' centroids into one coarse DOF and holds a director.
+#[test]
+fn coarse_galerkin_is_the_projected_cross_coupling() {
+    use tela_core::contact::operator::CrossCoupling;
+    use tela_core::linear::{BlockRow, CoarseSpace};
+    let q = crossing_state();
+    let n = q.len();
+    let base = frictionless();
+    let stick = PenaltyCoulomb {
+        friction: 0.5,
+        slip_length: 10.0,
+        ..base.clone()
+    };
+    let mut elements = Vec::new();
+    for (law, point) in [
+        (&base, ContactPoint::Material),
+        (&base, ContactPoint::Extreme),
+        (&stick, ContactPoint::Extreme),
+    ] {
+        let mut el = crossing(point, &q);
+        el.evaluate(&q, law, &NoReduction, 1.0, &mut vec![0.0; n]);
+        assert!(el.normal_force > 0.0);
+        elements.push(el);
+    }
+    // C densely: the whole tangent less the within-particle blocks.
+    let mut c = vec![0.0; n * n];
+    for el in &elements {
+        let mut full = Dense(n, vec![0.0; n * n]);
+        el.add_tangent(&mut full, false);
+        let mut within = Dense(n, vec![0.0; n * n]);
+        el.add_tangent(&mut within, true);
+        for k in 0..n * n {
+            c[k] += full.1[k] - within.1[k];
+        }
+    }
+    // a is filament 0 (nodes 0, 1), b filament 1 (nodes 2, 3).
+    let mut of = vec![u32::MAX; n];
+    for k in 0..3 {
+        of[k] = k as u32; // node 0's centroid and node 1's: group 0
+        of[9 + k] = k as u32;
+        of[18 + k] = 3 + k as u32; // node 2: group 1
+        of[27 + k] = 6 + k as u32; // node 3: group 2
+        of[27 + 3 + k] = 9 + k as u32; // node 3's d₁: group 3
+    }
+    let space = CoarseSpace {
+        of: of.clone(),
+        groups: 4,
+        sets: vec![(vec![0], 0..1), (vec![1], 1..4)],
+    };
+    let identity: Vec<usize> = (0..n).collect();
+    let op = CrossCoupling {
+        elements: &elements,
+        touching: &[
+            (0..elements.len() as u32).map(|e| (e, 1)).collect(),
+            (0..elements.len() as u32).map(|e| (e, 0)).collect(),
+        ],
+        free_of: &identity,
+        free: &identity,
+        ranges: &[0..18, 18..36],
+        dofs: &[0..18, 18..36],
+        compact: CrossCoupling::compact(&elements),
+    };
+    let mut rows: Vec<BlockRow> = vec![Vec::new(); 4];
+    assert!(tela_core::linear::Operator::galerkin(
+        &op, &space, &mut rows
+    ));
+    let mut expected = vec![vec![0.0; 12]; 12];
+    for i in 0..n {
+        for j in 0..n {
+            if of[i] != u32::MAX && of[j] != u32::MAX {
+                expected[of[i] as usize][of[j] as usize] += c[j * n + i];
+            }
+        }
+    }
+    let scale = expected
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.0);
+    let mut got = vec![vec![0.0; 12]; 12];
+    for (gi, row) in rows.iter().enumerate() {
+        for (gj, b) in row {
+            for r in 0..3 {
+                for k in 0..3 {
+                    got[3 * gi + r][3 * *gj as usize + k] += b[3 * r + k];
+                }
+            }
+        }
+    }
+    for i in 0..12 {
+        for j in 0..12 {
+            let e = (got[i][j] - expected[i][j]).abs();
+            assert!(
+                e <= 1e-12 * scale,
+                "E[{i}][{j}] = {} against {}",
+                got[i][j],
+                expected[i][j]
+            );
+        }
+    }
+    // The director's coarse DOF is coupled (the extreme point's support): not a trivial check.
+    assert!((0..12).any(|i| expected[i][9].abs() > 1e-6 * scale));
 }

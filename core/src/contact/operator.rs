@@ -17,7 +17,7 @@
 //! and the result is the same on any number of threads.
 
 use super::element::ContactElement;
-use crate::linear::Operator;
+use crate::linear::{BlockRow, CoarseSpace, Operator};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -132,8 +132,9 @@ impl CrossCoupling<'_> {
     }
 }
 
-impl Operator for CrossCoupling<'_> {
-    fn apply(&self, x: &[f64], y: &mut [f64]) {
+impl CrossCoupling<'_> {
+    /// y = K_cross x.
+    fn apply_cross(&self, x: &[f64], y: &mut [f64]) {
         let mut xg = vec![0.0; self.free_of.len()];
         for (&d, v) in self.free.iter().zip(x) {
             xg[d] = *v;
@@ -209,5 +210,184 @@ impl Operator for CrossCoupling<'_> {
                     }
                 }
             });
+    }
+}
+
+impl CrossCoupling<'_> {
+    /// Adds element `e`'s cross block from particle `out`'s DOFs to the other's, projected on
+    /// the coarse space, column by column: x = P e_c on the other particle's DOFs, the
+    /// element's own product, restricted to `rows` (groups from `first`). For the elements
+    /// without [`Compact`] form (friction, sliding, tool points).
+    #[allow(clippy::too_many_arguments)]
+    fn galerkin_general(
+        &self,
+        el: &ContactElement,
+        out: usize,
+        space: &CoarseSpace,
+        x: &mut [f64],
+        rows: &mut [BlockRow],
+        first: u32,
+    ) {
+        let other = 1 - out;
+        let p = if other == 0 { &el.b } else { &el.a };
+        let mut cand: Vec<usize> = Vec::with_capacity(12);
+        p.for_terms(|d, _| cand.extend(d..d + 3));
+        if let (0, Some(sl)) = (other, &el.slide) {
+            sl.window_nodes().for_each(|d| cand.extend(d..d + 3));
+        }
+        cand.sort_unstable();
+        cand.dedup();
+        let of = |d: usize| space.of_global(self.free_of, d);
+        cand.retain(|&d| of(d) != u32::MAX);
+        let mut done: Vec<u32> = Vec::with_capacity(cand.len());
+        for &d0 in &cand {
+            let cj = of(d0);
+            if done.contains(&cj) {
+                continue;
+            }
+            done.push(cj);
+            for &d in &cand {
+                if of(d) == cj {
+                    x[d] = 1.0;
+                }
+            }
+            let s = el.gap_rates(x)[other];
+            el.apply_cross_with(out, s, x, |d, v| {
+                for k in 0..3 {
+                    let ci = of(d + k);
+                    if ci == u32::MAX || v[k] == 0.0 {
+                        continue;
+                    }
+                    let Some(row) = (ci / 3)
+                        .checked_sub(first)
+                        .and_then(|g| rows.get_mut(g as usize))
+                    else {
+                        continue;
+                    };
+                    crate::linear::add_block(
+                        row,
+                        cj / 3,
+                        (ci % 3) as usize,
+                        (cj % 3) as usize,
+                        v[k],
+                    );
+                }
+            });
+            for &d in &cand {
+                x[d] = 0.0;
+            }
+        }
+    }
+}
+
+/// The block of `row` for column group `gj`, made if absent.
+#[inline]
+fn block_mut(row: &mut BlockRow, gj: u32) -> &mut [f64; 9] {
+    let k = match row.iter().position(|e| e.0 == gj) {
+        Some(k) => k,
+        None => {
+            row.push((gj, [0.0; 9]));
+            row.len() - 1
+        }
+    };
+    &mut row[k].1
+}
+
+impl Operator for CrossCoupling<'_> {
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.apply_cross(x, y)
+    }
+
+    /// Pᵀ K_cross P, element by element and set by set (a yarn's filaments write the rows of
+    /// that yarn's groups): for an element in [`Compact`] form the normal part's rank one,
+    /// −f_N′ (Pᵀ∇_out g)(Pᵀ∇_other g)ᵀ, whose coarse gradients are the centroid coefficients
+    /// times N; otherwise the element's own product column by column.
+    fn galerkin(&self, space: &CoarseSpace, rows: &mut [BlockRow]) -> bool {
+        let mut slices: Vec<&mut [BlockRow]> = Vec::with_capacity(space.sets.len());
+        let mut rest = rows;
+        let mut at = 0u32;
+        for (_, r) in &space.sets {
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut((r.start - at) as usize);
+            let (mine, tail) = tail.split_at_mut((r.end - r.start) as usize);
+            slices.push(mine);
+            rest = tail;
+            at = r.end;
+        }
+        let of = |d: usize| space.of_global(self.free_of, d);
+        slices
+            .into_par_iter()
+            .zip(space.sets.par_iter())
+            .for_each(|(rows, (filaments, range))| {
+                let first = range.start;
+                let mut x: Vec<f64> = Vec::new();
+                for &f in filaments {
+                    for &(e, side) in &self.touching[f] {
+                        let (e, out) = (e as usize, side as usize);
+                        let c = &self.compact[e];
+                        if c.general {
+                            if x.is_empty() {
+                                x = vec![0.0; self.free_of.len()];
+                            }
+                            self.galerkin_general(
+                                &self.elements[e],
+                                out,
+                                space,
+                                &mut x,
+                                rows,
+                                first,
+                            );
+                            continue;
+                        }
+                        if c.df_n == 0.0 {
+                            continue;
+                        }
+                        let n = c.normal;
+                        let other = 1 - out;
+                        let offs = [0, c.directors[0] as usize, c.directors[1] as usize];
+                        for (&no, co) in c.nodes[out].iter().zip(&c.coef[out]) {
+                            for (&oo, &wo) in offs.iter().zip(co) {
+                                let ci: [u32; 3] =
+                                    std::array::from_fn(|k| of(no as usize + oo + k));
+                                let Some(gi) = ci.iter().find(|&&c| c != u32::MAX).map(|c| c / 3)
+                                else {
+                                    continue;
+                                };
+                                let Some(row) =
+                                    gi.checked_sub(first).and_then(|g| rows.get_mut(g as usize))
+                                else {
+                                    continue;
+                                };
+                                for (&nt, ct) in c.nodes[other].iter().zip(&c.coef[other]) {
+                                    for (&ot, &wt) in offs.iter().zip(ct) {
+                                        let w = -c.df_n * wo * wt;
+                                        if w == 0.0 {
+                                            continue;
+                                        }
+                                        let cj: [u32; 3] =
+                                            std::array::from_fn(|k| of(nt as usize + ot + k));
+                                        let Some(gj) =
+                                            cj.iter().find(|&&c| c != u32::MAX).map(|c| c / 3)
+                                        else {
+                                            continue;
+                                        };
+                                        let b = block_mut(row, gj);
+                                        for r in 0..3 {
+                                            if ci[r] == u32::MAX {
+                                                continue;
+                                            }
+                                            for k in 0..3 {
+                                                if cj[k] != u32::MAX {
+                                                    b[3 * r + k] += w * n[r] * n[k];
+                                                }
+                                            }
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            });
+        true
     }
 }

@@ -12,7 +12,8 @@
 //! preconditioner misses — filaments pushing on one another — is what the Krylov iterations
 //! resolve.
 
-use super::krylov::{gmres, pcg, KrylovReport, Stop};
+use super::coarse::{CoarseCorrection, CoarseLevel, CoarseSpace};
+use super::krylov::{gmres, norm, pcg, KrylovReport, Stop};
 use super::ldlt::LdltSolver;
 use super::lu::LuSolver;
 use super::schur::BlockSchur;
@@ -60,6 +61,10 @@ pub struct Krylov {
     /// its best iterate, which Newton uses if it reduces the residual.
     #[serde(default = "d_max")]
     pub max_iterations: usize,
+    /// A coarse level that couples the filaments — each yarn's translation at each station
+    /// and the rigid bodies (docs/solver.md, "The coarse level"): `Off` (default: on the
+    /// fabrics measured it does not pay), `Deflated` or `Additive`.
+    pub coarse: CoarseCorrection,
 }
 
 impl Default for Krylov {
@@ -68,6 +73,7 @@ impl Default for Krylov {
             method: KrylovMethod::Auto,
             restart: d_restart(),
             max_iterations: d_max(),
+            coarse: CoarseCorrection::default(),
         }
     }
 }
@@ -196,6 +202,9 @@ pub(crate) struct KrylovSolver {
     inner: Option<Box<dyn SystemSolver>>,
     rows: Rows,
     stats: LinearStats,
+    /// The coarse space, when told, and the coarse level built on it at the analysis.
+    coarse_space: Option<CoarseSpace>,
+    coarse: Option<CoarseLevel>,
 }
 
 impl KrylovSolver {
@@ -207,7 +216,13 @@ impl KrylovSolver {
             inner: None,
             rows: Rows::default(),
             stats: LinearStats::default(),
+            coarse_space: None,
+            coarse: None,
         }
+    }
+
+    fn correction(&self) -> CoarseCorrection {
+        self.params.coarse
     }
 
     fn inner(&mut self) -> Result<&mut Box<dyn SystemSolver>, LinearError> {
@@ -222,6 +237,10 @@ impl SystemSolver for KrylovSolver {
         self.blocks = blocks.to_vec();
     }
 
+    fn set_coarse(&mut self, space: CoarseSpace) {
+        self.coarse_space = Some(space);
+    }
+
     fn analyse(&mut self, a: &CscMatrix, symmetric: bool) -> Result<(), LinearError> {
         let mut inner: Box<dyn SystemSolver> = if self.blocks.len() > 1 {
             Box::new(BlockSchur::new(self.blocks.clone()))
@@ -232,6 +251,12 @@ impl SystemSolver for KrylovSolver {
         };
         inner.analyse(a, symmetric)?;
         self.rows = Rows::analyse(a)?;
+        self.coarse = match (&self.coarse_space, self.correction()) {
+            (Some(space), c) if c != CoarseCorrection::Off && space.groups > 0 => {
+                Some(CoarseLevel::new(space.clone(), a, symmetric))
+            }
+            _ => None,
+        };
         self.symmetric = symmetric;
         self.inner = Some(inner);
         self.stats.analyses += 1;
@@ -241,6 +266,9 @@ impl SystemSolver for KrylovSolver {
     fn factorize(&mut self, a: &CscMatrix) -> Result<(), LinearError> {
         self.inner()?.factorize(a)?;
         self.rows.fill(a);
+        if let Some(c) = &mut self.coarse {
+            c.fill(a);
+        }
         self.stats.factorizations += 1;
         Ok(())
     }
@@ -264,6 +292,11 @@ impl SystemSolver for KrylovSolver {
             self.solve(b)?;
             return Ok(SolveReport::default());
         };
+        let mode = self.correction();
+        let bnorm = norm(b);
+        if bnorm == 0.0 {
+            return Ok(SolveReport::default());
+        }
         let inner = self
             .inner
             .as_mut()
@@ -273,30 +306,75 @@ impl SystemSolver for KrylovSolver {
             extra: Some(extra),
             scratch: Default::default(),
         };
-        let stop = Stop {
-            relative: tolerance,
-            max_iterations: self.params.max_iterations,
+        let coarse = match self.coarse.as_mut() {
+            Some(c) => c.build(Some(extra))?.then_some(c),
+            None => None,
         };
-        let mut precondition = |v: &mut [f64]| inner.solve(v);
-        let mut x = vec![0.0; b.len()];
-        let use_cg = self.symmetric && self.params.method != KrylovMethod::Gmres;
+        let n = b.len();
+        // Deflation starts from x₀ = Q b and solves for the rest.
+        let mut x0 = vec![0.0; n];
+        let mut rhs = b.to_vec();
+        let deflated = coarse.is_some() && mode == CoarseCorrection::Deflated;
+        let mut coarse = coarse;
+        if deflated {
+            let c = coarse.as_mut().unwrap();
+            c.correct(b, &mut x0)?;
+            let mut kx = vec![0.0; n];
+            op.apply(&x0, &mut kx);
+            rhs.iter_mut().zip(&kx).for_each(|(r, k)| *r -= k);
+        }
+        let rnorm = norm(&rhs);
+        let mut x = vec![0.0; n];
         let mut rep = KrylovReport::default();
         let mut iterations = 0;
-        if use_cg {
-            rep = pcg(&op, &mut precondition, b, &mut x, stop)?;
-            iterations += rep.iterations;
-            if rep.indefinite {
-                self.stats.cg_fallbacks += 1;
-            }
-        }
-        if !use_cg || rep.indefinite {
+        if rnorm > tolerance * bnorm {
             let stop = Stop {
-                max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
-                ..stop
+                relative: tolerance * bnorm / rnorm,
+                max_iterations: self.params.max_iterations,
             };
-            rep = gmres(&op, &mut precondition, b, &mut x, self.params.restart, stop)?;
-            iterations += rep.iterations;
+            let (mut r, mut kz) = (vec![0.0; n], vec![0.0; n]);
+            let op_ref = &op;
+            let mut precondition = |v: &mut [f64]| -> Result<(), LinearError> {
+                let Some(c) = coarse.as_mut() else {
+                    return inner.solve(v);
+                };
+                r.copy_from_slice(v);
+                inner.solve(v)?;
+                if deflated {
+                    // v = M⁻¹r + Q (r − K M⁻¹r).
+                    op_ref.apply(v, &mut kz);
+                    r.iter_mut().zip(&kz).for_each(|(r, k)| *r -= k);
+                }
+                c.correct(&r, v)
+            };
+            let use_cg = self.symmetric && self.params.method != KrylovMethod::Gmres;
+            if use_cg {
+                rep = pcg(&op, &mut precondition, &rhs, &mut x, stop)?;
+                iterations += rep.iterations;
+                if rep.indefinite {
+                    self.stats.cg_fallbacks += 1;
+                }
+            }
+            if !use_cg || rep.indefinite {
+                let stop = Stop {
+                    max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
+                    ..stop
+                };
+                rep = gmres(
+                    &op,
+                    &mut precondition,
+                    &rhs,
+                    &mut x,
+                    self.params.restart,
+                    stop,
+                )?;
+                iterations += rep.iterations;
+            }
+            rep.relative_residual *= rnorm / bnorm;
+        } else {
+            rep.relative_residual = rnorm / bnorm;
         }
+        x.iter_mut().zip(&x0).for_each(|(x, x0)| *x += x0);
         self.stats.krylov_iterations += iterations;
         if !(rep.relative_residual < 1.0) {
             return Err(LinearError::Singular {
@@ -324,7 +402,14 @@ impl SystemSolver for KrylovSolver {
                     _ => "CG/GMRES",
                 },
                 inner.method
-            ),
+            ) + &match &self.coarse {
+                Some(c) => format!(
+                    ", with a coarse level of {} DOFs ({:?})",
+                    c.size().0,
+                    self.correction()
+                ),
+                None => String::new(),
+            },
             factor_nnz: inner.factor_nnz,
             ..self.stats.clone()
         }

@@ -192,6 +192,44 @@ pub fn pcg(
     let mut p = z.clone();
     let mut rz = dot(&r, &z);
     let mut ap = vec![0.0; n];
+    static RITZ: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ritz = *RITZ.get_or_init(|| std::env::var_os("TELA_RITZ").is_some());
+    let (mut alphas, mut betas) = (Vec::new(), Vec::new());
+    // `TELA_RITZ`: the extreme eigenvalues of the preconditioned operator, estimated from the
+    // Lanczos tridiagonal of the CG coefficients (Saad 2003, §6.7.3), printed per solve.
+    let report_ritz = |alphas: &[f64], betas: &[f64]| {
+        let k = alphas.len();
+        if k < 15 {
+            return;
+        }
+        let mut t = nalgebra::DMatrix::<f64>::zeros(k, k);
+        for j in 0..k {
+            t[(j, j)] = 1.0 / alphas[j]
+                + if j > 0 {
+                    betas[j - 1] / alphas[j - 1]
+                } else {
+                    0.0
+                };
+            if j + 1 < k {
+                let o = betas[j].sqrt() / alphas[j];
+                t[(j, j + 1)] = o;
+                t[(j + 1, j)] = o;
+            }
+        }
+        let mut ev: Vec<f64> = t.symmetric_eigenvalues().iter().copied().collect();
+        ev.sort_by(f64::total_cmp);
+        eprintln!(
+            "CG Ritz values after {k} iterations: smallest {:?} largest {:?}",
+            &ev[..5.min(k)]
+                .iter()
+                .map(|v| format!("{v:.3e}"))
+                .collect::<Vec<_>>(),
+            &ev[k.saturating_sub(3)..]
+                .iter()
+                .map(|v| format!("{v:.3e}"))
+                .collect::<Vec<_>>()
+        );
+    };
     while rep.iterations < stop.max_iterations {
         a.apply(&p, &mut ap);
         let pap = dot(&p, &ap);
@@ -201,6 +239,9 @@ pub fn pcg(
             return Ok(rep);
         }
         let alpha = rz / pap;
+        if ritz {
+            alphas.push(alpha);
+        }
         axpy(alpha, &p, x);
         axpy(-alpha, &ap, &mut r);
         rep.iterations += 1;
@@ -214,12 +255,18 @@ pub fn pcg(
         }
         if rn <= target {
             rep.converged = true;
+            if ritz {
+                report_ritz(&alphas, &betas);
+            }
             return Ok(rep);
         }
         z.copy_from_slice(&r);
         precondition(&mut z)?;
         let rz_new = dot(&r, &z);
         let beta = rz_new / rz;
+        if ritz {
+            betas.push(beta);
+        }
         rz = rz_new;
         p.par_chunks_mut(CHUNK)
             .zip(z.par_chunks(CHUNK))

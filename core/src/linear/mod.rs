@@ -21,6 +21,7 @@
 //! assembled part once per Newton iteration and applied in place.
 
 mod auto;
+mod coarse;
 mod iterative;
 pub mod krylov;
 mod ldlt;
@@ -28,6 +29,7 @@ mod lu;
 mod schur;
 
 pub use auto::Auto;
+pub use coarse::{add_block, BlockRow, CoarseCorrection, CoarseSpace};
 pub use iterative::{Krylov, KrylovMethod};
 pub use ldlt::SparseLdlt;
 pub use lu::SparseLu;
@@ -36,6 +38,12 @@ pub use lu::SparseLu;
 pub trait Operator: Sync {
     /// y = A x.
     fn apply(&self, x: &[f64], y: &mut [f64]);
+    /// Adds the Galerkin product Pᵀ A P on a coarse space to its rows (`rows[g]`: group g's
+    /// 3 × 3 blocks, [`add_block`]); false when the operator cannot, and the solve then goes
+    /// without a coarse level.
+    fn galerkin(&self, _space: &CoarseSpace, _rows: &mut [BlockRow]) -> bool {
+        false
+    }
 }
 
 impl Operator for CscMatrix {
@@ -167,6 +175,9 @@ pub trait SystemSolver: Send {
     /// solver may treat apart — none of them coupled to another but through DOFs that
     /// conditions tie across them. Told before [`SystemSolver::analyse`]; ignored by default.
     fn set_blocks(&mut self, _blocks: &[std::ops::Range<usize>]) {}
+    /// The coarse space that couples the blocks (yarns × stations, docs/solver.md), for a
+    /// solver with a coarse level. Told before [`SystemSolver::analyse`]; ignored by default.
+    fn set_coarse(&mut self, _space: CoarseSpace) {}
     /// Whether this solver takes the contact couplings between filaments as an operator
     /// ([`SystemSolver::solve_with`]) rather than assembled into the pattern.
     fn matrix_free(&self) -> bool {
@@ -222,7 +233,7 @@ fn faer_par() -> faer::Par {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A 1D Laplacian with one non-symmetric coupling, dense reference by hand-rolled Gauss.
@@ -251,7 +262,7 @@ mod tests {
         }
     }
 
-    fn dense_solve(a: &CscMatrix, b: &[f64]) -> Vec<f64> {
+    pub(crate) fn dense_solve(a: &CscMatrix, b: &[f64]) -> Vec<f64> {
         let n = a.n;
         let mut m = vec![vec![0.0; n + 1]; n];
         for j in 0..n {

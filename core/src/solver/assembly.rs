@@ -90,6 +90,90 @@ impl DofMap {
     }
 }
 
+impl DofMap {
+    /// The coarse space of the Krylov solver's coarse level (docs/solver.md, "The coarse
+    /// level"): the centroids of every macro-filament of a yarn at one station (node i of a
+    /// filament of n nodes at station round(i (m − 1)/(n − 1)), m the yarn's most nodes) move
+    /// together, three coarse DOFs per yarn and station; a filament outside any yarn is its own
+    /// set; each rigid body's position and directions are coarse DOFs of their own. Directors
+    /// and other DOFs have none.
+    pub fn coarse_space(&self, model: &Model) -> crate::linear::CoarseSpace {
+        use crate::model::DofKind;
+        let p = model.layout.per_node;
+        let mut of = vec![u32::MAX; self.n_free()];
+        let mut sets: Vec<(Vec<usize>, std::ops::Range<u32>)> = Vec::new();
+        let mut groups = 0u32;
+        // Yarns in the order of their first filament, then lone filaments.
+        let mut yarns: Vec<(Option<usize>, Vec<usize>)> = Vec::new();
+        for (f, fil) in model.filaments.iter().enumerate() {
+            match fil
+                .yarn
+                .and_then(|y| yarns.iter().position(|e| e.0 == Some(y)))
+            {
+                Some(k) => yarns[k].1.push(f),
+                None => yarns.push((fil.yarn, vec![f])),
+            }
+        }
+        for (_, fils) in yarns {
+            let m = fils
+                .iter()
+                .map(|&f| model.filaments[f].n_nodes)
+                .max()
+                .unwrap_or(0);
+            if m == 0 {
+                continue;
+            }
+            let first = groups;
+            for &f in &fils {
+                let fil = &model.filaments[f];
+                for i in 0..fil.n_nodes {
+                    let station = if fil.n_nodes == m || fil.n_nodes < 2 {
+                        i
+                    } else {
+                        ((i * (m - 1)) as f64 / (fil.n_nodes - 1) as f64).round() as usize
+                    };
+                    let node = fil.first_node + i;
+                    for k in 0..p {
+                        if let DofKind::Position(c) = model.layout.kind(k) {
+                            let fi = self.free_of[node * p + k];
+                            if fi != usize::MAX {
+                                of[fi] = 3 * (first + station as u32) + c as u32;
+                            }
+                        }
+                    }
+                }
+            }
+            groups += m as u32;
+            sets.push((fils, first..groups));
+        }
+        for body in &model.bodies {
+            let mut used = false;
+            for k in 0..p {
+                let g = match model.layout.kind(k) {
+                    DofKind::Position(c) => Some((0, c)),
+                    DofKind::Director(i, c) if i < 2 => Some((1 + i as u32, c)),
+                    _ => None,
+                };
+                if let Some((o, c)) = g {
+                    let fi = self.free_of[body.node * p + k];
+                    if fi != usize::MAX {
+                        of[fi] = 3 * (groups + o) + c as u32;
+                        used = true;
+                    }
+                }
+            }
+            if used {
+                groups += 3;
+            }
+        }
+        crate::linear::CoarseSpace {
+            of,
+            groups: groups as usize,
+            sets,
+        }
+    }
+}
+
 /// The tangent's pattern and values over the free DOFs, with what assembly needs to scatter.
 pub struct System {
     pub dofs: DofMap,

@@ -603,6 +603,7 @@ impl Run {
         });
         if let Some(sp) = &split {
             linear.set_blocks(&sp.free);
+            linear.set_coarse(dofmap.coarse_space(model));
         }
         let t = Instant::now();
         let (n_free, nnz) = (system.dofs.n_free(), system.k.nnz());

@@ -499,6 +499,13 @@ impl Operator for Operators<'_> {
             y.iter_mut().zip(&w).for_each(|(y, w)| *y += w);
         }
     }
+    fn galerkin(
+        &self,
+        space: &crate::linear::CoarseSpace,
+        rows: &mut [crate::linear::BlockRow],
+    ) -> bool {
+        self.0.iter().all(|op| op.galerkin(space, rows))
+    }
 }
 
 /// Applies a correction: through the beam model's node update, or added.

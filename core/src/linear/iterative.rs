@@ -221,10 +221,6 @@ impl KrylovSolver {
         }
     }
 
-    fn correction(&self) -> CoarseCorrection {
-        self.params.coarse
-    }
-
     fn inner(&mut self) -> Result<&mut Box<dyn SystemSolver>, LinearError> {
         self.inner
             .as_mut()
@@ -251,7 +247,7 @@ impl SystemSolver for KrylovSolver {
         };
         inner.analyse(a, symmetric)?;
         self.rows = Rows::analyse(a)?;
-        self.coarse = match (&self.coarse_space, self.correction()) {
+        self.coarse = match (&self.coarse_space, self.params.coarse) {
             (Some(space), c) if c != CoarseCorrection::Off && space.groups > 0 => {
                 Some(CoarseLevel::new(space.clone(), a, symmetric))
             }
@@ -292,7 +288,7 @@ impl SystemSolver for KrylovSolver {
             self.solve(b)?;
             return Ok(SolveReport::default());
         };
-        let mode = self.correction();
+        let mode = self.params.coarse;
         let bnorm = norm(b);
         if bnorm == 0.0 {
             return Ok(SolveReport::default());
@@ -311,41 +307,57 @@ impl SystemSolver for KrylovSolver {
             None => None,
         };
         let n = b.len();
-        // Deflation starts from x₀ = Q b and solves for the rest.
-        let mut x0 = vec![0.0; n];
-        let mut rhs = b.to_vec();
+        // Deflation starts from x₀ = Q b and solves K y = b − K x₀ for the rest.
         let deflated = coarse.is_some() && mode == CoarseCorrection::Deflated;
         let mut coarse = coarse;
-        if deflated {
-            let c = coarse.as_mut().unwrap();
-            c.correct(b, &mut x0)?;
-            let mut kx = vec![0.0; n];
-            op.apply(&x0, &mut kx);
-            rhs.iter_mut().zip(&kx).for_each(|(r, k)| *r -= k);
-        }
-        let rnorm = norm(&rhs);
+        let x0 = match coarse.as_mut() {
+            Some(c) if deflated => {
+                let mut x0 = vec![0.0; n];
+                c.correct(b, &mut x0)?;
+                Some(x0)
+            }
+            _ => None,
+        };
+        let rhs: std::borrow::Cow<[f64]> = match &x0 {
+            Some(x0) => {
+                let mut kx = vec![0.0; n];
+                op.apply(x0, &mut kx);
+                b.iter().zip(&kx).map(|(b, k)| b - k).collect()
+            }
+            None => b[..].into(),
+        };
+        let rnorm = if x0.is_some() { norm(&rhs) } else { bnorm };
         let mut x = vec![0.0; n];
         let mut rep = KrylovReport::default();
         let mut iterations = 0;
         if rnorm > tolerance * bnorm {
             let stop = Stop {
-                relative: tolerance * bnorm / rnorm,
+                relative: if x0.is_some() {
+                    tolerance * bnorm / rnorm
+                } else {
+                    tolerance
+                },
                 max_iterations: self.params.max_iterations,
             };
-            let (mut r, mut kz) = (vec![0.0; n], vec![0.0; n]);
+            let mut scratch = if coarse.is_some() {
+                (vec![0.0; n], vec![0.0; n])
+            } else {
+                Default::default()
+            };
             let op_ref = &op;
             let mut precondition = |v: &mut [f64]| -> Result<(), LinearError> {
                 let Some(c) = coarse.as_mut() else {
                     return inner.solve(v);
                 };
+                let (r, kz) = (&mut scratch.0, &mut scratch.1);
                 r.copy_from_slice(v);
                 inner.solve(v)?;
                 if deflated {
                     // v = M⁻¹r + Q (r − K M⁻¹r).
-                    op_ref.apply(v, &mut kz);
-                    r.iter_mut().zip(&kz).for_each(|(r, k)| *r -= k);
+                    op_ref.apply(v, kz);
+                    r.iter_mut().zip(kz.iter()).for_each(|(r, k)| *r -= k);
                 }
-                c.correct(&r, v)
+                c.correct(r, v)
             };
             let use_cg = self.symmetric && self.params.method != KrylovMethod::Gmres;
             if use_cg {
@@ -370,11 +382,15 @@ impl SystemSolver for KrylovSolver {
                 )?;
                 iterations += rep.iterations;
             }
-            rep.relative_residual *= rnorm / bnorm;
+            if x0.is_some() {
+                rep.relative_residual *= rnorm / bnorm;
+            }
         } else {
             rep.relative_residual = rnorm / bnorm;
         }
-        x.iter_mut().zip(&x0).for_each(|(x, x0)| *x += x0);
+        if let Some(x0) = &x0 {
+            x.iter_mut().zip(x0).for_each(|(x, x0)| *x += x0);
+        }
         self.stats.krylov_iterations += iterations;
         if !(rep.relative_residual < 1.0) {
             return Err(LinearError::Singular {
@@ -406,7 +422,7 @@ impl SystemSolver for KrylovSolver {
                 Some(c) => format!(
                     ", with a coarse level of {} DOFs ({:?})",
                     c.size().0,
-                    self.correction()
+                    self.params.coarse
                 ),
                 None => String::new(),
             },

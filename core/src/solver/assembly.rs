@@ -103,7 +103,7 @@ impl DofMap {
         let mut of = vec![u32::MAX; self.n_free()];
         let mut sets: Vec<(Vec<usize>, std::ops::Range<u32>)> = Vec::new();
         let mut groups = 0u32;
-        // Yarns in the order of their first filament, then lone filaments.
+        // Yarns and lone filaments, in the order of their first filament.
         let mut yarns: Vec<(Option<usize>, Vec<usize>)> = Vec::new();
         for (f, fil) in model.filaments.iter().enumerate() {
             match fil

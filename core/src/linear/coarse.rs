@@ -117,8 +117,8 @@ pub(crate) struct CoarseLevel {
     /// when contact couples groups it has never coupled.
     pattern: Vec<Vec<u32>>,
     solver: Option<Box<dyn SystemSolver>>,
-    /// Whether the last build's factorisation holds.
-    pub ready: bool,
+    /// Whether a free DOF belongs to each coarse DOF.
+    used: Vec<bool>,
 }
 
 impl CoarseLevel {
@@ -162,6 +162,12 @@ impl CoarseLevel {
             }
         }
         let n_blocks = *start.last().unwrap();
+        let mut used = vec![false; 3 * g];
+        for &c in &space.of {
+            if c != u32::MAX {
+                used[c as usize] = true;
+            }
+        }
         Self {
             space,
             symmetric,
@@ -172,7 +178,7 @@ impl CoarseLevel {
             matrix: CscMatrix::default(),
             pattern: Vec::new(),
             solver: None,
-            ready: false,
+            used,
         }
     }
 
@@ -184,16 +190,41 @@ impl CoarseLevel {
                 self.a_values[t as usize] += v;
             }
         }
-        self.ready = false;
     }
 
     /// E = Pᵀ A P + Pᵀ X P with X the operator's terms (its [`Operator::galerkin`]), and its
     /// factorisation. False when the operator cannot give its part or E is singular: the
     /// solve then goes without the coarse level.
     pub fn build(&mut self, extra: Option<&dyn Operator>) -> Result<bool, LinearError> {
-        self.ready = false;
-        let g = self.space.groups;
-        let mut rows: Vec<BlockRow> = (0..g)
+        let mut rows = self.assembled_rows();
+        if let Some(x) = extra {
+            if !x.galerkin(&self.space, &mut rows) {
+                return Ok(false);
+            }
+        }
+        let grown = self.onto_pattern(&mut rows) || self.solver.is_none();
+        self.matrix = block_csc(&rows, &self.used);
+        if grown {
+            // Small enough for one core: the coarse solve runs once per Krylov iteration.
+            let mut s: Box<dyn SystemSolver> = if self.symmetric {
+                Box::new(LdltSolver::sequential())
+            } else {
+                Box::<LuSolver>::default()
+            };
+            s.analyse(&self.matrix, self.symmetric)?;
+            self.solver = Some(s);
+        }
+        let s = self.solver.as_mut().unwrap();
+        match s.factorize(&self.matrix) {
+            Ok(()) => Ok(true),
+            Err(LinearError::Singular { .. }) => Ok(false),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The assembled part's coarse rows, Pᵀ A P, as 3 × 3 blocks.
+    fn assembled_rows(&self) -> Vec<BlockRow> {
+        (0..self.space.groups)
             .map(|gi| {
                 self.a_cols[gi]
                     .iter()
@@ -204,25 +235,16 @@ impl CoarseLevel {
                     })
                     .collect()
             })
-            .collect();
-        if let Some(x) = extra {
-            if !x.galerkin(&self.space, &mut rows) {
-                return Ok(false);
-            }
+            .collect()
+    }
+
+    /// Puts each row on the pattern held so far (sorted, zero blocks where it has none) and
+    /// grows the pattern where a row reaches beyond it; true when it grew.
+    fn onto_pattern(&mut self, rows: &mut [BlockRow]) -> bool {
+        if self.pattern.len() != rows.len() {
+            self.pattern = vec![Vec::new(); rows.len()];
         }
-        // Coarse DOFs without a free DOF (a body's prescribed component) get a unit diagonal:
-        // decoupled, their restriction is zero.
-        let mut used = vec![false; 3 * g];
-        for &c in &self.space.of {
-            if c != u32::MAX {
-                used[c as usize] = true;
-            }
-        }
-        // The rows on the pattern held so far, grown where they reach beyond it.
-        if self.pattern.len() != g {
-            self.pattern = vec![Vec::new(); g];
-        }
-        let mut grown = self.solver.is_none();
+        let mut grown = false;
         for (row, pat) in rows.iter_mut().zip(self.pattern.iter_mut()) {
             row.sort_unstable_by_key(|e| e.0);
             let mut merged: BlockRow = Vec::with_capacity(pat.len().max(row.len()));
@@ -255,86 +277,7 @@ impl CoarseLevel {
             }
             *row = merged;
         }
-        // Column-major with rows sorted: count, then place (rows of group gi ascending).
-        let n = 3 * g;
-        let mut count = vec![0usize; n + 1];
-        for (gi, row) in rows.iter().enumerate() {
-            for &(gj, _) in row.iter() {
-                for c in 0..3 {
-                    let col = 3 * gj as usize + c;
-                    for r in 0..3 {
-                        if used[3 * gi + r] && used[col] {
-                            count[col + 1] += 1;
-                        }
-                    }
-                }
-            }
-        }
-        for (k, &u) in used.iter().enumerate() {
-            if !u {
-                count[k + 1] += 1;
-            }
-        }
-        for k in 0..n {
-            count[k + 1] += count[k];
-        }
-        let nnz = count[n];
-        let mut next = count.clone();
-        let mut row_idx = vec![0usize; nnz];
-        let mut values = vec![0.0; nnz];
-        // Rows come in ascending order when groups are visited in order and, within a group,
-        // its three rows in order; identity entries of unused DOFs are placed in that order
-        // too (their column holds nothing else).
-        for (gi, row) in rows.iter().enumerate() {
-            for r in 0..3 {
-                let i = 3 * gi + r;
-                if !used[i] {
-                    let s = next[i];
-                    next[i] += 1;
-                    row_idx[s] = i;
-                    values[s] = 1.0;
-                    continue;
-                }
-                for &(gj, ref b) in row.iter() {
-                    for c in 0..3 {
-                        let col = 3 * gj as usize + c;
-                        if !used[col] {
-                            continue;
-                        }
-                        let s = next[col];
-                        next[col] += 1;
-                        row_idx[s] = i;
-                        values[s] = b[3 * r + c];
-                    }
-                }
-            }
-        }
-        let same = !grown;
-        self.matrix = CscMatrix {
-            n,
-            col_ptr: count,
-            row_idx,
-            values,
-        };
-        if !same {
-            // Small enough for one core: the coarse solve runs once per Krylov iteration.
-            let mut s: Box<dyn SystemSolver> = if self.symmetric {
-                Box::new(LdltSolver::sequential())
-            } else {
-                Box::<LuSolver>::default()
-            };
-            s.analyse(&self.matrix, self.symmetric)?;
-            self.solver = Some(s);
-        }
-        let s = self.solver.as_mut().unwrap();
-        match s.factorize(&self.matrix) {
-            Ok(()) => {
-                self.ready = true;
-                Ok(true)
-            }
-            Err(LinearError::Singular { .. }) => Ok(false),
-            Err(e) => Err(e),
-        }
+        grown
     }
 
     /// y += Q r = P E⁻¹ Pᵀ r.
@@ -352,6 +295,71 @@ impl CoarseLevel {
     /// Coarse DOFs and stored entries of the last coarse matrix.
     pub fn size(&self) -> (usize, usize) {
         (self.matrix.n, self.matrix.nnz())
+    }
+}
+
+/// The coarse matrix of block rows (each sorted by column group, the pattern structurally
+/// symmetric) in compressed columns, rows sorted; a coarse DOF no free DOF belongs to (`used`
+/// false: a body's prescribed component) gets a unit diagonal and nothing else — decoupled,
+/// its restriction is zero.
+fn block_csc(rows: &[BlockRow], used: &[bool]) -> CscMatrix {
+    let n = used.len();
+    let mut count = vec![0usize; n + 1];
+    for (gi, row) in rows.iter().enumerate() {
+        for &(gj, _) in row.iter() {
+            for c in 0..3 {
+                let col = 3 * gj as usize + c;
+                for r in 0..3 {
+                    if used[3 * gi + r] && used[col] {
+                        count[col + 1] += 1;
+                    }
+                }
+            }
+        }
+    }
+    for (k, &u) in used.iter().enumerate() {
+        if !u {
+            count[k + 1] += 1;
+        }
+    }
+    for k in 0..n {
+        count[k + 1] += count[k];
+    }
+    let nnz = count[n];
+    let mut next = count.clone();
+    let mut row_idx = vec![0usize; nnz];
+    let mut values = vec![0.0; nnz];
+    // Rows come in ascending order when groups are visited in order and, within a group, its
+    // three rows in order; a unit diagonal is placed in that order too.
+    for (gi, row) in rows.iter().enumerate() {
+        for r in 0..3 {
+            let i = 3 * gi + r;
+            if !used[i] {
+                let s = next[i];
+                next[i] += 1;
+                row_idx[s] = i;
+                values[s] = 1.0;
+                continue;
+            }
+            for &(gj, ref b) in row.iter() {
+                for c in 0..3 {
+                    let col = 3 * gj as usize + c;
+                    if !used[col] {
+                        continue;
+                    }
+                    let s = next[col];
+                    next[col] += 1;
+                    row_idx[s] = i;
+                    values[s] = b[3 * r + c];
+                }
+            }
+        }
+    }
+    CscMatrix {
+        n,
+        col_ptr: count,
+        row_idx,
+        values,
     }
 }
 

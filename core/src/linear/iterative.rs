@@ -174,6 +174,50 @@ impl Operator for Rows {
     }
 }
 
+/// The deflation's start x₀ = Q b and what is left to solve, b − K x₀.
+fn deflated_start(
+    coarse: &mut CoarseLevel,
+    op: &dyn Operator,
+    b: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>), LinearError> {
+    let mut x0 = vec![0.0; b.len()];
+    coarse.correct(b, &mut x0)?;
+    let mut kx = vec![0.0; b.len()];
+    op.apply(&x0, &mut kx);
+    let rhs = b.iter().zip(&kx).map(|(b, k)| b - k).collect();
+    Ok((x0, rhs))
+}
+
+/// CG (when `use_cg`), the solve restarted from zero with GMRES at the first negative
+/// curvature, or GMRES alone: the report, the iterations of both and whether CG fell back.
+#[allow(clippy::too_many_arguments)]
+fn cg_or_gmres(
+    use_cg: bool,
+    restart: usize,
+    op: &dyn Operator,
+    precondition: &mut dyn FnMut(&mut [f64]) -> Result<(), LinearError>,
+    rhs: &[f64],
+    x: &mut [f64],
+    stop: Stop,
+) -> Result<(KrylovReport, usize, bool), LinearError> {
+    let mut rep = KrylovReport::default();
+    let mut iterations = 0;
+    if use_cg {
+        rep = pcg(op, precondition, rhs, x, stop)?;
+        iterations += rep.iterations;
+    }
+    let fell_back = use_cg && rep.indefinite;
+    if !use_cg || rep.indefinite {
+        let stop = Stop {
+            max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
+            ..stop
+        };
+        rep = gmres(op, precondition, rhs, x, restart, stop)?;
+        iterations += rep.iterations;
+    }
+    Ok((rep, iterations, fell_back))
+}
+
 /// A + E: the assembled rows plus the operator's terms.
 struct Sum<'a> {
     rows: &'a Rows,
@@ -302,29 +346,19 @@ impl SystemSolver for KrylovSolver {
             extra: Some(extra),
             scratch: Default::default(),
         };
-        let coarse = match self.coarse.as_mut() {
+        let mut coarse = match self.coarse.as_mut() {
             Some(c) => c.build(Some(extra))?.then_some(c),
             None => None,
         };
         let n = b.len();
         // Deflation starts from x₀ = Q b and solves K y = b − K x₀ for the rest.
         let deflated = coarse.is_some() && mode == CoarseCorrection::Deflated;
-        let mut coarse = coarse;
-        let x0 = match coarse.as_mut() {
+        let (x0, rhs): (_, std::borrow::Cow<[f64]>) = match coarse.as_mut() {
             Some(c) if deflated => {
-                let mut x0 = vec![0.0; n];
-                c.correct(b, &mut x0)?;
-                Some(x0)
+                let (x0, rhs) = deflated_start(c, &op, b)?;
+                (Some(x0), rhs.into())
             }
-            _ => None,
-        };
-        let rhs: std::borrow::Cow<[f64]> = match &x0 {
-            Some(x0) => {
-                let mut kx = vec![0.0; n];
-                op.apply(x0, &mut kx);
-                b.iter().zip(&kx).map(|(b, k)| b - k).collect()
-            }
-            None => b[..].into(),
+            _ => (None, b[..].into()),
         };
         let rnorm = if x0.is_some() { norm(&rhs) } else { bnorm };
         let mut x = vec![0.0; n];
@@ -360,28 +394,17 @@ impl SystemSolver for KrylovSolver {
                 c.correct(r, v)
             };
             let use_cg = self.symmetric && self.params.method != KrylovMethod::Gmres;
-            if use_cg {
-                rep = pcg(&op, &mut precondition, &rhs, &mut x, stop)?;
-                iterations += rep.iterations;
-                if rep.indefinite {
-                    self.stats.cg_fallbacks += 1;
-                }
-            }
-            if !use_cg || rep.indefinite {
-                let stop = Stop {
-                    max_iterations: stop.max_iterations.saturating_sub(iterations).max(1),
-                    ..stop
-                };
-                rep = gmres(
-                    &op,
-                    &mut precondition,
-                    &rhs,
-                    &mut x,
-                    self.params.restart,
-                    stop,
-                )?;
-                iterations += rep.iterations;
-            }
+            let fell_back;
+            (rep, iterations, fell_back) = cg_or_gmres(
+                use_cg,
+                self.params.restart,
+                &op,
+                &mut precondition,
+                &rhs,
+                &mut x,
+                stop,
+            )?;
+            self.stats.cg_fallbacks += fell_back as usize;
             if x0.is_some() {
                 rep.relative_residual *= rnorm / bnorm;
             }

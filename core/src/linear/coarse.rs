@@ -151,14 +151,15 @@ impl CoarseLevel {
             if cj == u32::MAX {
                 continue;
             }
-            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
-                let ci = space.of[a.row_idx[k]];
+            let (k0, k1) = (a.col_ptr[j], a.col_ptr[j + 1]);
+            for (t, &i) in target[k0..k1].iter_mut().zip(&a.row_idx[k0..k1]) {
+                let ci = space.of[i];
                 if ci == u32::MAX {
                     continue;
                 }
                 let gi = ci as usize / 3;
                 let b = start[gi] + cols[gi].binary_search(&(cj / 3)).unwrap();
-                target[k] = (9 * b + 3 * (ci as usize % 3) + cj as usize % 3) as u32;
+                *t = (9 * b + 3 * (ci as usize % 3) + cj as usize % 3) as u32;
             }
         }
         let n_blocks = *start.last().unwrap();

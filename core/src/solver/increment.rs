@@ -763,71 +763,23 @@ impl Run {
             stabilisation,
             monitor,
         );
-        // Contacts the increment made where its elements did not look, and zones that slid
-        // away from their elements: detected at its end, joined or replaced, and Newton on
-        // (`ContactSettings::new_pair_detections`). An increment whose last detection still
-        // finds zones moving is not an equilibrium of its elements: it fails (cut back, or the
-        // settling ends at the last equilibrium). One whose passes are spent on new zones only
-        // is accepted with its last solve's elements (the next detection starts from there).
-        let (mut passes, mut zones_moving) = (0, false);
-        let mut most_moved = Vec::new();
-        while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
-            if passes >= c.settings.new_pair_detections
-                || !c.detects_new_pairs()
-                || !c.may_have_new_pairs(cx.model, &self.outcome.q, &q)
-            {
-                break;
-            }
-            passes += 1;
-            let start = cx.load_state(si, inc.lambda);
-            let added =
-                c.add_new_pairs(cx.model, &q, &self.outcome.q, &start, &ls, &cx.stage_names);
-            if !added.any() {
-                break;
-            }
-            monitor.new_pairs(&stage.name, self.step + 1, added);
-            if passes == c.settings.new_pair_detections && added.replaced > 0 {
-                res = Err(StepError::Failed(format!(
-                    "contact zones of {} pairs still sliding away from their elements after {passes} detections",
-                    added.replaced
-                )));
-                zones_moving = true;
-                break;
-            }
-            // Two placements of a pair's elements answering each other: the same zone found
-            // stale by the same gaps two passes apart. The passes left would repeat them.
-            most_moved.push(added.most_moved);
-            if let [.., Some(then), _, Some(now)] = most_moved[..] {
-                if repeats(&then, &now) {
-                    res = Err(StepError::Failed(format!(
-                        "the elements of a contact pair alternate between two placements (detections {} and {passes} found it stale alike)",
-                        passes - 2
-                    )));
-                    zones_moving = true;
-                    break;
-                }
-            }
-            if let Err(stop) = self.fit_pattern(cx, stage, &ls, c) {
-                return Ok(Err(stop));
-            }
-            let (done, joined, moved) = (conv.iterations, conv.new_pairs, conv.moved_pairs);
-            res = self
-                .solve(
-                    cx,
-                    &ls,
-                    &mut q,
-                    anchor.as_deref(),
-                    contact.as_deref_mut(),
-                    stabilisation,
-                    monitor,
-                )
-                .map(|mut conv| {
-                    conv.iterations += done;
-                    conv.new_pairs = joined + added.joined;
-                    conv.moved_pairs = moved + added.replaced;
-                    conv
-                });
-        }
+        let zones_moving;
+        (res, zones_moving) = match self.new_pair_passes(
+            cx,
+            si,
+            stage,
+            inc,
+            &ls,
+            &mut q,
+            anchor.as_deref(),
+            contact.as_deref_mut(),
+            stabilisation,
+            monitor,
+            res,
+        ) {
+            Ok(r) => r,
+            Err(stop) => return Ok(Err(stop)),
+        };
         if let (Ok(conv), true) = (&mut res, stage.increments_at_rest && !inc.augmenting) {
             if let Err(stop) = self.come_to_rest(
                 cx,
@@ -902,6 +854,87 @@ impl Run {
         }
         cx.prescribe(ls, &mut q);
         (q, anchor)
+    }
+
+    /// The passes after an increment's solve (`res`), and whether zones were still moving:
+    /// contacts the increment made where its elements did not look, and zones that slid
+    /// away from their elements, detected at its end, joined or replaced, and Newton on
+    /// (`ContactSettings::new_pair_detections`). An increment whose last detection still
+    /// finds zones moving is not an equilibrium of its elements: it fails (cut back, or the
+    /// settling ends at the last equilibrium). One whose passes are spent on new zones only
+    /// is accepted with its last solve's elements (the next detection starts from there).
+    #[allow(clippy::too_many_arguments)]
+    fn new_pair_passes(
+        &mut self,
+        cx: &Ctx,
+        si: usize,
+        stage: &Stage,
+        inc: &IncrementControl,
+        ls: &LoadState,
+        q: &mut [f64],
+        anchor: Option<&[f64]>,
+        mut contact: Option<&mut ContactEngine>,
+        stabilisation: f64,
+        monitor: &mut dyn Monitor,
+        mut res: std::result::Result<Converged, StepError>,
+    ) -> std::result::Result<(std::result::Result<Converged, StepError>, bool), Error> {
+        let (mut passes, mut zones_moving) = (0, false);
+        let mut most_moved = Vec::new();
+        while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
+            if passes >= c.settings.new_pair_detections
+                || !c.detects_new_pairs()
+                || !c.may_have_new_pairs(cx.model, &self.outcome.q, q)
+            {
+                break;
+            }
+            passes += 1;
+            let start = cx.load_state(si, inc.lambda);
+            let added = c.add_new_pairs(cx.model, q, &self.outcome.q, &start, ls, &cx.stage_names);
+            if !added.any() {
+                break;
+            }
+            monitor.new_pairs(&stage.name, self.step + 1, added);
+            if passes == c.settings.new_pair_detections && added.replaced > 0 {
+                res = Err(StepError::Failed(format!(
+                    "contact zones of {} pairs still sliding away from their elements after {passes} detections",
+                    added.replaced
+                )));
+                zones_moving = true;
+                break;
+            }
+            // Two placements of a pair's elements answering each other: the same zone found
+            // stale by the same gaps two passes apart. The passes left would repeat them.
+            most_moved.push(added.most_moved);
+            if let [.., Some(then), _, Some(now)] = most_moved[..] {
+                if repeats(&then, &now) {
+                    res = Err(StepError::Failed(format!(
+                        "the elements of a contact pair alternate between two placements (detections {} and {passes} found it stale alike)",
+                        passes - 2
+                    )));
+                    zones_moving = true;
+                    break;
+                }
+            }
+            self.fit_pattern(cx, stage, ls, c)?;
+            let (done, joined, moved) = (conv.iterations, conv.new_pairs, conv.moved_pairs);
+            res = self
+                .solve(
+                    cx,
+                    ls,
+                    q,
+                    anchor,
+                    contact.as_deref_mut(),
+                    stabilisation,
+                    monitor,
+                )
+                .map(|mut conv| {
+                    conv.iterations += done;
+                    conv.new_pairs = joined + added.joined;
+                    conv.moved_pairs = moved + added.replaced;
+                    conv
+                });
+        }
+        Ok((res, zones_moving))
     }
 
     /// Newton on the increment's contributions — elements, contact, conditions and the

@@ -754,17 +754,7 @@ impl Run {
         let stabilisation = inc
             .stabilisation(stage, target)
             .unwrap_or(cx.settings.stabilisation);
-        let mut res = self.solve(
-            cx,
-            &ls,
-            &mut q,
-            anchor.as_deref(),
-            contact.as_deref_mut(),
-            stabilisation,
-            monitor,
-        );
-        let zones_moving;
-        (res, zones_moving) = match self.new_pair_passes(
+        let (mut res, zones_moving) = match self.solve_and_place(
             cx,
             si,
             stage,
@@ -775,7 +765,6 @@ impl Run {
             contact.as_deref_mut(),
             stabilisation,
             monitor,
-            res,
         ) {
             Ok(r) => r,
             Err(stop) => return Ok(Err(stop)),
@@ -856,15 +845,15 @@ impl Run {
         (q, anchor)
     }
 
-    /// The passes after an increment's solve (`res`), and whether zones were still moving:
-    /// contacts the increment made where its elements did not look, and zones that slid
-    /// away from their elements, detected at its end, joined or replaced, and Newton on
+    /// The increment's Newton solve and the passes after it, and whether zones were still
+    /// moving: contacts the increment made where its elements did not look, and zones that
+    /// slid away from their elements, detected at its end, joined or replaced, and Newton on
     /// (`ContactSettings::new_pair_detections`). An increment whose last detection still
     /// finds zones moving is not an equilibrium of its elements: it fails (cut back, or the
     /// settling ends at the last equilibrium). One whose passes are spent on new zones only
     /// is accepted with its last solve's elements (the next detection starts from there).
     #[allow(clippy::too_many_arguments)]
-    fn new_pair_passes(
+    fn solve_and_place(
         &mut self,
         cx: &Ctx,
         si: usize,
@@ -876,8 +865,16 @@ impl Run {
         mut contact: Option<&mut ContactEngine>,
         stabilisation: f64,
         monitor: &mut dyn Monitor,
-        mut res: std::result::Result<Converged, StepError>,
     ) -> std::result::Result<(std::result::Result<Converged, StepError>, bool), Error> {
+        let mut res = self.solve(
+            cx,
+            ls,
+            q,
+            anchor,
+            contact.as_deref_mut(),
+            stabilisation,
+            monitor,
+        );
         let (mut passes, mut zones_moving) = (0, false);
         let mut most_moved = Vec::new();
         while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {

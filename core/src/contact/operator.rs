@@ -17,7 +17,7 @@
 //! and the result is the same on any number of threads.
 
 use super::element::ContactElement;
-use crate::linear::{BlockRow, CoarseSpace, Operator};
+use crate::linear::{block_mut, BlockRow, CoarseSpace, Operator};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -214,10 +214,11 @@ impl CrossCoupling<'_> {
 }
 
 impl CrossCoupling<'_> {
-    /// Adds element `e`'s cross block from particle `out`'s DOFs to the other's, projected on
-    /// the coarse space, column by column: x = P e_c on the other particle's DOFs, the
-    /// element's own product, restricted to `rows` (groups from `first`). For the elements
-    /// without [`Compact`] form (friction, sliding, tool points).
+    /// Adds the cross block of `el` from particle `out`'s DOFs to the other's, projected on
+    /// the coarse space, column by column: x = P e_c on the other particle's DOFs (`x` a zero
+    /// scratch over the global DOFs, zero again on return), the element's own product, kept
+    /// where it falls in `rows` (groups from `first`). For the elements without [`Compact`]
+    /// form (friction, sliding, tool points).
     #[allow(clippy::too_many_arguments)]
     fn galerkin_general(
         &self,
@@ -278,19 +279,6 @@ impl CrossCoupling<'_> {
             }
         }
     }
-}
-
-/// The block of `row` for column group `gj`, made if absent.
-#[inline]
-fn block_mut(row: &mut BlockRow, gj: u32) -> &mut [f64; 9] {
-    let k = match row.iter().position(|e| e.0 == gj) {
-        Some(k) => k,
-        None => {
-            row.push((gj, [0.0; 9]));
-            row.len() - 1
-        }
-    };
-    &mut row[k].1
 }
 
 impl Operator for CrossCoupling<'_> {

@@ -13,6 +13,9 @@
 //! free DOF belongs to one coarse DOF with weight 1, or to none), the coarse matrix is the
 //! Galerkin product E = Pᵀ K P: its assembled part from the assembled matrix through a map
 //! fixed at the analysis, its contact part element by element ([`Operator::galerkin`]).
+//! On the fabrics measured the soft modes are not these: they are clusters of macro-filaments
+//! smaller than a yarn, their sections rotating (the CG Ritz vectors, docs/solver.md), and
+//! the level is off by default.
 //!
 //! The correction is the deflation of Tang et al. (*Comparison of two-level preconditioners
 //! derived from deflation, domain decomposition and multigrid methods*, J. Sci. Comput. 39,
@@ -43,9 +46,9 @@ pub enum CoarseCorrection {
 /// column group once complete.
 pub type BlockRow = Vec<(u32, [f64; 9])>;
 
-/// Adds v at (r, c) of block (·, gj) of a row.
+/// The block of a row for column group `gj`, made (zero) if absent.
 #[inline]
-pub fn add_block(row: &mut BlockRow, gj: u32, r: usize, c: usize, v: f64) {
+pub fn block_mut(row: &mut BlockRow, gj: u32) -> &mut [f64; 9] {
     let k = match row.iter().position(|e| e.0 == gj) {
         Some(k) => k,
         None => {
@@ -53,7 +56,13 @@ pub fn add_block(row: &mut BlockRow, gj: u32, r: usize, c: usize, v: f64) {
             row.len() - 1
         }
     };
-    row[k].1[3 * r + c] += v;
+    &mut row[k].1
+}
+
+/// Adds v at (r, c) of block (·, gj) of a row.
+#[inline]
+pub fn add_block(row: &mut BlockRow, gj: u32, r: usize, c: usize, v: f64) {
+    block_mut(row, gj)[3 * r + c] += v;
 }
 
 /// A piecewise-constant aggregation of the free DOFs into coarse DOFs, in groups of three (a

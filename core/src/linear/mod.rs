@@ -29,7 +29,7 @@ mod lu;
 mod schur;
 
 pub use auto::Auto;
-pub use coarse::{add_block, BlockRow, CoarseCorrection, CoarseSpace};
+pub use coarse::{add_block, block_mut, BlockRow, CoarseCorrection, CoarseSpace};
 pub use iterative::{Krylov, KrylovMethod};
 pub use ldlt::SparseLdlt;
 pub use lu::SparseLu;

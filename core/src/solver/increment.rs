@@ -866,55 +866,11 @@ impl Run {
         stabilisation: f64,
         monitor: &mut dyn Monitor,
     ) -> std::result::Result<(std::result::Result<Converged, StepError>, bool), Error> {
-        let mut res = self.solve(
-            cx,
-            ls,
-            q,
-            anchor,
-            contact.as_deref_mut(),
-            stabilisation,
-            monitor,
-        );
-        let (mut passes, mut zones_moving) = (0, false);
-        let mut most_moved = Vec::new();
-        while let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) {
-            if passes >= c.settings.new_pair_detections
-                || !c.detects_new_pairs()
-                || !c.may_have_new_pairs(cx.model, &self.outcome.q, q)
-            {
-                break;
-            }
-            passes += 1;
-            let start = cx.load_state(si, inc.lambda);
-            let added = c.add_new_pairs(cx.model, q, &self.outcome.q, &start, ls, &cx.stage_names);
-            if !added.any() {
-                break;
-            }
-            monitor.new_pairs(&stage.name, self.step + 1, added);
-            if passes == c.settings.new_pair_detections && added.replaced > 0 {
-                res = Err(StepError::Failed(format!(
-                    "contact zones of {} pairs still sliding away from their elements after {passes} detections",
-                    added.replaced
-                )));
-                zones_moving = true;
-                break;
-            }
-            // Two placements of a pair's elements answering each other: the same zone found
-            // stale by the same gaps two passes apart. The passes left would repeat them.
-            most_moved.push(added.most_moved);
-            if let [.., Some(then), _, Some(now)] = most_moved[..] {
-                if repeats(&then, &now) {
-                    res = Err(StepError::Failed(format!(
-                        "the elements of a contact pair alternate between two placements (detections {} and {passes} found it stale alike)",
-                        passes - 2
-                    )));
-                    zones_moving = true;
-                    break;
-                }
-            }
-            self.fit_pattern(cx, stage, ls, c)?;
-            let (done, joined, moved) = (conv.iterations, conv.new_pairs, conv.moved_pairs);
-            res = self
+        let (mut passes, mut most_moved) = (0, Vec::new());
+        // What the passes before added: Newton iterations, pairs joined and replaced.
+        let mut before: Option<(usize, usize, usize)> = None;
+        loop {
+            let res = self
                 .solve(
                     cx,
                     ls,
@@ -925,13 +881,55 @@ impl Run {
                     monitor,
                 )
                 .map(|mut conv| {
-                    conv.iterations += done;
-                    conv.new_pairs = joined + added.joined;
-                    conv.moved_pairs = moved + added.replaced;
+                    if let Some((done, joined, moved)) = before {
+                        conv.iterations += done;
+                        conv.new_pairs = joined;
+                        conv.moved_pairs = moved;
+                    }
                     conv
                 });
+            let (Ok(conv), Some(c)) = (&res, contact.as_deref_mut()) else {
+                return Ok((res, false));
+            };
+            if passes >= c.settings.new_pair_detections
+                || !c.detects_new_pairs()
+                || !c.may_have_new_pairs(cx.model, &self.outcome.q, q)
+            {
+                return Ok((res, false));
+            }
+            passes += 1;
+            let start = cx.load_state(si, inc.lambda);
+            let added = c.add_new_pairs(cx.model, q, &self.outcome.q, &start, ls, &cx.stage_names);
+            if !added.any() {
+                return Ok((res, false));
+            }
+            monitor.new_pairs(&stage.name, self.step + 1, added);
+            if passes == c.settings.new_pair_detections && added.replaced > 0 {
+                let reason = format!(
+                    "contact zones of {} pairs still sliding away from their elements after {passes} detections",
+                    added.replaced
+                );
+                return Ok((Err(StepError::Failed(reason)), true));
+            }
+            // Two placements of a pair's elements answering each other: the same zone found
+            // stale by the same gaps two passes apart. The passes left would repeat them.
+            most_moved.push(added.most_moved);
+            if let [.., Some(then), _, Some(now)] = most_moved[..] {
+                if repeats(&then, &now) {
+                    let reason = format!(
+                        "the elements of a contact pair alternate between two placements (detections {} and {passes} found it stale alike)",
+                        passes - 2
+                    );
+                    return Ok((Err(StepError::Failed(reason)), true));
+                }
+            }
+            self.fit_pattern(cx, stage, ls, c)?;
+            before = Some((
+                conv.iterations,
+                conv.new_pairs + added.joined,
+                conv.moved_pairs + added.replaced,
+            ));
         }
-        Ok((res, zones_moving))
     }
 
     /// Newton on the increment's contributions — elements, contact, conditions and the

@@ -377,9 +377,9 @@ fn block_csc(rows: &[BlockRow], used: &[bool]) -> CscMatrix {
 mod tests {
     use super::*;
 
-    /// A chain of 12 "filaments" of 4 DOFs each: the aggregation sums DOF k of every filament
-    /// into one coarse DOF, and the coarse matrix of the assembled part is Pᵀ A P computed
-    /// densely.
+    /// A 12-DOF band with longer couplings: free DOF i belongs to coarse DOF i mod 6 (two
+    /// groups), the last to none; the coarse matrix of the assembled part is Pᵀ A P computed
+    /// densely, and Q r solves it.
     #[test]
     fn assembled_part_is_the_galerkin_product() {
         let n = 12;

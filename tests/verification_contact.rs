@@ -127,6 +127,31 @@ fn capstan_ratio_is_exp_mu_theta() {
     }
 }
 
+/// The smooth stick-to-slip transition (`transition: Smooth`) gives the same capstan: a wrap
+/// that slides saturates its friction at μ f_N, so that T_out/T_in = e^{μθ} within 3 % and
+/// within 0.5 % of the return mapping's ratio (the kept gold values of the test above). Near
+/// the held end the belt slips by less than the few δ_el the smooth law takes to reach 99 % of
+/// μ f_N per increment (its sections there barely move): those elements report sticking, and
+/// the ratio at 2π is 0.4 % below the return mapping's.
+#[test]
+fn smooth_friction_capstan_is_the_return_mappings() {
+    let law = "PenaltyCoulomb(penalty: Auto, regularisation: 0.01, friction: 0.3, slip_length: 0.01, transition: Smooth)";
+    for (theta, sharp) in [(PI, GOLD_CAPSTAN[1]), (2.0 * PI, GOLD_CAPSTAN[2])] {
+        let (ratio, r) = capstan(theta, Some(law), &format!("smooth{:.0}", theta * 100.0));
+        let expect = (0.3 * theta).exp();
+        println!("smooth θ = {theta:.4}: T_out/T_in = {ratio:.5} (return mapping {sharp:.5}, e^μθ = {expect:.4})");
+        assert!(
+            (ratio / expect - 1.0).abs() < 0.03,
+            "θ = {theta}: ratio {ratio} vs {expect}"
+        );
+        assert!(
+            (ratio / sharp - 1.0).abs() < 5e-3,
+            "θ = {theta}: ratio {ratio} vs the return mapping's {sharp}"
+        );
+        assert!(contact_summary(&r).max_penetration_ratio < 0.01);
+    }
+}
+
 /// Without friction the tension is the same on both sides (within 1 %), whichever law: the
 /// regularised penalty with μ = 0 or the linear penalty — chosen in the scenario alone.
 #[test]

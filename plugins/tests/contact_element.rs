@@ -88,12 +88,14 @@ fn contact_tangent_matches_finite_differences_without_friction_in_stick_and_in_s
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     };
     let (e, _) = check(&frictionless, &q, Vector3::zeros());
     assert!(e < 1e-6, "frictionless: {e:e}");
     let sticky = PenaltyCoulomb {
         friction: 0.5,
         slip_length: 10.0,
+        transition: Default::default(),
         ..frictionless.clone()
     };
     let (e, st) = check(&sticky, &q, Vector3::zeros());
@@ -102,6 +104,7 @@ fn contact_tangent_matches_finite_differences_without_friction_in_stick_and_in_s
     let slippery = PenaltyCoulomb {
         friction: 0.5,
         slip_length: 0.001,
+        transition: Default::default(),
         ..frictionless.clone()
     };
     let (e, st) = check(&slippery, &q, Vector3::new(0.001, 0.0, 0.0));
@@ -208,6 +211,7 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     };
     // The gap: the two sections' support functions along N, computed directly.
     let mut el = crossing(ContactPoint::Extreme, &q);
@@ -265,6 +269,7 @@ fn extreme_point_gap_is_the_support_function_and_its_tangent_is_exact() {
             let fr = PenaltyCoulomb {
                 friction: 0.3,
                 slip_length,
+                transition: Default::default(),
                 ..law.clone()
             };
             let e = crossing_check(&fr, point, &q);
@@ -314,6 +319,7 @@ fn frictionless() -> PenaltyCoulomb {
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     }
 }
 
@@ -338,6 +344,7 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
             PenaltyCoulomb {
                 friction: 0.5,
                 slip_length: 10.0,
+                transition: Default::default(),
                 ..base.clone()
             },
             "stick",
@@ -346,6 +353,7 @@ fn within_blocks_plus_applied_cross_blocks_are_the_whole_tangent() {
             PenaltyCoulomb {
                 friction: 0.5,
                 slip_length: 1e-4,
+                transition: Default::default(),
                 ..base.clone()
             },
             "slip",
@@ -403,6 +411,7 @@ fn sliding_element_finds_the_closest_section_and_its_tangent_is_exact() {
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     };
     let q = crossing_state();
     let n = q.len();
@@ -502,6 +511,7 @@ fn sliding_element_follows_a_c1_curve_over_its_window() {
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     };
     let ys = [-0.9, -0.3, 0.3, 0.9];
     for y_a in [0.05, 0.4] {
@@ -619,6 +629,7 @@ fn crossing_force_is_the_line_load_integrated_over_the_crossing() {
             zone: Zone::Penetration,
             friction: 0.0,
             slip_length: 0.01,
+            transition: Default::default(),
         }),
         Box::new(PenaltyCoulomb {
             penalty: Penalty::Relative(0.02),
@@ -626,6 +637,7 @@ fn crossing_force_is_the_line_load_integrated_over_the_crossing() {
             zone: Zone::Centred,
             friction: 0.0,
             slip_length: 0.01,
+            transition: Default::default(),
         }),
         Box::new(LinearPenalty {
             penalty: Penalty::Auto,
@@ -698,6 +710,7 @@ fn crossing_element_finds_the_closest_sections_and_its_tangent_is_exact() {
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     };
     let q = crossing_state();
     for directors in [true, false] {
@@ -749,6 +762,7 @@ fn crossing_element_is_invariant_to_sliding_along_either_filament() {
         zone: Default::default(),
         friction: 0.0,
         slip_length: 0.01,
+        transition: Default::default(),
     };
     // Rigid circles on straight axes: a along x, b along y above it.
     let mut q = crossing_state();
@@ -798,6 +812,7 @@ fn coarse_galerkin_is_the_projected_cross_coupling() {
     let stick = PenaltyCoulomb {
         friction: 0.5,
         slip_length: 10.0,
+        transition: Default::default(),
         ..base.clone()
     };
     let mut elements = Vec::new();

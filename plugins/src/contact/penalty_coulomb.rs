@@ -8,9 +8,16 @@
 //! * zone `Centred`: with h = g₀/2, f_N = ε (h − g)²/(4h) for −h < g < h, −ε g for g ≤ −h, 0 for
 //!   g ≥ h — touching filaments carry ε h/4 and have the stiffness ε/2.
 //!
-//! Friction: k_T = μ f_N / δ_el; trial t* = tₙ − k_T Δu_T (Δu_T the tangential slip of the
-//! increment); stick if |t*| ≤ μ f_N (t = t*), else slip, t = μ f_N t*/|t*|. The derivatives with
-//! respect to the slip and to f_N are exact (the slip tangent is non-symmetric).
+//! Friction, `transition: Sharp`: k_T = μ f_N / δ_el; trial t* = tₙ − k_T Δu_T (Δu_T the
+//! tangential slip of the increment); stick if |t*| ≤ μ f_N (t = t*), else slip,
+//! t = μ f_N t*/|t*|. The derivatives with respect to the slip and to f_N are exact (the slip
+//! tangent is non-symmetric).
+//!
+//! Friction, `transition: Smooth`: the same stick stiffness k_T and the same bound μ f_N, with
+//! stick turning into slip smoothly — t = μ f_N tanh|z| ẑ, z = ζ(|tₙ|/μf_N) t̂ₙ − Δu_T/δ_el,
+//! ζ = atanh continued linearly (C¹) past 1 − 10⁻³ — so that the law has no status: force and
+//! tangent are C¹ in the slip and in f_N, and Newton needs no freezing of statuses. With no slip
+//! the traction is tₙ whatever f_N (while |tₙ| < μ f_N); a long slide saturates at μ f_N.
 
 use tela_core::contact::{ContactLaw, Friction, FrictionState, LawScale};
 use tela_core::prelude::*;
@@ -58,8 +65,19 @@ fn d_slip() -> f64 {
     1e-3
 }
 
+/// How friction's stick turns into slip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Transition {
+    /// Return mapping onto the Coulomb cone: a stick/slip status per element, which the solver
+    /// freezes when it keeps switching (`Newton(freeze_friction_after)`).
+    #[default]
+    Sharp,
+    /// Saturating smoothly (tanh) towards μ f_N: no status, a C¹ force and tangent.
+    Smooth,
+}
+
 /// Penalty contact with a quadratic regularisation near zero gap and Coulomb friction with an
-/// elastic-slip regularisation (return mapping).
+/// elastic-slip regularisation (return mapping, or a smooth saturation).
 #[derive(Debug, Clone, Serialize, Deserialize, Params)]
 #[serde(deny_unknown_fields)]
 pub struct PenaltyCoulomb {
@@ -81,6 +99,9 @@ pub struct PenaltyCoulomb {
     /// Elastic slip δ_el before sliding, × the smaller radius.
     #[serde(default = "d_slip")]
     pub slip_length: f64,
+    /// How stick turns into slip: `Sharp` (return mapping, default) or `Smooth` (tanh).
+    #[serde(default)]
+    pub transition: Transition,
 }
 
 impl Validate for PenaltyCoulomb {
@@ -174,6 +195,73 @@ pub fn coulomb(
     }
 }
 
+/// Where the smooth law's ζ leaves atanh for its linear continuation.
+const SMOOTH_KNEE: f64 = 1.0 - 1e-3;
+
+/// ζ(a) and ζ'(a): atanh(a) up to the knee, continued linearly with its slope (C¹).
+fn zeta(a: f64) -> (f64, f64) {
+    if a <= SMOOTH_KNEE {
+        (a.atanh(), 1.0 / (1.0 - a * a))
+    } else {
+        let k = 1.0 / (1.0 - SMOOTH_KNEE * SMOOTH_KNEE);
+        (SMOOTH_KNEE.atanh() + (a - SMOOTH_KNEE) * k, k)
+    }
+}
+
+/// T(z) = tanh|z| ẑ and its Jacobian: tanh'|z| ẑẑᵀ + (tanh|z|/|z|)(I − ẑẑᵀ).
+fn saturation(z: Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+    let m = z.norm();
+    if m < 1e-8 {
+        // tanh m / m = 1 − m²/3 + …: the identity to round-off.
+        return (z, Matrix3::identity());
+    }
+    let (th, u) = (m.tanh(), z / m);
+    let uu = u * u.transpose();
+    (
+        u * th,
+        uu * (1.0 - th * th) + (Matrix3::identity() - uu) * (th / m),
+    )
+}
+
+/// Coulomb friction saturating smoothly: t = μ f_N T(z), z = ζ(|tₙ|/μf_N) t̂ₙ − slip/δ, and
+/// its exact derivatives. The stick stiffness at tₙ = 0 is μ f_N/δ, as [`coulomb`]'s.
+pub fn coulomb_smooth(
+    mu: f64,
+    delta: f64,
+    slip: Vector3<f64>,
+    f_n: f64,
+    start: &FrictionState,
+) -> Friction {
+    if mu == 0.0 || f_n <= 0.0 {
+        return Friction::none();
+    }
+    let limit = mu * f_n;
+    let t0 = start.traction.norm();
+    let (a, u0) = if t0 > 0.0 {
+        (t0 / limit, start.traction / t0)
+    } else {
+        (0.0, Vector3::zeros())
+    };
+    let (zeta, d_zeta) = zeta(a);
+    let z = u0 * zeta - slip / delta;
+    let (t, dt) = saturation(z);
+    // ∂z/∂f_N = ζ'(a) ∂a/∂f_N t̂ₙ = −ζ'(a) a/f_N t̂ₙ.
+    let dz_dfn = u0 * (-d_zeta * a / f_n);
+    let traction = t * limit;
+    Friction {
+        traction,
+        d_slip: dt * (-limit / delta),
+        d_normal: t * mu + dt * dz_dfn * limit,
+        state: FrictionState {
+            traction,
+            // Reported as sticking while below 99 % of the bound.
+            sticking: t.norm() < 0.99,
+            frozen: None,
+        },
+        violation: 0.0,
+    }
+}
+
 impl ContactLaw for PenaltyCoulomb {
     fn normal_force(&self, g: f64, scale: &LawScale) -> (f64, f64) {
         let (eps, g0) = (
@@ -192,7 +280,11 @@ impl ContactLaw for PenaltyCoulomb {
         start: &FrictionState,
         scale: &LawScale,
     ) -> Friction {
-        coulomb(
+        let law = match self.transition {
+            Transition::Sharp => coulomb,
+            Transition::Smooth => coulomb_smooth,
+        };
+        law(
             self.friction * scale.friction,
             self.slip_length * scale.radius,
             slip,
@@ -203,9 +295,10 @@ impl ContactLaw for PenaltyCoulomb {
     fn symmetric(&self) -> bool {
         self.friction == 0.0
     }
-    /// The regularised normal law is C¹ (g₀ > 0); Coulomb friction has a stick/slip status.
+    /// The regularised normal law is C¹ (g₀ > 0); Coulomb friction has a stick/slip status
+    /// unless its transition is smooth.
     fn smooth(&self) -> bool {
-        self.friction == 0.0
+        self.friction == 0.0 || self.transition == Transition::Smooth
     }
     /// C¹ in the gap for any g₀ > 0, either zone.
     fn normal_smooth(&self) -> bool {
@@ -281,6 +374,7 @@ mod tests {
             zone: Zone::Penetration,
             friction: 0.3,
             slip_length: 0.1,
+            transition: Default::default(),
         };
         let mut scale = LawScale::new(276000.0, 0.1);
         let slip = Vector3::new(0.05, 0.0, 0.0);
@@ -309,6 +403,7 @@ mod tests {
                 zone,
                 friction: 0.0,
                 slip_length: 0.1,
+                transition: Default::default(),
             };
             let mut narrowed = LawScale::new(276000.0, 0.1);
             narrowed.regularisation = 0.04;
@@ -385,5 +480,90 @@ mod tests {
             &FrictionState::default(),
         );
         assert!((far.traction.norm() - 3.0).abs() < 1e-12 && !far.state.sticking);
+    }
+
+    /// The smooth transition: its tangents against central differences in the slip and in f_N
+    /// — from rest, inside the cone, past the knee (f_N dropped below the start's traction) and
+    /// in a long slide; with no slip it keeps the start's traction whatever f_N; a long slide
+    /// saturates at μ f_N; at rest its stiffness is the sharp law's stick stiffness; ζ is C¹.
+    #[test]
+    fn smooth_friction_is_c1_keeps_its_traction_and_saturates() {
+        let (mu, delta) = (0.3, 1e-3);
+        let states = [
+            Vector3::zeros(),
+            Vector3::new(0.3, -0.1, 0.0),
+            Vector3::new(2.5, 1.0, 0.0),
+            Vector3::new(-3.5, 0.0, 0.0),
+        ];
+        for t0 in states {
+            let start = FrictionState {
+                traction: t0,
+                sticking: true,
+                frozen: None,
+            };
+            for slip in [
+                Vector3::new(1e-4, 2e-4, 0.0),
+                Vector3::new(-3e-4, 1e-4, 0.0),
+                Vector3::new(0.02, -0.01, 0.0),
+            ] {
+                let f_n = 10.0;
+                let f = coulomb_smooth(mu, delta, slip, f_n, &start);
+                let h = 1e-9;
+                for j in 0..3 {
+                    let (mut sp, mut sm) = (slip, slip);
+                    sp[j] += h;
+                    sm[j] -= h;
+                    let fd = (coulomb_smooth(mu, delta, sp, f_n, &start).traction
+                        - coulomb_smooth(mu, delta, sm, f_n, &start).traction)
+                        / (2.0 * h);
+                    assert!(
+                        (fd - f.d_slip.column(j)).norm() < 1e-5 * (1.0 + f.d_slip.norm()),
+                        "t₀ {t0:?} slip {j}: {fd} vs {}",
+                        f.d_slip.column(j)
+                    );
+                }
+                let hf = 1e-6;
+                let fd = (coulomb_smooth(mu, delta, slip, f_n + hf, &start).traction
+                    - coulomb_smooth(mu, delta, slip, f_n - hf, &start).traction)
+                    / (2.0 * hf);
+                assert!(
+                    (fd - f.d_normal).norm() < 1e-6 * (1.0 + f.d_normal.norm()),
+                    "t₀ {t0:?}: {fd} vs {}",
+                    f.d_normal
+                );
+                assert!(f.traction.norm() <= mu * f_n * (1.0 + 1e-15));
+            }
+        }
+        // No slip: the start's traction, for any f_N that bounds it.
+        let start = FrictionState {
+            traction: Vector3::new(0.3, -0.1, 0.0),
+            sticking: true,
+            frozen: None,
+        };
+        for f_n in [2.0, 10.0, 50.0] {
+            let f = coulomb_smooth(mu, delta, Vector3::zeros(), f_n, &start);
+            assert!((f.traction - start.traction).norm() < 1e-12, "f_N {f_n}");
+        }
+        // A long slide (100 δ): μ f_N against the slip, the start's traction remembered only in
+        // a direction off by |ζ tₙ|/(slip/δ) (here 4·10⁻⁴).
+        let far = coulomb_smooth(mu, delta, Vector3::new(0.1, 0.0, 0.0), 10.0, &start);
+        assert!((far.traction.norm() - 3.0).abs() < 1e-12);
+        assert!(
+            (far.traction / 3.0 + Vector3::x()).norm() < 5e-4,
+            "{}",
+            far.traction
+        );
+        assert!(!far.state.sticking && far.violation == 0.0);
+        // At rest, the stick stiffness μ f_N/δ of the sharp law.
+        let rest = FrictionState::default();
+        let s = Vector3::new(1e-7, 0.0, 0.0);
+        let (a, b) = (
+            coulomb_smooth(mu, delta, s, 10.0, &rest),
+            coulomb(mu, delta, s, 10.0, &rest),
+        );
+        assert!((a.d_slip - b.d_slip).norm() < 1e-6 * b.d_slip.norm());
+        // ζ and ζ' are continuous at the knee.
+        let (lo, hi) = (zeta(SMOOTH_KNEE - 1e-12), zeta(SMOOTH_KNEE + 1e-12));
+        assert!((lo.0 - hi.0).abs() < 1e-6 && (lo.1 - hi.1).abs() < 1e-3 * lo.1);
     }
 }

@@ -129,10 +129,8 @@ fn capstan_ratio_is_exp_mu_theta() {
 
 /// The smooth stick-to-slip transition (`transition: Smooth`) gives the same capstan: a wrap
 /// that slides saturates its friction at μ f_N, so that T_out/T_in = e^{μθ} within 3 % and
-/// within 0.5 % of the return mapping's ratio (the kept gold values of the test above). Near
-/// the held end the belt slips by less than the few δ_el the smooth law takes to reach 99 % of
-/// μ f_N per increment (its sections there barely move): those elements report sticking, and
-/// the ratio at 2π is 0.4 % below the return mapping's.
+/// within 0.5 % of the return mapping's ratio (the kept gold values of the test above; at
+/// 2π the smooth law's is 0.2 % above it).
 #[test]
 fn smooth_friction_capstan_is_the_return_mappings() {
     let law = "PenaltyCoulomb(penalty: Auto, regularisation: 0.01, friction: 0.3, slip_length: 0.01, transition: Smooth)";

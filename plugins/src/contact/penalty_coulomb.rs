@@ -13,11 +13,10 @@
 //! t = μ f_N t*/|t*|. The derivatives with respect to the slip and to f_N are exact (the slip
 //! tangent is non-symmetric).
 //!
-//! Friction, `transition: Smooth`: the same stick stiffness k_T and the same bound μ f_N, with
-//! stick turning into slip smoothly — t = μ f_N tanh|z| ẑ, z = ζ(|tₙ|/μf_N) t̂ₙ − Δu_T/δ_el,
-//! ζ = atanh continued linearly (C¹) past 1 − 10⁻³ — so that the law has no status: force and
-//! tangent are C¹ in the slip and in f_N, and Newton needs no freezing of statuses. With no slip
-//! the traction is tₙ whatever f_N (while |tₙ| < μ f_N); a long slide saturates at μ f_N.
+//! Friction, `transition: Smooth`: the same trial t*, taken as it is up to x₀ = 0.9 of the bound
+//! and bent smoothly onto it beyond: t = μ f_N φ(|t*|/μf_N) t*/|t*|, φ(x) = x for x ≤ x₀ and
+//! 1 − (1 − x₀) e^{−(x − x₀)/(1 − x₀)} beyond (C¹, φ' ≤ 1) — so that the law has no status:
+//! force and tangent are C¹ in the slip and in f_N, and Newton needs no freezing of statuses.
 
 use tela_core::contact::{ContactLaw, Friction, FrictionState, LawScale};
 use tela_core::prelude::*;
@@ -72,7 +71,8 @@ pub enum Transition {
     /// freezes when it keeps switching (`Newton(freeze_friction_after)`).
     #[default]
     Sharp,
-    /// Saturating smoothly (tanh) towards μ f_N: no status, a C¹ force and tangent.
+    /// The elastic trial bent smoothly onto μ f_N past 0.9 of it: no status, a C¹ force and
+    /// tangent.
     Smooth,
 }
 
@@ -99,7 +99,7 @@ pub struct PenaltyCoulomb {
     /// Elastic slip δ_el before sliding, × the smaller radius.
     #[serde(default = "d_slip")]
     pub slip_length: f64,
-    /// How stick turns into slip: `Sharp` (return mapping, default) or `Smooth` (tanh).
+    /// How stick turns into slip: `Sharp` (return mapping, default) or `Smooth` (saturation).
     #[serde(default)]
     pub transition: Transition,
 }
@@ -195,36 +195,24 @@ pub fn coulomb(
     }
 }
 
-/// Where the smooth law's ζ leaves atanh for its linear continuation.
-const SMOOTH_KNEE: f64 = 1.0 - 1e-3;
+/// Where the smooth law leaves the elastic trial: x₀ of the saturation φ.
+pub const SMOOTH_KNEE: f64 = 0.9;
 
-/// ζ(a) and ζ'(a): atanh(a) up to the knee, continued linearly with its slope (C¹).
-fn zeta(a: f64) -> (f64, f64) {
-    if a <= SMOOTH_KNEE {
-        (a.atanh(), 1.0 / (1.0 - a * a))
+/// The saturation φ(x) and φ'(x): x up to the knee x₀, then 1 − (1 − x₀) e^{−(x − x₀)/(1 − x₀)}
+/// (C¹ at x₀, φ' ≤ 1, φ → 1).
+fn saturation(x: f64) -> (f64, f64) {
+    if x <= SMOOTH_KNEE {
+        (x, 1.0)
     } else {
-        let k = 1.0 / (1.0 - SMOOTH_KNEE * SMOOTH_KNEE);
-        (SMOOTH_KNEE.atanh() + (a - SMOOTH_KNEE) * k, k)
+        let w = 1.0 - SMOOTH_KNEE;
+        let e = (-(x - SMOOTH_KNEE) / w).exp();
+        (1.0 - w * e, e)
     }
 }
 
-/// T(z) = tanh|z| ẑ and its Jacobian: tanh'|z| ẑẑᵀ + (tanh|z|/|z|)(I − ẑẑᵀ).
-fn saturation(z: Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
-    let m = z.norm();
-    if m < 1e-8 {
-        // tanh m / m = 1 − m²/3 + …: the identity to round-off.
-        return (z, Matrix3::identity());
-    }
-    let (th, u) = (m.tanh(), z / m);
-    let uu = u * u.transpose();
-    (
-        u * th,
-        uu * (1.0 - th * th) + (Matrix3::identity() - uu) * (th / m),
-    )
-}
-
-/// Coulomb friction saturating smoothly: t = μ f_N T(z), z = ζ(|tₙ|/μf_N) t̂ₙ − slip/δ, and
-/// its exact derivatives. The stick stiffness at tₙ = 0 is μ f_N/δ, as [`coulomb`]'s.
+/// Coulomb friction saturating smoothly: the return mapping's elastic trial t* = tₙ − k_T Δu_T,
+/// taken as it is up to x₀ = [`SMOOTH_KNEE`] of the bound and bent smoothly onto it beyond,
+/// t = μ f_N φ(|t*|/μf_N) t*/|t*|; and its exact derivatives.
 pub fn coulomb_smooth(
     mu: f64,
     delta: f64,
@@ -236,26 +224,37 @@ pub fn coulomb_smooth(
         return Friction::none();
     }
     let limit = mu * f_n;
-    let t0 = start.traction.norm();
-    let (a, u0) = if t0 > 0.0 {
-        (t0 / limit, start.traction / t0)
-    } else {
-        (0.0, Vector3::zeros())
-    };
-    let (zeta, d_zeta) = zeta(a);
-    let z = u0 * zeta - slip / delta;
-    let (t, dt) = saturation(z);
-    // ∂z/∂f_N = ζ'(a) ∂a/∂f_N t̂ₙ = −ζ'(a) a/f_N t̂ₙ.
-    let dz_dfn = u0 * (-d_zeta * a / f_n);
-    let traction = t * limit;
+    let kt = limit / delta;
+    let trial = start.traction - slip * kt;
+    let d_trial_dfn = -slip * (mu / delta);
+    let m = trial.norm();
+    let x = m / limit;
+    if x <= SMOOTH_KNEE {
+        return Friction {
+            traction: trial,
+            d_slip: -Matrix3::identity() * kt,
+            d_normal: d_trial_dfn,
+            state: FrictionState {
+                traction: trial,
+                sticking: true,
+                frozen: None,
+            },
+            violation: 0.0,
+        };
+    }
+    let (phi, d_phi) = saturation(x);
+    let u = trial / m;
+    let uu = u * u.transpose();
+    // ∂t/∂t* = φ' uuᵀ + (μf_N φ/|t*|)(I − uuᵀ); ∂t/∂(μf_N) at fixed t* = (φ − xφ') u.
+    let dt_dtrial = uu * d_phi + (Matrix3::identity() - uu) * (limit * phi / m);
+    let traction = u * (limit * phi);
     Friction {
         traction,
-        d_slip: dt * (-limit / delta),
-        d_normal: t * mu + dt * dz_dfn * limit,
+        d_slip: dt_dtrial * (-kt),
+        d_normal: u * (mu * (phi - x * d_phi)) + dt_dtrial * d_trial_dfn,
         state: FrictionState {
             traction,
-            // Reported as sticking while below 99 % of the bound.
-            sticking: t.norm() < 0.99,
+            sticking: false,
             frozen: None,
         },
         violation: 0.0,
@@ -483,16 +482,17 @@ mod tests {
     }
 
     /// The smooth transition: its tangents against central differences in the slip and in f_N
-    /// — from rest, inside the cone, past the knee (f_N dropped below the start's traction) and
-    /// in a long slide; with no slip it keeps the start's traction whatever f_N; a long slide
-    /// saturates at μ f_N; at rest its stiffness is the sharp law's stick stiffness; ζ is C¹.
+    /// — from rest, inside the cone, past the knee, beyond the bound (f_N dropped below the
+    /// start's traction) and in a long slide; with no slip it keeps a start's traction below
+    /// the knee whatever f_N; a long slide saturates at μ f_N; at rest its stiffness is the
+    /// sharp law's stick stiffness; φ is C¹ at the knee.
     #[test]
     fn smooth_friction_is_c1_keeps_its_traction_and_saturates() {
         let (mu, delta) = (0.3, 1e-3);
         let states = [
             Vector3::zeros(),
             Vector3::new(0.3, -0.1, 0.0),
-            Vector3::new(2.5, 1.0, 0.0),
+            Vector3::new(2.9, 0.5, 0.0),
             Vector3::new(-3.5, 0.0, 0.0),
         ];
         for t0 in states {
@@ -562,8 +562,11 @@ mod tests {
             coulomb(mu, delta, s, 10.0, &rest),
         );
         assert!((a.d_slip - b.d_slip).norm() < 1e-6 * b.d_slip.norm());
-        // ζ and ζ' are continuous at the knee.
-        let (lo, hi) = (zeta(SMOOTH_KNEE - 1e-12), zeta(SMOOTH_KNEE + 1e-12));
-        assert!((lo.0 - hi.0).abs() < 1e-6 && (lo.1 - hi.1).abs() < 1e-3 * lo.1);
+        // φ and φ' are continuous at the knee.
+        let (lo, hi) = (
+            saturation(SMOOTH_KNEE - 1e-12),
+            saturation(SMOOTH_KNEE + 1e-12),
+        );
+        assert!((lo.0 - hi.0).abs() < 1e-9 && (lo.1 - hi.1).abs() < 1e-9);
     }
 }

@@ -86,7 +86,7 @@ fn capstan(theta: f64, law: Option<&str>, tag: &str) -> (f64, tela::core::run::R
     ];
     if let Some(l) = law {
         subs.push((
-            "PenaltyCoulomb(penalty: Auto, regularisation: 0.01, friction: 0.3, slip_length: 0.01)",
+            "PenaltyCoulomb(penalty: Auto, regularisation: 0.01, friction: 0.3, slip_length: 0.01, transition: Sharp)",
             l,
         ));
     }
@@ -127,7 +127,9 @@ fn capstan_ratio_is_exp_mu_theta() {
     }
 }
 
-/// The smooth stick-to-slip transition (`transition: Smooth`) gives the same capstan: a wrap
+/// The smooth stick-to-slip transition (`transition: Smooth`, the default; the capstan
+/// scenario names the return mapping, `Sharp`, whose figures the gold values keep) gives the
+/// same capstan: a wrap
 /// that slides saturates its friction at μ f_N, so that T_out/T_in = e^{μθ} within 3 % and
 /// within 0.5 % of the return mapping's ratio (the kept gold values of the test above; at
 /// 2π the smooth law's is 0.2 % above it).

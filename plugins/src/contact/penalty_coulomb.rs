@@ -13,7 +13,7 @@
 //! t = μ f_N t*/|t*|. The derivatives with respect to the slip and to f_N are exact (the slip
 //! tangent is non-symmetric).
 //!
-//! Friction, `transition: Smooth`: the same trial t*, taken as it is up to x₀ = 0.9 of the bound
+//! Friction, `transition: Smooth` (the default): the same trial t*, taken as it is up to x₀ = 0.9 of the bound
 //! and bent smoothly onto it beyond: t = μ f_N φ(|t*|/μf_N) t*/|t*|, φ(x) = x for x ≤ x₀ and
 //! 1 − (1 − x₀) e^{−(x − x₀)/(1 − x₀)} beyond (C¹, φ' ≤ 1) — so that the law has no status:
 //! force and tangent are C¹ in the slip and in f_N, and Newton needs no freezing of statuses.
@@ -69,10 +69,11 @@ fn d_slip() -> f64 {
 pub enum Transition {
     /// Return mapping onto the Coulomb cone: a stick/slip status per element, which the solver
     /// freezes when it keeps switching (`Newton(freeze_friction_after)`).
-    #[default]
     Sharp,
     /// The elastic trial bent smoothly onto μ f_N past 0.9 of it: no status, a C¹ force and
-    /// tangent.
+    /// tangent (default: the weave cells converge with it and not with `Sharp`,
+    /// docs/PERFORMANCE.md).
+    #[default]
     Smooth,
 }
 
@@ -99,7 +100,7 @@ pub struct PenaltyCoulomb {
     /// Elastic slip δ_el before sliding, × the smaller radius.
     #[serde(default = "d_slip")]
     pub slip_length: f64,
-    /// How stick turns into slip: `Sharp` (return mapping, default) or `Smooth` (saturation).
+    /// How stick turns into slip: `Smooth` (saturation, default) or `Sharp` (return mapping).
     #[serde(default)]
     pub transition: Transition,
 }

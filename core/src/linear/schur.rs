@@ -49,6 +49,176 @@ struct Part {
     t: Vec<f64>,
 }
 
+/// Not a DOF's position (in the interface, or in a block's interior).
+const NONE: usize = usize::MAX;
+
+impl Part {
+    /// The interior of block `r` (its DOFs off the interface), its pattern, its couplings to
+    /// the interface and the symbolic analysis of its block; None if it has no interior.
+    fn analyse(
+        a: &CscMatrix,
+        r: &Range<usize>,
+        interface: &[usize],
+        iface_of: &[usize],
+        symmetric: bool,
+    ) -> Result<Option<Part>, LinearError> {
+        let interior: Vec<usize> = r.clone().filter(|&i| iface_of[i] == NONE).collect();
+        if interior.is_empty() {
+            return Ok(None);
+        }
+        let mut local = vec![NONE; r.len()];
+        for (l, &i) in interior.iter().enumerate() {
+            local[i - r.start] = l;
+        }
+        let loc = |i: usize| {
+            if r.contains(&i) {
+                local[i - r.start]
+            } else {
+                NONE
+            }
+        };
+        let (mut col_ptr, mut row_idx, mut from) = (vec![0], Vec::new(), Vec::new());
+        let (mut right, mut left, mut touched) = (Vec::new(), Vec::new(), Vec::new());
+        // Columns of the interior: A_kk and A_Ik.
+        for (lj, &j) in interior.iter().enumerate() {
+            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
+                let i = a.row_idx[k];
+                match (loc(i), iface_of[i]) {
+                    (li, _) if li != NONE => {
+                        row_idx.push(li);
+                        from.push(k);
+                    }
+                    (_, p) if p != NONE => {
+                        left.push((p, lj, k));
+                        touched.push(p);
+                    }
+                    _ => unreachable!("an interior DOF coupled outside its block"),
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        // Columns of the interface: A_kI.
+        for (p, &j) in interface.iter().enumerate() {
+            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
+                let li = loc(a.row_idx[k]);
+                if li != NONE {
+                    right.push((li, p, k));
+                    touched.push(p);
+                }
+            }
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        let at = |p: usize| touched.binary_search(&p).unwrap();
+        let right: Vec<_> = right.into_iter().map(|(l, p, k)| (l, at(p), k)).collect();
+        let left: Vec<_> = left.into_iter().map(|(p, l, k)| (at(p), l, k)).collect();
+        let values = vec![0.0; row_idx.len()];
+        let block = CscMatrix {
+            n: interior.len(),
+            col_ptr,
+            row_idx,
+            values,
+        };
+        let mut s = solver(symmetric, true);
+        s.analyse(&block, symmetric)?;
+        Ok(Some(Part {
+            interior,
+            block,
+            from,
+            right_v: vec![0.0; right.len()],
+            left_v: vec![0.0; left.len()],
+            right,
+            left,
+            touched,
+            slots: Vec::new(),
+            solver: s,
+            w: Vec::new(),
+            y: Vec::new(),
+            t: Vec::new(),
+        }))
+    }
+}
+
+/// The interface — the DOFs in no block, or coupled to a DOF of another block or of none — and
+/// each DOF's position in it ([`NONE`] for the blocks' interiors).
+fn interface(a: &CscMatrix, blocks: &[Range<usize>]) -> (Vec<usize>, Vec<usize>) {
+    let n = a.n;
+    let mut block_of = vec![NONE; n];
+    for (k, r) in blocks.iter().enumerate() {
+        block_of[r.clone()].fill(k);
+    }
+    let mut is_iface: Vec<bool> = block_of.iter().map(|&b| b == NONE).collect();
+    for j in 0..n {
+        for &i in &a.row_idx[a.col_ptr[j]..a.col_ptr[j + 1]] {
+            if block_of[i] != block_of[j] {
+                is_iface[i] = true;
+                is_iface[j] = true;
+            }
+        }
+    }
+    let interface: Vec<usize> = (0..n).filter(|&i| is_iface[i]).collect();
+    let mut iface_of = vec![NONE; n];
+    for (p, &i) in interface.iter().enumerate() {
+        iface_of[i] = p;
+    }
+    (interface, iface_of)
+}
+
+/// S's pattern — A_II and every part's touched × touched — with A_II's entries' slots in it
+/// (index in A's values, in S's), and each part's slots.
+fn schur_pattern(
+    a: &CscMatrix,
+    interface: &[usize],
+    iface_of: &[usize],
+    parts: &mut [Part],
+) -> (CscMatrix, Vec<(usize, usize)>) {
+    let ni = interface.len();
+    let mut cols: Vec<Vec<usize>> = vec![Vec::new(); ni];
+    for (pj, &j) in interface.iter().enumerate() {
+        for &i in &a.row_idx[a.col_ptr[j]..a.col_ptr[j + 1]] {
+            if iface_of[i] != NONE {
+                cols[pj].push(iface_of[i]);
+            }
+        }
+    }
+    for part in parts.iter() {
+        for &c in &part.touched {
+            cols[c].extend_from_slice(&part.touched);
+        }
+    }
+    let mut s = CscMatrix {
+        n: ni,
+        col_ptr: vec![0],
+        row_idx: Vec::new(),
+        values: Vec::new(),
+    };
+    for c in &mut cols {
+        c.sort_unstable();
+        c.dedup();
+        s.row_idx.extend_from_slice(c);
+        s.col_ptr.push(s.row_idx.len());
+    }
+    s.values = vec![0.0; s.row_idx.len()];
+    let mut a_ii = Vec::new();
+    for (pj, &j) in interface.iter().enumerate() {
+        for k in a.col_ptr[j]..a.col_ptr[j + 1] {
+            let pi = iface_of[a.row_idx[k]];
+            if pi != NONE {
+                a_ii.push((k, s.slot(pi, pj).expect("in S's pattern")));
+            }
+        }
+    }
+    for part in parts.iter_mut() {
+        let t = &part.touched;
+        part.slots = t
+            .iter()
+            .flat_map(|&r| t.iter().map(move |&c| (r, c)))
+            .map(|(r, c)| s.slot(r, c).expect("in S's pattern"))
+            .collect();
+    }
+    (s, a_ii)
+}
+
 /// Exact block elimination of the filaments' interiors (module docs).
 pub(crate) struct BlockSchur {
     blocks: Vec<Range<usize>>,
@@ -95,149 +265,15 @@ impl BlockSchur {
 
 impl SystemSolver for BlockSchur {
     fn analyse(&mut self, a: &CscMatrix, symmetric: bool) -> Result<(), LinearError> {
-        let n = a.n;
-        const NONE: usize = usize::MAX;
-        let mut block_of = vec![NONE; n];
-        for (k, r) in self.blocks.iter().enumerate() {
-            block_of[r.clone()].fill(k);
-        }
-        // Interface: in no block, or coupled to a DOF of another block or of none.
-        let mut is_iface: Vec<bool> = block_of.iter().map(|&b| b == NONE).collect();
-        for j in 0..n {
-            for &i in &a.row_idx[a.col_ptr[j]..a.col_ptr[j + 1]] {
-                if block_of[i] != block_of[j] {
-                    is_iface[i] = true;
-                    is_iface[j] = true;
-                }
-            }
-        }
-        let interface: Vec<usize> = (0..n).filter(|&i| is_iface[i]).collect();
-        let mut iface_of = vec![NONE; n];
-        for (p, &i) in interface.iter().enumerate() {
-            iface_of[i] = p;
-        }
+        let (interface, iface_of) = interface(a, &self.blocks);
         let mut parts = Vec::with_capacity(self.blocks.len());
         for r in &self.blocks {
-            let interior: Vec<usize> = r.clone().filter(|&i| !is_iface[i]).collect();
-            if interior.is_empty() {
-                continue;
+            if let Some(part) = Part::analyse(a, r, &interface, &iface_of, symmetric)? {
+                parts.push(part);
             }
-            let mut local = vec![NONE; r.len()];
-            for (l, &i) in interior.iter().enumerate() {
-                local[i - r.start] = l;
-            }
-            let loc = |i: usize| {
-                if r.contains(&i) {
-                    local[i - r.start]
-                } else {
-                    NONE
-                }
-            };
-            let (mut col_ptr, mut row_idx, mut from) = (vec![0], Vec::new(), Vec::new());
-            let (mut right, mut left, mut touched) = (Vec::new(), Vec::new(), Vec::new());
-            // Columns of the interior: A_kk and A_Ik.
-            for (lj, &j) in interior.iter().enumerate() {
-                for k in a.col_ptr[j]..a.col_ptr[j + 1] {
-                    let i = a.row_idx[k];
-                    match (loc(i), iface_of[i]) {
-                        (li, _) if li != NONE => {
-                            row_idx.push(li);
-                            from.push(k);
-                        }
-                        (_, p) if p != NONE => {
-                            left.push((p, lj, k));
-                            touched.push(p);
-                        }
-                        _ => unreachable!("an interior DOF coupled outside its block"),
-                    }
-                }
-                col_ptr.push(row_idx.len());
-            }
-            // Columns of the interface: A_kI.
-            for (p, &j) in interface.iter().enumerate() {
-                for k in a.col_ptr[j]..a.col_ptr[j + 1] {
-                    let li = loc(a.row_idx[k]);
-                    if li != NONE {
-                        right.push((li, p, k));
-                        touched.push(p);
-                    }
-                }
-            }
-            touched.sort_unstable();
-            touched.dedup();
-            let at = |p: usize| touched.binary_search(&p).unwrap();
-            let right: Vec<_> = right.into_iter().map(|(l, p, k)| (l, at(p), k)).collect();
-            let left: Vec<_> = left.into_iter().map(|(p, l, k)| (at(p), l, k)).collect();
-            let values = vec![0.0; row_idx.len()];
-            let block = CscMatrix {
-                n: interior.len(),
-                col_ptr,
-                row_idx,
-                values,
-            };
-            let mut s = solver(symmetric, true);
-            s.analyse(&block, symmetric)?;
-            parts.push(Part {
-                interior,
-                block,
-                from,
-                right_v: vec![0.0; right.len()],
-                left_v: vec![0.0; left.len()],
-                right,
-                left,
-                touched,
-                slots: Vec::new(),
-                solver: s,
-                w: Vec::new(),
-                y: Vec::new(),
-                t: Vec::new(),
-            });
         }
-        // S's pattern: A_II and every part's touched × touched.
+        let (s, a_ii) = schur_pattern(a, &interface, &iface_of, &mut parts);
         let ni = interface.len();
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); ni];
-        for (pj, &j) in interface.iter().enumerate() {
-            for &i in &a.row_idx[a.col_ptr[j]..a.col_ptr[j + 1]] {
-                if iface_of[i] != NONE {
-                    cols[pj].push(iface_of[i]);
-                }
-            }
-        }
-        for part in &parts {
-            for &c in &part.touched {
-                cols[c].extend_from_slice(&part.touched);
-            }
-        }
-        let mut s = CscMatrix {
-            n: ni,
-            col_ptr: vec![0],
-            row_idx: Vec::new(),
-            values: Vec::new(),
-        };
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            s.row_idx.extend_from_slice(c);
-            s.col_ptr.push(s.row_idx.len());
-        }
-        s.values = vec![0.0; s.row_idx.len()];
-        let mut a_ii = Vec::new();
-        for (pj, &j) in interface.iter().enumerate() {
-            for k in a.col_ptr[j]..a.col_ptr[j + 1] {
-                let pi = iface_of[a.row_idx[k]];
-                if pi != NONE {
-                    a_ii.push((k, s.slot(pi, pj).expect("in S's pattern")));
-                }
-            }
-        }
-        for part in &mut parts {
-            let t = &part.touched;
-            part.slots = t
-                .iter()
-                .flat_map(|&r| t.iter().map(move |&c| (r, c)))
-                .map(|(r, c)| s.slot(r, c).expect("in S's pattern"))
-                .collect();
-        }
         let mut s_solver = solver(symmetric, false);
         if ni > 0 {
             s_solver.analyse(&s, symmetric)?;

@@ -662,6 +662,31 @@ impl<'s> ContactEngine<'s> {
             }
             .detect();
         }
+        elements.append(&mut self.tool_elements(model, q, start, target, stages));
+        for el in &mut elements {
+            self.set_up(el);
+        }
+        self.allowances(&mut elements, start, target);
+        self.pending = elements.iter().map(|e| e.friction).collect();
+        self.touching = super::operator::touching(&elements, model);
+        self.elements = elements;
+        self.detection_s = t0.elapsed().as_secs_f64();
+    }
+
+    /// The tools' elements: at each contact point of every filament (the contact's `spacing`
+    /// per radius along its elements) within reach of a tool where the tool will be at the end of
+    /// the increment, a particle on the filament's contour facing the tool's nearest point; the
+    /// slip from the tool point at the increment's start.
+    fn tool_elements(
+        &self,
+        model: &Model,
+        q: &[f64],
+        start: &LoadState,
+        target: &LoadState,
+        stages: &[String],
+    ) -> Vec<ContactElement> {
+        let s = self.settings;
+        let mut elements = Vec::new();
         for (ti, tool) in s.tools.iter().enumerate() {
             for f in 0..model.filaments.len() {
                 let cl = Centreline { model, f, q };
@@ -711,56 +736,69 @@ impl<'s> ContactEngine<'s> {
                 }
             }
         }
-        // Friction history: the traction of the same (pair, abscissa) at the end of the last
-        // increment, projected on the new tangent plane; the augmented shift of the key.
-        for el in &mut elements {
-            el.point = s.point;
-            el.scale.regularisation = self.regularisation_factor;
-            el.scale.friction = self.friction_factor;
-            el.shift = self.shift_of(el.key);
-            if let Some(h) = self.history.get(&el.key) {
-                let t = h.traction - el.normal * el.normal.dot(&h.traction);
-                el.friction = FrictionState {
-                    traction: t,
-                    sticking: h.sticking,
-                    frozen: None,
-                };
-            }
+        elements
+    }
+
+    /// An element of the next increment set up from the engine's state: the stage's factors,
+    /// the augmented shift of its key and its friction history — the traction of the same
+    /// (pair, abscissa) at the end of the last increment, projected on its tangent plane.
+    fn set_up(&self, el: &mut ContactElement) {
+        el.point = self.settings.point;
+        el.scale.regularisation = self.regularisation_factor;
+        el.scale.friction = self.friction_factor;
+        el.shift = self.shift_of(el.key);
+        if let Some(h) = self.history.get(&el.key) {
+            let t = h.traction - el.normal * el.normal.dot(&h.traction);
+            el.friction = FrictionState {
+                traction: t,
+                sticking: h.sticking,
+                frozen: None,
+            };
         }
+    }
+
+    /// The penetrations the elements are allowed at the end of the increment (`g_initial`): a
+    /// closing stage's, from each pair's deepest penetration when first seen, and a ratcheting
+    /// gap reduction's, no deeper than the pair's last converged target.
+    fn allowances(
+        &mut self,
+        elements: &mut [ContactElement],
+        start: &LoadState,
+        target: &LoadState,
+    ) {
         // Closing: the allowance of each element at the end of the increment, from its pair's
         // deepest penetration when first seen (per pair, not per element: an element's key
         // changes as the filaments slide, and a new key would restart from its full depth).
         if let Some(first) = &mut self.closing {
             let mut deepest: HashMap<Pair, f64> = HashMap::new();
-            for el in &elements {
+            for el in elements.iter() {
                 let d = deepest.entry(el.pair).or_insert(0.0);
                 *d = d.min(el.g_initial);
             }
             for (pair, g) in deepest {
                 first.entry(pair).or_insert((g, start.lambda));
             }
-            for el in &mut elements {
+            for el in elements.iter_mut() {
                 let (g0, l0) = first[&el.pair];
                 el.g_initial = g0 * (1.0 - target.lambda).max(0.0) / (1.0 - l0).max(1e-12);
             }
         }
         // Ratchet: no pair starts deeper than its last converged target.
         self.ratchet_pending.clear();
-        if self.closing.is_none() && !self.standard_gap && s.gap.ratchet() {
-            for el in &mut elements {
+        if self.closing.is_none() && !self.standard_gap && self.settings.gap.ratchet() {
+            for el in elements.iter_mut() {
                 let key = (el.pair, normal_kind(&el.normal));
                 if let Some(&depth) = self.ratchet.get(&key) {
                     el.g_initial = el.g_initial.max(-depth);
                 }
-                let target = s.gap.adjusted_gap(0.0, el.g_initial, self.increment_share);
+                let target =
+                    self.settings
+                        .gap
+                        .adjusted_gap(0.0, el.g_initial, self.increment_share);
                 let d = self.ratchet_pending.entry(key).or_insert(0.0);
                 *d = d.max(target);
             }
         }
-        self.pending = elements.iter().map(|e| e.friction).collect();
-        self.touching = super::operator::touching(&elements, model);
-        self.elements = elements;
-        self.detection_s = t0.elapsed().as_secs_f64();
     }
 
     /// Node pairs the contact elements couple.

@@ -1,5 +1,5 @@
 //! Penalty contact with a quadratic regularisation near zero gap, and Coulomb friction with an
-//! elastic-slip regularisation and return mapping.
+//! elastic-slip regularisation: a smooth saturation (default) or the return mapping.
 //!
 //! Normal (g < 0 a penetration, ε the penalty, g₀ the regularisation width; per unit length),
 //! C¹ either way:
@@ -13,10 +13,11 @@
 //! t = μ f_N t*/|t*|. The derivatives with respect to the slip and to f_N are exact (the slip
 //! tangent is non-symmetric).
 //!
-//! Friction, `transition: Smooth` (the default): the same trial t*, taken as it is up to x₀ = 0.9 of the bound
-//! and bent smoothly onto it beyond: t = μ f_N φ(|t*|/μf_N) t*/|t*|, φ(x) = x for x ≤ x₀ and
-//! 1 − (1 − x₀) e^{−(x − x₀)/(1 − x₀)} beyond (C¹, φ' ≤ 1) — so that the law has no status:
-//! force and tangent are C¹ in the slip and in f_N, and Newton needs no freezing of statuses.
+//! Friction, `transition: Smooth` (the default): the same trial t*, taken as it is up to
+//! x₀ = 0.9 of the bound and bent smoothly onto it beyond: t = μ f_N φ(|t*|/μf_N) t*/|t*|,
+//! φ(x) = x for x ≤ x₀ and 1 − (1 − x₀) e^{−(x − x₀)/(1 − x₀)} beyond (C¹, φ' ≤ 1) — so that
+//! the law has no status: force and tangent are C¹ in the slip and in f_N, and Newton needs no
+//! freezing of statuses.
 
 use tela_core::contact::{ContactLaw, Friction, FrictionState, LawScale};
 use tela_core::prelude::*;
@@ -71,8 +72,8 @@ pub enum Transition {
     /// freezes when it keeps switching (`Newton(freeze_friction_after)`).
     Sharp,
     /// The elastic trial bent smoothly onto μ f_N past 0.9 of it: no status, a C¹ force and
-    /// tangent (default: the weave cells converge with it and not with `Sharp`,
-    /// docs/PERFORMANCE.md).
+    /// tangent (default: the 2 × 2 × 7 interlock cell with friction comes to rest with it and
+    /// fails in its stiffening with `Sharp`, docs/PERFORMANCE.md).
     #[default]
     Smooth,
 }

@@ -145,6 +145,74 @@ pub fn centred_penalty(g: f64, eps: f64, g0: f64) -> (f64, f64) {
     }
 }
 
+/// The elastic trial both transitions start from: t* = tₙ − k_T Δu_T, k_T = μ f_N/δ, the
+/// bound μ f_N and ∂t*/∂f_N.
+struct Trial {
+    limit: f64,
+    kt: f64,
+    t: Vector3<f64>,
+    d_fn: Vector3<f64>,
+}
+
+impl Trial {
+    /// None without friction (μ = 0, or no normal force).
+    fn of(
+        mu: f64,
+        delta: f64,
+        slip: Vector3<f64>,
+        f_n: f64,
+        start: &FrictionState,
+    ) -> Option<Self> {
+        if mu == 0.0 || f_n <= 0.0 {
+            return None;
+        }
+        let kt = mu * f_n / delta;
+        Some(Trial {
+            limit: mu * f_n,
+            kt,
+            t: start.traction - slip * kt,
+            d_fn: -slip * (mu / delta),
+        })
+    }
+
+    /// The trial taken as it is: stick.
+    fn stick(&self, violation: f64) -> Friction {
+        Friction {
+            traction: self.t,
+            d_slip: -Matrix3::identity() * self.kt,
+            d_normal: self.d_fn,
+            state: FrictionState {
+                traction: self.t,
+                sticking: true,
+                frozen: None,
+            },
+            violation,
+        }
+    }
+
+    /// The trial mapped to `traction`, with ∂t/∂t* `dt_dtrial` and ∂t/∂f_N at fixed t*
+    /// `d_explicit`: slip.
+    fn slide(
+        &self,
+        traction: Vector3<f64>,
+        dt_dtrial: Matrix3<f64>,
+        d_explicit: Vector3<f64>,
+        violation: f64,
+    ) -> Friction {
+        Friction {
+            traction,
+            d_slip: dt_dtrial * (-self.kt),
+            d_normal: d_explicit + dt_dtrial * self.d_fn,
+            state: FrictionState {
+                traction,
+                sticking: false,
+                frozen: None,
+            },
+            violation,
+        }
+    }
+}
+
 /// Coulomb friction with elastic slip: the return mapping and its exact derivatives.
 pub fn coulomb(
     mu: f64,
@@ -153,14 +221,10 @@ pub fn coulomb(
     f_n: f64,
     start: &FrictionState,
 ) -> Friction {
-    if mu == 0.0 || f_n <= 0.0 {
+    let Some(trial) = Trial::of(mu, delta, slip, f_n, start) else {
         return Friction::none();
-    }
-    let kt = mu * f_n / delta;
-    let trial = start.traction - slip * kt;
-    let d_trial_dfn = -slip * (mu / delta);
-    let norm = trial.norm();
-    let limit = mu * f_n;
+    };
+    let (norm, limit) = (trial.t.norm(), trial.limit);
     let stick = start.frozen.unwrap_or(norm <= limit);
     let violation = if stick {
         (norm - limit).max(0.0)
@@ -168,33 +232,11 @@ pub fn coulomb(
         (limit - norm).max(0.0)
     } / limit;
     if stick || norm == 0.0 {
-        Friction {
-            traction: trial,
-            d_slip: -Matrix3::identity() * kt,
-            d_normal: d_trial_dfn,
-            state: FrictionState {
-                traction: trial,
-                sticking: true,
-                frozen: None,
-            },
-            violation,
-        }
-    } else {
-        let u = trial / norm;
-        let proj = (Matrix3::identity() - u * u.transpose()) * (limit / norm);
-        let t = u * limit;
-        Friction {
-            traction: t,
-            d_slip: proj * (-kt),
-            d_normal: u * mu + proj * d_trial_dfn,
-            state: FrictionState {
-                traction: t,
-                sticking: false,
-                frozen: None,
-            },
-            violation,
-        }
+        return trial.stick(violation);
     }
+    let u = trial.t / norm;
+    let proj = (Matrix3::identity() - u * u.transpose()) * (limit / norm);
+    trial.slide(u * limit, proj, u * mu, violation)
 }
 
 /// Where the smooth law leaves the elastic trial: x₀ of the saturation φ.
@@ -222,45 +264,25 @@ pub fn coulomb_smooth(
     f_n: f64,
     start: &FrictionState,
 ) -> Friction {
-    if mu == 0.0 || f_n <= 0.0 {
+    let Some(trial) = Trial::of(mu, delta, slip, f_n, start) else {
         return Friction::none();
-    }
-    let limit = mu * f_n;
-    let kt = limit / delta;
-    let trial = start.traction - slip * kt;
-    let d_trial_dfn = -slip * (mu / delta);
-    let m = trial.norm();
+    };
+    let (m, limit) = (trial.t.norm(), trial.limit);
     let x = m / limit;
     if x <= SMOOTH_KNEE {
-        return Friction {
-            traction: trial,
-            d_slip: -Matrix3::identity() * kt,
-            d_normal: d_trial_dfn,
-            state: FrictionState {
-                traction: trial,
-                sticking: true,
-                frozen: None,
-            },
-            violation: 0.0,
-        };
+        return trial.stick(0.0);
     }
     let (phi, d_phi) = saturation(x);
-    let u = trial / m;
+    let u = trial.t / m;
     let uu = u * u.transpose();
     // ∂t/∂t* = φ' uuᵀ + (μf_N φ/|t*|)(I − uuᵀ); ∂t/∂(μf_N) at fixed t* = (φ − xφ') u.
     let dt_dtrial = uu * d_phi + (Matrix3::identity() - uu) * (limit * phi / m);
-    let traction = u * (limit * phi);
-    Friction {
-        traction,
-        d_slip: dt_dtrial * (-kt),
-        d_normal: u * (mu * (phi - x * d_phi)) + dt_dtrial * d_trial_dfn,
-        state: FrictionState {
-            traction,
-            sticking: false,
-            frozen: None,
-        },
-        violation: 0.0,
-    }
+    trial.slide(
+        u * (limit * phi),
+        dt_dtrial,
+        u * (mu * (phi - x * d_phi)),
+        0.0,
+    )
 }
 
 impl ContactLaw for PenaltyCoulomb {

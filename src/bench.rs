@@ -461,6 +461,9 @@ struct ScalingRow {
     contact_elements: usize,
     detection_s: f64,
     assembly_s: f64,
+    /// The part of `assembly_s` that is the contact's (its evaluation, forces and
+    /// within-filament blocks).
+    contact_assembly_s: f64,
     analysis_s: f64,
     factorization_s: f64,
     krylov_iterations: usize,
@@ -528,27 +531,26 @@ fn scaling(columns: usize, per_yarn: usize, element_length: f64) -> tela::core::
     let t = Instant::now();
     engine.detect(&model, &q, &ls0, &ls, &names);
     let detection_s = t.elapsed().as_secs_f64();
+    // The assembly three times over (each from zero: `assemble` clears the residual and the
+    // values), its best time kept: the first touches the fresh pattern's pages.
     let mut r = vec![0.0; model.n_dofs()];
     let mut f = vec![0.0; model.n_dofs()];
-    let t = Instant::now();
-    system.assemble(&model, &q, &mut r, true);
-    {
-        let mut sink = system.sink();
-        for c in &sc.conditions {
-            c.loads(&cx, &ls, &q, &mut f, Some(&mut sink));
-        }
-    }
-    engine.evaluate_all(&q);
-    {
-        let engine = &engine;
-        system.add_per_filament(&model, &mut r, |fil, slice| {
-            for (el, side) in engine.on_filament(fil) {
-                el.add_force(Some(side), |d, v| slice.add_force(d, &v));
-                el.add_side_tangent(slice, side);
+    let (mut assembly_s, mut contact_assembly_s) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        f.iter_mut().for_each(|v| *v = 0.0);
+        let t = Instant::now();
+        system.assemble(&model, &q, &mut r, true);
+        {
+            let mut sink = system.sink();
+            for c in &sc.conditions {
+                c.loads(&cx, &ls, &q, &mut f, Some(&mut sink));
             }
-        });
+        }
+        let tc = Instant::now();
+        system.add_contact_within(&model, &mut engine, &q, &mut r, true);
+        contact_assembly_s = contact_assembly_s.min(tc.elapsed().as_secs_f64());
+        assembly_s = assembly_s.min(t.elapsed().as_secs_f64());
     }
-    let assembly_s = t.elapsed().as_secs_f64();
     let mut rhs: Vec<f64> = system.dofs.free.iter().map(|&d| f[d] - r[d]).collect();
     let err = |e: tela::core::linear::LinearError| tela::core::Error::Other(e.to_string());
     use tela::core::linear::LinearSolver;
@@ -582,6 +584,7 @@ fn scaling(columns: usize, per_yarn: usize, element_length: f64) -> tela::core::
         contact_elements: engine.elements.len(),
         detection_s,
         assembly_s,
+        contact_assembly_s,
         analysis_s,
         factorization_s,
         krylov_iterations: rep.iterations,

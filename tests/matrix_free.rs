@@ -108,16 +108,19 @@ fn check(friction: f64) {
     // The split: within-particle blocks on the beams' pattern, the rest by the operator.
     let mut system = System::new(&model, dofs.clone(), &[]);
     let mut r_split = vec![0.0; model.n_dofs()];
-    engine.evaluate_all(&q);
-    {
-        let engine = &engine;
-        system.add_per_filament(&model, &mut r_split, |f, slice| {
-            for (el, side) in engine.on_filament(f) {
-                el.add_force(Some(side), |d, v| slice.add_force(d, &v));
-                el.add_side_tangent(slice, side);
-            }
-        });
-    }
+    system.add_contact_within(&model, &mut engine, &q, &mut r_split, true);
+    // Assembled again (the next Newton iteration), the same values: the per-thread sums by beam
+    // element keep nothing from one assembly to the next, prescribed rows and columns included.
+    let first = system.k.values.clone();
+    system.k.values.iter_mut().for_each(|v| *v = 0.0);
+    system.add_contact_within(
+        &model,
+        &mut engine,
+        &q,
+        &mut vec![0.0; model.n_dofs()],
+        true,
+    );
+    assert!(first == system.k.values, "a second assembly differs");
     let free = dofs.filament_ranges(&model);
     let global: Vec<_> = (0..model.filaments.len())
         .map(|f| model.dof_range(f))

@@ -277,6 +277,22 @@ pub struct Linearisation {
     pub friction: Option<Box<(Matrix3<f64>, Vector3<f64>)>>,
 }
 
+/// How many 3-vectors a particle's [`SideNormalTangent`] may have: a section's particle
+/// has six (the centroid and two directors of two nodes).
+pub const SIDE_VECTORS: usize = 8;
+
+/// A particle's within-particle tangent S ⊗ n nᵀ ([`ContactElement::side_normal_tangent`]):
+/// S's entries over the 3-vectors at `dofs[..count]`.
+#[derive(Debug, Clone, Default)]
+pub struct SideNormalTangent {
+    pub dofs: [usize; SIDE_VECTORS],
+    pub count: usize,
+    /// The gradient's coefficients on them.
+    c: [f64; SIDE_VECTORS],
+    /// `s[j][i]`: the entry of rows `dofs[i]`, columns `dofs[j]`.
+    pub s: [[f64; SIDE_VECTORS]; SIDE_VECTORS],
+}
+
 impl ContactElement {
     /// A new element at the start of an increment: particles, normal (fixed for the
     /// increment), weight, law scale, and the relative position x_b − x_a now (`start`);
@@ -554,30 +570,96 @@ impl ContactElement {
             sl.for_tangent(lin.f_n, lin.df_n, part, |di, dj, m| t.add_block(di, dj, m));
             return;
         }
+        let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| t.add_block(di, dj, m);
         if within {
-            self.add_tangent_part(t, &|si, sj| si == sj);
+            self.tangent_part(&|si, sj| si == sj, &mut block);
         } else {
-            self.add_tangent_part(t, &|_, _| true);
+            self.tangent_part(&|_, _| true, &mut block);
         }
     }
 
-    /// The within-particle block of particle `side` (0: b, 1: a) alone.
-    pub fn add_side_tangent(&self, t: &mut dyn TangentSink, side: usize) {
+    /// The within-particle blocks of particle `side` (0: b, 1: a) alone, each given to
+    /// `block(row DOF, column DOF, 3 × 3 block)`.
+    pub fn for_side_tangent(
+        &self,
+        side: usize,
+        block: &mut dyn FnMut(usize, usize, &Matrix3<f64>),
+    ) {
         if let Some(sl) = &self.slide {
             let lin = &self.linearisation;
-            let part = Part::BandedSide(side);
-            sl.for_tangent(lin.f_n, lin.df_n, part, |di, dj, m| t.add_block(di, dj, m));
+            sl.for_tangent(lin.f_n, lin.df_n, Part::BandedSide(side), block);
             return;
         }
-        self.add_tangent_part(t, &|si, sj| si == side && sj == side);
+        self.tangent_part(&|si, sj| si == side && sj == side, block);
     }
 
-    /// The blocks (particle i, particle j) that `keep` selects.
-    fn add_tangent_part(&self, t: &mut dyn TangentSink, keep: &dyn Fn(usize, usize) -> bool) {
+    /// The within-particle blocks of particle `side` (0: b, 1: a) alone, added to `t`.
+    pub fn add_side_tangent(&self, t: &mut dyn TangentSink, side: usize) {
+        self.for_side_tangent(side, &mut |di, dj, m| t.add_block(di, dj, m));
+    }
+
+    /// The first DOF particle `side` (0: b, 1: a) moves, if any: the node of its section.
+    pub fn side_first_dof(&self, side: usize) -> Option<usize> {
+        if side == 0 { &self.b } else { &self.a }.first_dof()
+    }
+
+    /// The within-particle tangent of particle `side` (0: b, 1: a) when it has the form
+    /// S ⊗ n nᵀ — no friction, not sliding —, S = −df_N ∇g ∇gᵀ − f_N ∇²g over the particle's
+    /// 3-vectors, n the element's `normal`; `None` for any other element
+    /// ([`Self::for_side_tangent`] then). With the weave's normals ±e_z, S ⊗ n nᵀ has one
+    /// nonzero entry per block of nine.
+    pub fn side_normal_tangent(&self, side: usize) -> Option<SideNormalTangent> {
+        let lin = &self.linearisation;
+        if self.slide.is_some() || lin.friction.is_some() {
+            return None;
+        }
+        let mut t = SideNormalTangent::default();
+        if lin.df_n == 0.0 && lin.f_n == 0.0 {
+            return Some(t);
+        }
+        let mut fits = true;
+        self.for_side_gradient(lin, side, |d, c| {
+            if t.count < SIDE_VECTORS {
+                t.dofs[t.count] = d;
+                t.c[t.count] = c;
+                t.count += 1;
+            } else {
+                fits = false;
+            }
+        });
+        if !fits {
+            return None;
+        }
+        let k = t.count;
+        for j in 0..k {
+            for i in 0..k {
+                t.s[j][i] = -lin.df_n * t.c[i] * t.c[j];
+            }
+        }
+        if lin.f_n != 0.0 {
+            let dofs = t.dofs;
+            let at = |d: usize| dofs[..k].iter().position(|&e| e == d);
+            self.for_hessian(lin, |sh, di, dj, v| {
+                if sh == side {
+                    match (at(di), at(dj)) {
+                        (Some(i), Some(j)) => t.s[j][i] -= lin.f_n * v,
+                        _ => fits = false,
+                    }
+                }
+            });
+        }
+        fits.then_some(t)
+    }
+
+    /// The blocks (particle i, particle j) that `keep` selects, given to `block`.
+    fn tangent_part(
+        &self,
+        keep: &dyn Fn(usize, usize) -> bool,
+        block: &mut dyn FnMut(usize, usize, &Matrix3<f64>),
+    ) {
         let lin = &self.linearisation;
         let n = self.normal;
         let nn = n * n.transpose();
-        let mut block = |di: usize, dj: usize, m: &Matrix3<f64>| t.add_block(di, dj, m);
         let mut grad = Vec::with_capacity(12);
         self.for_gradient(lin, |s, d, c| grad.push((s, d, c)));
         // −df_N ∇g ∇gᵀ − f_N ∇²g.

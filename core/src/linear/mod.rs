@@ -79,6 +79,34 @@ pub struct CscMatrix {
     pub values: Vec<f64>,
 }
 
+/// Index k in `a..b` with `row_idx[k] == i`, for the sorted, distinct rows `row_idx[a..b]` of
+/// one column; `None` if `i` is not among them. The rows of a filament's band are runs of
+/// consecutive indices, so the position counted from the column's first (or last) row is
+/// tried first and checked — one comparison instead of a binary search's mispredicted
+/// branches, for every entry the assembly adds — and the binary search is what remains when
+/// the column has gaps both before and after `i`.
+#[inline]
+pub fn find_row(row_idx: &[usize], a: usize, b: usize, i: usize) -> Option<usize> {
+    if a == b {
+        return None;
+    }
+    let first = row_idx[a];
+    if i >= first {
+        let k = a + (i - first);
+        if k < b && row_idx[k] == i {
+            return Some(k);
+        }
+    }
+    let last = row_idx[b - 1];
+    if i <= last && last - i < b - a {
+        let k = b - 1 - (last - i);
+        if row_idx[k] == i {
+            return Some(k);
+        }
+    }
+    row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
+}
+
 impl CscMatrix {
     /// The nonzeros of a dense square matrix given by rows, column by column (for tests).
     #[cfg(test)]
@@ -106,8 +134,7 @@ impl CscMatrix {
     }
     /// Index into `values` of entry (i, j), if it is in the pattern.
     pub fn slot(&self, i: usize, j: usize) -> Option<usize> {
-        let (a, b) = (self.col_ptr[j], self.col_ptr[j + 1]);
-        self.row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
+        find_row(&self.row_idx, self.col_ptr[j], self.col_ptr[j + 1], i)
     }
     /// y = A x.
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {

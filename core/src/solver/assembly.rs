@@ -7,8 +7,11 @@
 
 use crate::bc::TangentSink;
 use crate::beam::ElementOutput;
-use crate::linear::CscMatrix;
+use crate::contact::element::{SideNormalTangent, SIDE_VECTORS};
+use crate::contact::ContactEngine;
+use crate::linear::{find_row, CscMatrix};
 use crate::model::Model;
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 /// Splits `data` into the disjoint slices of increasing `ranges` (an empty range gives an empty
@@ -301,10 +304,7 @@ impl System {
         } = &mut self.k;
         let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
         let v_chunks = split_ranges(values, self.value_ranges.iter().cloned());
-        let slot = |i: usize, j: usize| {
-            let (a, b) = (col_ptr[j], col_ptr[j + 1]);
-            row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
-        };
+        let slot = |i: usize, j: usize| find_row(row_idx, col_ptr[j], col_ptr[j + 1], i);
         let dofs = &self.dofs;
         let nff = &self.node_first_free;
         let energies: Vec<f64> = r_chunks
@@ -389,6 +389,7 @@ impl System {
         let (col_ptr, row_idx) = (&*col_ptr, &*row_idx);
         let v_chunks = split_ranges(values, self.value_ranges.iter().cloned());
         let free_of = &self.dofs.free_of[..];
+        let (per_node, node_first_free) = (self.per_node, &self.node_first_free[..]);
         r_chunks
             .into_par_iter()
             .zip(v_chunks.into_par_iter())
@@ -402,9 +403,46 @@ impl System {
                     col_ptr,
                     row_idx,
                     free_of,
+                    per_node,
+                    node_first_free,
                 };
                 each(f, &mut slice);
             });
+    }
+
+    /// Contact evaluated at `q` in parallel, its forces added to `r` and (`tangent`) its
+    /// within-particle blocks to the tangent, filament by filament; the blocks between
+    /// filaments stay with the engine's operator.
+    pub fn add_contact_within(
+        &mut self,
+        model: &Model,
+        contact: &mut ContactEngine,
+        q: &[f64],
+        r: &mut [f64],
+        tangent: bool,
+    ) {
+        contact.evaluate_all(q);
+        let contact = &*contact;
+        self.add_per_filament(model, r, |f, slice| {
+            let fil = &model.filaments[f];
+            PAIR_SUMS.with_borrow_mut(|sums| {
+                sums.start(fil.first_node, fil.n_nodes, slice.per_node);
+                for (el, side) in contact.on_filament(f) {
+                    el.add_force(Some(side), |d, v| slice.add_force(d, &v));
+                    if !tangent {
+                        continue;
+                    }
+                    let lo = el.side_first_dof(side).map(|d| d / slice.per_node);
+                    let added = el
+                        .side_normal_tangent(side)
+                        .is_some_and(|t| sums.add_normal(lo, &t, &el.normal));
+                    if !added {
+                        el.for_side_tangent(side, &mut |di, dj, m| sums.add(lo, di, dj, m, slice));
+                    }
+                }
+                sums.flush(slice);
+            });
+        });
     }
 
     /// Whether every node pair is already coupled in the pattern.
@@ -424,6 +462,213 @@ impl System {
     }
 }
 
+thread_local! {
+    static PAIR_SUMS: std::cell::RefCell<PairSums> = Default::default();
+}
+
+/// A filament's contact blocks summed by beam element before they are added to the tangent
+/// (`System::add_contact_within`). A section's particle moves the nodes n and n + 1 of its
+/// beam element, and at the superimposed start of the paper's cell some 60 particles share a
+/// beam element (5 after the separation): their 3 × 3 blocks — 52 per particle, each a search
+/// of three columns and a read-modify-write of its entries — are summed into one dense
+/// (2p × 2p) block per beam element, which is added like a beam element's, one search per
+/// column and node. A block outside its particle's node pair (a sliding element's, a node at
+/// the filament's end) is added as it comes. One per thread, reused from filament to filament.
+#[derive(Default)]
+struct PairSums {
+    per_node: usize,
+    first_node: usize,
+    n_nodes: usize,
+    /// (2p)² values per beam element (by its first node within the filament), column-major.
+    sums: Vec<f64>,
+    /// Per beam element, bit 2·(column node) + (row node) of the node pairs added to.
+    pairs: Vec<u8>,
+    /// The beam elements added to, in the order first touched.
+    touched: Vec<u32>,
+}
+
+impl PairSums {
+    fn start(&mut self, first_node: usize, n_nodes: usize, per_node: usize) {
+        let w = 2 * per_node;
+        let n = n_nodes.saturating_sub(1);
+        if self.sums.len() < n * w * w {
+            self.sums.resize(n * w * w, 0.0);
+        }
+        if self.pairs.len() < n {
+            self.pairs.resize(n, 0);
+        }
+        (self.first_node, self.n_nodes, self.per_node) = (first_node, n_nodes, per_node);
+        self.touched.clear();
+    }
+
+    /// Whether the 3-vector at local DOF `l` of a beam element's pair lies within one of its
+    /// two nodes.
+    fn holds(&self, l: usize) -> bool {
+        let p = self.per_node;
+        if l < p {
+            l + 3 <= p
+        } else {
+            l + 3 <= 2 * p
+        }
+    }
+
+    /// The beam element (within the filament) of node `lo` and the local rows and columns of
+    /// the 3-vectors at DOFs i and j in its sum, if it has both; marks it added to.
+    fn local(&mut self, lo: Option<usize>, i: usize, j: usize) -> Option<(usize, usize, usize)> {
+        let p = self.per_node;
+        let e = lo?.checked_sub(self.first_node)?;
+        if e + 1 >= self.n_nodes {
+            return None;
+        }
+        // The pair's DOFs are (first_node + e) p .. + 2p, and the sum's rows and columns follow
+        // them: no division by p per entry.
+        let base = (self.first_node + e) * p;
+        let (li, lj) = (i.checked_sub(base)?, j.checked_sub(base)?);
+        if !self.holds(li) || !self.holds(lj) {
+            return None;
+        }
+        if self.pairs[e] == 0 {
+            self.touched.push(e as u32);
+        }
+        self.pairs[e] |= 1 << (2 * usize::from(lj >= p) + usize::from(li >= p));
+        Some((e, li, lj))
+    }
+
+    /// K[i..i+3, j..j+3] += m, summed in the beam element of node `lo` if it holds both.
+    fn add(
+        &mut self,
+        lo: Option<usize>,
+        i: usize,
+        j: usize,
+        m: &Matrix3<f64>,
+        t: &mut FilamentSlice,
+    ) {
+        let Some((e, li, lj)) = self.local(lo, i, j) else {
+            t.add_block(i, j, m);
+            return;
+        };
+        let w = 2 * self.per_node;
+        let sums = &mut self.sums[e * w * w..(e + 1) * w * w];
+        for c in 0..3 {
+            let col = &mut sums[(lj + c) * w + li..(lj + c) * w + li + 3];
+            for (k, v) in col.iter_mut().enumerate() {
+                *v += m[(k, c)];
+            }
+        }
+    }
+
+    /// Sums a particle's S ⊗ n nᵀ in the beam element of node `lo` — only n's nonzero
+    /// components visited — and returns true, or false (nothing added) if that element does not
+    /// hold all its 3-vectors.
+    fn add_normal(&mut self, lo: Option<usize>, t: &SideNormalTangent, n: &Vector3<f64>) -> bool {
+        if t.count == 0 {
+            return true;
+        }
+        let p = self.per_node;
+        let Some(e) = lo
+            .and_then(|lo| lo.checked_sub(self.first_node))
+            .filter(|&e| e + 1 < self.n_nodes)
+        else {
+            return false;
+        };
+        // The pair's DOFs are (first_node + e) p .. + 2p, and the sum's rows and columns follow
+        // them.
+        let base = (self.first_node + e) * p;
+        let mut at = [0; SIDE_VECTORS];
+        let mut nodes = 0u8;
+        for (a, &d) in at.iter_mut().zip(&t.dofs[..t.count]) {
+            match d.checked_sub(base).filter(|&l| self.holds(l)) {
+                Some(l) => {
+                    *a = l;
+                    nodes |= 1 << usize::from(l >= p);
+                }
+                None => return false,
+            }
+        }
+        if self.pairs[e] == 0 {
+            self.touched.push(e as u32);
+        }
+        // Every node pair among the particle's nodes.
+        for rj in 0..2 {
+            for ri in 0..2 {
+                if nodes >> rj & nodes >> ri & 1 == 1 {
+                    self.pairs[e] |= 1 << (2 * rj + ri);
+                }
+            }
+        }
+        let mut nonzero = [(0, 0.0); 3];
+        let mut m = 0;
+        for (c, &v) in n.iter().enumerate() {
+            if v != 0.0 {
+                nonzero[m] = (c, v);
+                m += 1;
+            }
+        }
+        let nonzero = &nonzero[..m];
+        let w = 2 * p;
+        let sums = &mut self.sums[e * w * w..(e + 1) * w * w];
+        for (j, &lj) in at[..t.count].iter().enumerate() {
+            for (i, &li) in at[..t.count].iter().enumerate() {
+                let v = t.s[j][i];
+                if v == 0.0 {
+                    continue;
+                }
+                for &(c, nc) in nonzero {
+                    let col = (lj + c) * w + li;
+                    for &(r, nr) in nonzero {
+                        sums[col + r] += v * nr * nc;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Adds every beam element's sum to the tangent and clears it (prescribed rows and
+    /// columns included: the sums must be zero for the next filament).
+    fn flush(&mut self, t: &mut FilamentSlice) {
+        let p = self.per_node;
+        let w = 2 * p;
+        for &e in &self.touched {
+            let e = e as usize;
+            let node0 = self.first_node + e;
+            let sums = &mut self.sums[e * w * w..(e + 1) * w * w];
+            for lj in 0..w {
+                let col = t.free_of[(node0 + lj / p) * p + lj % p];
+                let (a, b) = match col {
+                    usize::MAX => (0, 0),
+                    c => (t.col_ptr[c], t.col_ptr[c + 1]),
+                };
+                for ri in 0..2 {
+                    if self.pairs[e] >> (2 * (lj / p) + ri) & 1 == 0 {
+                        continue;
+                    }
+                    let node = node0 + ri;
+                    let sum = &mut sums[lj * w + ri * p..lj * w + (ri + 1) * p];
+                    let first = t.node_first_free[node];
+                    if col == usize::MAX || first == usize::MAX {
+                        sum.fill(0.0);
+                        continue;
+                    }
+                    let at = find_row(t.row_idx, a, b, first)
+                        .expect("node block within a filament's band")
+                        - t.v0;
+                    for (ka, v) in sum.iter_mut().enumerate() {
+                        let row = t.free_of[node * p + ka];
+                        let v = std::mem::take(v);
+                        if row != usize::MAX {
+                            t.values[at + row - first] += v;
+                        }
+                    }
+                }
+            }
+            // The node pairs not added to were zero and are.
+            self.pairs[e] = 0;
+        }
+        self.touched.clear();
+    }
+}
+
 /// One filament's part of the residual and of the tangent's columns (`System::add_per_filament`).
 pub struct FilamentSlice<'a> {
     r: &'a mut [f64],
@@ -433,6 +678,8 @@ pub struct FilamentSlice<'a> {
     col_ptr: &'a [usize],
     row_idx: &'a [usize],
     free_of: &'a [usize],
+    per_node: usize,
+    node_first_free: &'a [usize],
 }
 
 impl FilamentSlice<'_> {
@@ -452,11 +699,9 @@ impl TangentSink for FilamentSlice<'_> {
         if fi == usize::MAX || fj == usize::MAX {
             return;
         }
-        let (a, b) = (self.col_ptr[fj], self.col_ptr[fj + 1]);
-        let k = self.row_idx[a..b]
-            .binary_search(&fi)
+        let k = find_row(self.row_idx, self.col_ptr[fj], self.col_ptr[fj + 1], fi)
             .expect("entry within a filament's band");
-        self.values[a + k - self.v0] += v;
+        self.values[k - self.v0] += v;
     }
 
     /// One search per column for a block whose three rows are consecutive free DOFs (the
@@ -480,9 +725,7 @@ impl TangentSink for FilamentSlice<'_> {
             if fj == usize::MAX || m.column(cj).iter().all(|v| *v == 0.0) {
                 continue;
             }
-            let (a, b) = (self.col_ptr[fj], self.col_ptr[fj + 1]);
-            let k = a + self.row_idx[a..b]
-                .binary_search(&fi)
+            let k = find_row(self.row_idx, self.col_ptr[fj], self.col_ptr[fj + 1], fi)
                 .expect("entry within a filament's band");
             debug_assert!(self.row_idx[k + 2] == fi + 2);
             for ci in 0..3 {

@@ -267,7 +267,7 @@ impl Contribution for Contact<'_, '_> {
     }
     fn add(&mut self, q: &[f64], f: &mut Forces, system: &mut System, tangent: bool) -> f64 {
         if self.split.is_some() {
-            within(self.model, self.engine, q, system, f.r_int, tangent);
+            system.add_contact_within(self.model, self.engine, q, f.r_int, tangent);
         } else if tangent {
             self.engine.assemble(q, f.r_int, Some(&mut system.sink()));
         } else {
@@ -326,28 +326,6 @@ impl Contribution for Contact<'_, '_> {
     fn in_contact(&self) -> bool {
         !self.engine.elements.is_empty()
     }
-}
-
-/// Contact evaluated in parallel, its forces and (`tangent`) its within-particle blocks added
-/// filament by filament; the blocks between filaments stay with the engine's operator.
-fn within(
-    model: &Model,
-    c: &mut ContactEngine,
-    q: &[f64],
-    system: &mut System,
-    r: &mut [f64],
-    tangent: bool,
-) {
-    c.evaluate_all(q);
-    let c = &*c;
-    system.add_per_filament(model, r, |f, slice| {
-        for (el, side) in c.on_filament(f) {
-            el.add_force(Some(side), |d, v| slice.add_force(d, &v));
-            if tangent {
-                el.add_side_tangent(slice, side);
-            }
-        }
-    });
 }
 
 /// The free DOFs of the filaments that move a point of a section's contour, as (DOF, free

@@ -489,6 +489,11 @@ struct PairSums {
 
 impl PairSums {
     fn start(&mut self, first_node: usize, n_nodes: usize, per_node: usize) {
+        if !self.touched.is_empty() {
+            // A use that did not reach its flush (a panic on this thread): start from zero.
+            self.sums.fill(0.0);
+            self.pairs.fill(0);
+        }
         let w = 2 * per_node;
         let n = n_nodes.saturating_sub(1);
         if self.sums.len() < n * w * w {

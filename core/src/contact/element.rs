@@ -287,8 +287,6 @@ pub const SIDE_VECTORS: usize = 8;
 pub struct SideNormalTangent {
     pub dofs: [usize; SIDE_VECTORS],
     pub count: usize,
-    /// The gradient's coefficients on them.
-    c: [f64; SIDE_VECTORS],
     /// `s[j][i]`: the entry of rows `dofs[i]`, columns `dofs[j]`.
     pub s: [[f64; SIDE_VECTORS]; SIDE_VECTORS],
 }
@@ -398,31 +396,37 @@ impl ContactElement {
     /// ∂²g/∂u_k∂u_l = h_kl N Nᵀ, which only the extreme points have (within one section):
     /// calls `f(side, DOF k, DOF l, h_kl)`.
     pub fn for_hessian(&self, lin: &Linearisation, mut f: impl FnMut(usize, usize, usize, f64)) {
-        for (side, p) in [&self.b, &self.a].into_iter().enumerate() {
-            let Some(c) = self.extreme(p) else {
-                continue;
-            };
-            let [u1, u2, norm] = lin.support[side];
-            if norm <= 1e-300 {
-                continue;
-            }
-            // ∂²(−r|s|)/∂s² = −(r/|s|)(I − ŝŝᵀ), s = (d₁·N, d₂·N).
-            let k = -c.radius / norm;
-            let h = [
-                [k * (1.0 - u1 * u1), -k * u1 * u2],
-                [-k * u1 * u2, k * (1.0 - u2 * u2)],
-            ];
-            for &(di, wi) in c.nodes() {
-                for &(dj, wj) in c.nodes() {
-                    for (a, row) in h.iter().enumerate() {
-                        for (b, hab) in row.iter().enumerate() {
-                            f(
-                                side,
-                                di + c.directors[a],
-                                dj + c.directors[b],
-                                hab * wi * wj,
-                            );
-                        }
+        for side in 0..2 {
+            self.for_side_hessian(lin, side, |di, dj, h| f(side, di, dj, h));
+        }
+    }
+
+    /// The Hessian's entries on particle `side` alone (0: b, 1: a).
+    fn for_side_hessian(
+        &self,
+        lin: &Linearisation,
+        side: usize,
+        mut f: impl FnMut(usize, usize, f64),
+    ) {
+        let p = if side == 0 { &self.b } else { &self.a };
+        let Some(c) = self.extreme(p) else {
+            return;
+        };
+        let [u1, u2, norm] = lin.support[side];
+        if norm <= 1e-300 {
+            return;
+        }
+        // ∂²(−r|s|)/∂s² = −(r/|s|)(I − ŝŝᵀ), s = (d₁·N, d₂·N).
+        let k = -c.radius / norm;
+        let h = [
+            [k * (1.0 - u1 * u1), -k * u1 * u2],
+            [-k * u1 * u2, k * (1.0 - u2 * u2)],
+        ];
+        for &(di, wi) in c.nodes() {
+            for &(dj, wj) in c.nodes() {
+                for (a, row) in h.iter().enumerate() {
+                    for (b, hab) in row.iter().enumerate() {
+                        f(di + c.directors[a], dj + c.directors[b], hab * wi * wj);
                     }
                 }
             }
@@ -618,10 +622,10 @@ impl ContactElement {
             return Some(t);
         }
         let mut fits = true;
-        self.for_side_gradient(lin, side, |d, c| {
+        let mut c = [0.0; SIDE_VECTORS];
+        self.for_side_gradient(lin, side, |d, ci| {
             if t.count < SIDE_VECTORS {
-                t.dofs[t.count] = d;
-                t.c[t.count] = c;
+                (t.dofs[t.count], c[t.count]) = (d, ci);
                 t.count += 1;
             } else {
                 fits = false;
@@ -633,19 +637,15 @@ impl ContactElement {
         let k = t.count;
         for j in 0..k {
             for i in 0..k {
-                t.s[j][i] = -lin.df_n * t.c[i] * t.c[j];
+                t.s[j][i] = -lin.df_n * c[i] * c[j];
             }
         }
         if lin.f_n != 0.0 {
             let dofs = t.dofs;
             let at = |d: usize| dofs[..k].iter().position(|&e| e == d);
-            self.for_hessian(lin, |sh, di, dj, v| {
-                if sh == side {
-                    match (at(di), at(dj)) {
-                        (Some(i), Some(j)) => t.s[j][i] -= lin.f_n * v,
-                        _ => fits = false,
-                    }
-                }
+            self.for_side_hessian(lin, side, |di, dj, v| match (at(di), at(dj)) {
+                (Some(i), Some(j)) => t.s[j][i] -= lin.f_n * v,
+                _ => fits = false,
             });
         }
         fits.then_some(t)

@@ -506,6 +506,12 @@ impl PairSums {
         self.touched.clear();
     }
 
+    /// The beam element (within the filament) whose first node is `lo`, if the filament has it.
+    fn element(&self, lo: Option<usize>) -> Option<usize> {
+        lo?.checked_sub(self.first_node)
+            .filter(|&e| e + 1 < self.n_nodes)
+    }
+
     /// Whether the 3-vector at local DOF `l` of a beam element's pair lies within one of its
     /// two nodes.
     fn holds(&self, l: usize) -> bool {
@@ -521,10 +527,7 @@ impl PairSums {
     /// the 3-vectors at DOFs i and j in its sum, if it has both; marks it added to.
     fn local(&mut self, lo: Option<usize>, i: usize, j: usize) -> Option<(usize, usize, usize)> {
         let p = self.per_node;
-        let e = lo?.checked_sub(self.first_node)?;
-        if e + 1 >= self.n_nodes {
-            return None;
-        }
+        let e = self.element(lo)?;
         // The pair's DOFs are (first_node + e) p .. + 2p, and the sum's rows and columns follow
         // them: no division by p per entry.
         let base = (self.first_node + e) * p;
@@ -570,10 +573,7 @@ impl PairSums {
             return true;
         }
         let p = self.per_node;
-        let Some(e) = lo
-            .and_then(|lo| lo.checked_sub(self.first_node))
-            .filter(|&e| e + 1 < self.n_nodes)
-        else {
+        let Some(e) = self.element(lo) else {
             return false;
         };
         // The pair's DOFs are (first_node + e) p .. + 2p, and the sum's rows and columns follow

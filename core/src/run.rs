@@ -103,6 +103,9 @@ pub(crate) fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
     Ok(c)
 }
 
+/// The start of the message of a checkpoint that does not fit the scenario.
+const DOES_NOT_FIT: &str = "the checkpoint does not fit this scenario's model";
+
 /// Checks a checkpoint against the scenario's model before anything uses it: the same DOFs
 /// and conditions, a stage and an increment of the load case, a λ in [0, 1], finite DOFs, and
 /// contact couplings and pairs within the model (`--resume` after an edit that changed the
@@ -114,9 +117,8 @@ fn check_checkpoint(
     stages: &[crate::load::Stage],
     n_tools: usize,
 ) -> std::result::Result<(), String> {
-    use crate::contact::element::Pair;
     let s = &c.state;
-    let fits = "the checkpoint does not fit this scenario's model";
+    let fits = DOES_NOT_FIT;
     if s.q.len() != model.n_dofs() {
         return Err(format!(
             "{fits}: it holds {} DOFs, the model has {} ({} filaments, {} nodes); was the mesh edited? Run without --resume (with --overwrite) to start again",
@@ -150,6 +152,18 @@ fn check_checkpoint(
             scenario.conditions.len()
         ));
     }
+    check_progress(s, model, stages)?;
+    check_contact(s, model, scenario, n_tools)
+}
+
+/// The checkpoint's place in the load case (a step, a stage, λ, an increment) and its DOFs and
+/// predictor finite and of the model's size.
+fn check_progress(
+    s: &solver::SolverState,
+    model: &Model,
+    stages: &[crate::load::Stage],
+) -> std::result::Result<(), String> {
+    let fits = DOES_NOT_FIT;
     if s.step == 0 || s.records.is_empty() || s.records.len() != s.step {
         return Err(format!(
             "not a valid checkpoint: increment {} with {} recorded steps (a checkpoint is written after a converged increment, numbered from 1)",
@@ -191,6 +205,19 @@ fn check_checkpoint(
             ));
         }
     }
+    Ok(())
+}
+
+/// The checkpoint's contact pattern and history within the model: DOFs, filaments, lattice
+/// images and tools (`n_tools`: the scenario's and the load case's, `LoadCase::tools`).
+fn check_contact(
+    s: &solver::SolverState,
+    model: &Model,
+    scenario: &crate::scenario::Scenario,
+    n_tools: usize,
+) -> std::result::Result<(), String> {
+    use crate::contact::element::Pair;
+    let fits = DOES_NOT_FIT;
     if let Some(p) = s
         .contact_pairs
         .iter()
@@ -205,8 +232,6 @@ fn check_checkpoint(
     }
     let n_f = model.filaments.len();
     let n_images = 3usize.pow(model.periods.len() as u32);
-    // The scenario's tools and the load case's (`LoadCase::tools`).
-    let n_tools = n_tools;
     let bad_pair = |p: &Pair| {
         match *p {
         Pair::Filaments { a, b, image } => (a >= n_f || b >= n_f || image as usize >= n_images).then(|| {
@@ -723,131 +748,279 @@ fn write_state(path: &Path, rec: &StepRecord, q: &[f64]) -> Result<()> {
     write_atomic(path, &b)
 }
 
+/// A run's inputs once checked, before its solve: the scenario with its load case's tools
+/// placed, its model and stages, the checkpoint it resumes and the finished run it starts from.
+/// It holds the output directory's lock for the whole run.
+struct Setup {
+    scenario: crate::scenario::Scenario,
+    path: PathBuf,
+    hash: String,
+    text: String,
+    model: Model,
+    stages: Vec<crate::load::Stage>,
+    names: Vec<String>,
+    columns: Vec<String>,
+    tool_labels: Vec<Option<String>>,
+    checkpoint: Option<Checkpoint>,
+    started: Option<crate::start::StartState>,
+    /// Index of the first tool the load case placed (after the scenario's own).
+    first_tool: usize,
+    _guard: crate::output::guard::DirGuard,
+}
+
+impl Setup {
+    /// Prepares the scenario, refuses what the solver would refuse before the output directory
+    /// is touched, takes the directory, reads the checkpoint and the start run, places the load
+    /// case's tools, and writes the scenario and the tools as run (for `tela post`, which
+    /// rebuilds the model and the tools from them).
+    fn new(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<Self> {
+        let Loaded {
+            mut scenario,
+            path,
+            hash,
+            text,
+        } = loaded;
+        let at = |e: Error| e.in_scenario(&path, &text);
+        let crate::scenario::Prepared {
+            model,
+            stages,
+            columns,
+            tool_labels,
+            start: start_run,
+            first_stage,
+            ..
+        } = scenario.prepare().map_err(at)?;
+        let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
+        if !model.bodies.is_empty() {
+            crate::solver::preflight::held(&model, &scenario.conditions, &names).map_err(at)?;
+        }
+        let guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
+        let checkpoint = match opts.resume {
+            true => Some(resume_checkpoint(
+                out,
+                (&model, &scenario, &stages),
+                tool_labels.len(),
+                &path,
+                &hash,
+            )?),
+            false => None,
+        };
+        // The finished run this one starts from (also when resuming: the load case places its
+        // tools from the start state).
+        let started = match &start_run {
+            Some(st) => Some(
+                crate::start::read_start(&scenario, st, &model, &stages, first_stage)
+                    .map_err(at)?,
+            ),
+            None => None,
+        };
+        let first_tool = scenario.contact.as_ref().map_or(0, |c| c.tools.len());
+        let load_tools = scenario
+            .load
+            .tools(&crate::load::LoadContext {
+                model: &model,
+                q: started.as_ref().map_or(&model.reference, |s| &s.state.q),
+                stages: &names,
+                first_tool,
+                units: &scenario.units,
+            })
+            .map_err(|e| Error::model(format!("load ({}): {e}", scenario.load.plugin_name())))
+            .map_err(at)?;
+        if let Some(c) = &mut scenario.contact {
+            c.tools.extend(load_tools);
+        }
+        write_atomic(
+            &out.join(crate::output::guard::SCENARIO_COPY),
+            text.as_bytes(),
+        )?;
+        let tools = scenario.contact.as_ref().map_or(&[][..], |c| &c.tools[..]);
+        write_atomic(
+            &out.join(crate::output::guard::TOOLS),
+            crate::scenario::fragment_to_ron(tools).as_bytes(),
+        )?;
+        Ok(Self {
+            scenario,
+            path,
+            hash,
+            text,
+            model,
+            stages,
+            names,
+            columns,
+            tool_labels,
+            checkpoint,
+            started,
+            first_tool,
+            _guard: guard,
+        })
+    }
+
+    /// What the load case's writers see.
+    fn load_context(&self) -> crate::load::LoadContext<'_> {
+        crate::load::LoadContext {
+            model: &self.model,
+            q: self
+                .started
+                .as_ref()
+                .map_or(&self.model.reference, |s| &s.state.q),
+            stages: &self.names,
+            first_tool: self.first_tool,
+            units: &self.scenario.units,
+        }
+    }
+
+    fn tools(&self) -> &[Box<dyn crate::contact::RigidTool>] {
+        self.scenario
+            .contact
+            .as_ref()
+            .map_or(&[][..], |c| &c.tools[..])
+    }
+
+    /// The run's monitor, its history and probe rows resumed from the checkpoint.
+    fn monitor<'a>(&'a self, out: &'a Path, opts: &RunOptions) -> Result<RunMonitor<'a>> {
+        let writers = open_writers(
+            &self.scenario,
+            &self.load_context(),
+            out,
+            self.checkpoint.as_ref(),
+        )?;
+        let mut monitor = RunMonitor {
+            model: &self.model,
+            out,
+            writers,
+            probes: &self.scenario.probes,
+            columns: self.columns.clone(),
+            rows: Vec::new(),
+            records: Vec::new(),
+            condition_dofs: Vec::new(),
+            last_reactions: vec![0.0; self.model.n_dofs()],
+            bar: opts.progress.then(progress_bar),
+            log_plain: !std::io::stderr().is_terminal(),
+            interrupt: opts.interrupt.clone(),
+            verbose: opts.verbose,
+            tool_labels: self.tool_labels.clone(),
+            hash: self.hash.clone(),
+            max_steps: opts.max_steps,
+            history: None,
+            units: self.scenario.units.clone(),
+            tools: self.tools(),
+            stage_names: self.names.clone(),
+        };
+        if let Some(c) = &self.checkpoint {
+            monitor.records = c.state.records.clone();
+            monitor.rows = c.probe_rows.clone();
+        }
+        monitor.start_history()?;
+        Ok(monitor)
+    }
+
+    /// `summary.json`'s content for a solve that ended with `outcome`.
+    fn summary(
+        &self,
+        monitor: &RunMonitor,
+        outcome: &solver::SolveOutcome,
+        files: Vec<PathBuf>,
+        opts: &RunOptions,
+        start: Instant,
+    ) -> Summary {
+        let (status, message, stopped_by) =
+            run_status(&outcome.status, opts, &self.text, &self.path);
+        let last = monitor.records.last();
+        let mut probes = serde_json::Map::new();
+        if let Some(row) = monitor.rows.last() {
+            for (c, v) in self.columns.iter().zip(row) {
+                probes.insert(c.clone(), serde_json::json!(v));
+            }
+        }
+        let model = &self.model;
+        let scenario = &self.scenario;
+        Summary {
+            status,
+            message,
+            stopped_by,
+            title: scenario.title.clone(),
+            scenario: self.path.display().to_string(),
+            scenario_sha256: self.hash.clone(),
+            tela_version: crate::VERSION.to_string(),
+            plugin_libraries: crate::library::loaded(),
+            units: scenario.units.clone(),
+            filaments: model.filaments.len(),
+            nodes: model.n_nodes(),
+            dofs: model.n_dofs(),
+            free_dofs: outcome.n_free,
+            matrix_nnz: outcome.nnz,
+            steps: monitor.records.len(),
+            newton_iterations: outcome.iterations,
+            cutbacks: outcome.cutbacks,
+            resumed_from: self.checkpoint.as_ref().map(|c| Resumed {
+                step: c.state.step,
+                stage: self
+                    .stages
+                    .get(c.state.stage)
+                    .map_or(String::new(), |s| s.name.clone()),
+                lambda: c.state.lambda,
+                scenario_sha256: c.scenario_sha256.clone(),
+            }),
+            started_from: self.started.as_ref().map(|s| s.info.clone()),
+            final_stage: last.map(|r| r.stage_name.clone()),
+            final_load_factor: last.map(|r| r.lambda),
+            final_residual: last.map(|r| r.residual),
+            strain_energy: last.map(|r| r.energy),
+            final_stabilisation_force: last.map(|r| r.stabilisation_force),
+            final_drag_ratio: last.map(|r| {
+                if r.drag > 0.0 {
+                    r.drag / r.reference
+                } else {
+                    0.0
+                }
+            }),
+            wall_time_s: start.elapsed().as_secs_f64(),
+            peak_memory_mb: peak_memory_mb(),
+            threads: rayon::current_num_threads(),
+            linear_solver: outcome.linear.clone(),
+            timings_s: outcome.timings.clone(),
+            contact: outcome.contact.clone(),
+            pattern_analyses: outcome.analyses,
+            constraints: constraint_reports(model, scenario, &self.names, last, &outcome.q),
+            probes,
+            files,
+        }
+    }
+}
+
 /// Runs a loaded scenario.
 pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
     let start = Instant::now();
-    let Loaded {
-        scenario,
-        path,
-        hash,
-        text,
-    } = loaded;
-    let crate::scenario::Prepared {
-        model,
-        stages,
-        columns,
-        tool_labels,
-        start: start_run,
-        first_stage,
-        ..
-    } = scenario
-        .prepare()
-        .map_err(|e| e.in_scenario(&path, &text))?;
-    let mut scenario = scenario;
-    if !model.bodies.is_empty() {
-        // What the solver refuses before its first increment, refused before the output
-        // directory is touched.
-        let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-        crate::solver::preflight::held(&model, &scenario.conditions, &names)
-            .map_err(|e| e.in_scenario(&path, &text))?;
-    }
-    let _guard = crate::output::guard::DirGuard::acquire(out, opts.resume, opts.overwrite)?;
-    let checkpoint = if opts.resume {
-        Some(resume_checkpoint(
-            out,
-            (&model, &scenario, &stages),
-            tool_labels.len(),
-            &path,
-            &hash,
-        )?)
-    } else {
-        None
-    };
-    // The finished run this one starts from (also when resuming: the load case places its
-    // tools from the start state).
-    let started = match &start_run {
-        Some(st) => Some(
-            crate::start::read_start(&scenario, st, &model, &stages, first_stage)
-                .map_err(|e| e.in_scenario(&path, &text))?,
-        ),
-        None => None,
-    };
-    let names: Vec<String> = stages.iter().map(|s| s.name.clone()).collect();
-    let load_cx = crate::load::LoadContext {
-        model: &model,
-        q: started.as_ref().map_or(&model.reference, |s| &s.state.q),
-        stages: &names,
-        first_tool: scenario.contact.as_ref().map_or(0, |c| c.tools.len()),
-        units: &scenario.units,
-    };
-    let load_tools = scenario
-        .load
-        .tools(&load_cx)
-        .map_err(|e| Error::model(format!("load ({}): {e}", scenario.load.plugin_name())))
-        .map_err(|e| e.in_scenario(&path, &text))?;
-    if let Some(c) = &mut scenario.contact {
-        c.tools.extend(load_tools);
-    }
-    // The scenario as it was run and its tools as placed, for `tela post` (which rebuilds the
-    // model and the tools from them).
-    write_atomic(
-        &out.join(crate::output::guard::SCENARIO_COPY),
-        text.as_bytes(),
-    )?;
-    let tools = scenario.contact.as_ref().map_or(&[][..], |c| &c.tools[..]);
-    write_atomic(
-        &out.join(crate::output::guard::TOOLS),
-        crate::scenario::fragment_to_ron(tools).as_bytes(),
-    )?;
-    let writers = open_writers(&scenario, &load_cx, out, checkpoint.as_ref())?;
-    let bar = opts.progress.then(progress_bar);
-    let mut monitor = RunMonitor {
-        model: &model,
-        out,
-        writers,
-        probes: &scenario.probes,
-        columns: columns.clone(),
-        rows: Vec::new(),
-        records: Vec::new(),
-        condition_dofs: Vec::new(),
-        last_reactions: vec![0.0; model.n_dofs()],
-        bar,
-        log_plain: !std::io::stderr().is_terminal(),
-        interrupt: opts.interrupt.clone(),
-        verbose: opts.verbose,
-        tool_labels: tool_labels.clone(),
-        hash: hash.clone(),
-        max_steps: opts.max_steps,
-        history: None,
-        units: scenario.units.clone(),
-        tools: scenario.contact.as_ref().map_or(&[], |c| &c.tools[..]),
-        stage_names: names.clone(),
-    };
-    if let Some(c) = &checkpoint {
-        monitor.records = c.state.records.clone();
-        monitor.rows = c.probe_rows.clone();
-    }
-    monitor.start_history()?;
+    let setup = Setup::new(loaded, out, opts)?;
+    let at = |e: Error| e.in_scenario(&setup.path, &setup.text);
+    let mut monitor = setup.monitor(out, opts)?;
+    let scenario = &setup.scenario;
     let mut engine = match &scenario.contact {
         Some(c) => Some(
-            ContactEngine::new(c, scenario.material.axial_modulus(), &model, &names)
-                .map_err(|e| e.in_scenario(&path, &text))?,
+            ContactEngine::new(
+                c,
+                scenario.material.axial_modulus(),
+                &setup.model,
+                &setup.names,
+            )
+            .map_err(at)?,
         ),
         None => None,
     };
     let outcome = solver::solve(
-        &model,
+        &setup.model,
         &scenario.conditions,
-        &stages,
+        &setup.stages,
         &scenario.solver,
         engine.as_mut(),
         &mut monitor,
-        checkpoint
+        setup
+            .checkpoint
             .as_ref()
             .map(|c| &c.state)
-            .or(started.as_ref().map(|s| &s.state)),
+            .or(setup.started.as_ref().map(|s| &s.state)),
     )
-    .map_err(|e| e.in_scenario(&path, &text))?;
+    .map_err(at)?;
     if let Some(b) = &monitor.bar {
         b.finish_and_clear();
     }
@@ -856,7 +1029,7 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         engine.as_ref(),
         &outcome,
         &scenario.units,
-        &names,
+        &setup.names,
     )?;
     let mut files = vec![
         PathBuf::from("summary.json"),
@@ -870,70 +1043,14 @@ pub fn run(loaded: Loaded, out: &Path, opts: &RunOptions) -> Result<RunResult> {
         w.finish()?;
         files.extend(w.files());
     }
-    let (status, message, stopped_by) = run_status(&outcome.status, opts, &text, &path);
-    let last = monitor.records.last();
-    let mut probes = serde_json::Map::new();
-    if let Some(row) = monitor.rows.last() {
-        for (c, v) in columns.iter().zip(row) {
-            probes.insert(c.clone(), serde_json::json!(v));
-        }
-    }
-    let constraints = constraint_reports(&model, &scenario, &names, last, &outcome.q);
-    let summary = Summary {
-        status,
-        message,
-        stopped_by,
-        title: scenario.title.clone(),
-        scenario: path.display().to_string(),
-        scenario_sha256: hash,
-        tela_version: crate::VERSION.to_string(),
-        plugin_libraries: crate::library::loaded(),
-        units: scenario.units.clone(),
-        filaments: model.filaments.len(),
-        nodes: model.n_nodes(),
-        dofs: model.n_dofs(),
-        free_dofs: outcome.n_free,
-        matrix_nnz: outcome.nnz,
-        steps: monitor.records.len(),
-        newton_iterations: outcome.iterations,
-        cutbacks: outcome.cutbacks,
-        resumed_from: checkpoint.as_ref().map(|c| Resumed {
-            step: c.state.step,
-            stage: stages
-                .get(c.state.stage)
-                .map_or(String::new(), |s| s.name.clone()),
-            lambda: c.state.lambda,
-            scenario_sha256: c.scenario_sha256.clone(),
-        }),
-        started_from: started.as_ref().map(|s| s.info.clone()),
-        final_stage: last.map(|r| r.stage_name.clone()),
-        final_load_factor: last.map(|r| r.lambda),
-        final_residual: last.map(|r| r.residual),
-        strain_energy: last.map(|r| r.energy),
-        final_stabilisation_force: last.map(|r| r.stabilisation_force),
-        final_drag_ratio: last.map(|r| {
-            if r.drag > 0.0 {
-                r.drag / r.reference
-            } else {
-                0.0
-            }
-        }),
-        wall_time_s: start.elapsed().as_secs_f64(),
-        peak_memory_mb: peak_memory_mb(),
-        threads: rayon::current_num_threads(),
-        linear_solver: outcome.linear.clone(),
-        timings_s: outcome.timings.clone(),
-        contact: outcome.contact.clone(),
-        pattern_analyses: outcome.analyses,
-        constraints,
-        probes,
-        files,
-    };
+    let summary = setup.summary(&monitor, &outcome, files, opts, start);
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Other(e.to_string()))?;
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
     let records = std::mem::take(&mut monitor.records);
     let rows = std::mem::take(&mut monitor.rows);
     drop(monitor);
+    drop(engine);
+    let Setup { model, columns, .. } = setup;
     Ok(RunResult {
         summary,
         model,

@@ -24,6 +24,39 @@ use crate::model::Model;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+/// A proximity zone's intermediate geometry (`ContactDetection::span`): the ranges of
+/// abscissae `a` on filament I and `b` on J (or J's periodic image, translated by `shift`)
+/// that it pairs, ζ ∈ [0, 1] running along both (backwards on J unless `forward`).
+struct Span<'a> {
+    ca: Centreline<'a>,
+    cb: Centreline<'a>,
+    a: (f64, f64),
+    b: (f64, f64),
+    forward: bool,
+    shift: Vector3<f64>,
+    image: u8,
+    radii: (f64, f64),
+}
+
+impl Span<'_> {
+    /// The abscissa on I at ζ.
+    fn sa(&self, z: f64) -> f64 {
+        self.a.0 + z * (self.a.1 - self.a.0)
+    }
+    /// The abscissa on J at ζ.
+    fn sb(&self, z: f64) -> f64 {
+        if self.forward {
+            self.b.0 + z * (self.b.1 - self.b.0)
+        } else {
+            self.b.1 - z * (self.b.1 - self.b.0)
+        }
+    }
+    /// The intermediate geometry's point at ζ: midway between the paired sections' centres.
+    fn x(&self, z: f64) -> Vector3<f64> {
+        (self.ca.position(self.sa(z)) + self.cb.position(self.sb(z)) + self.shift) * 0.5
+    }
+}
+
 /// Geometry of one filament's centreline at the start of the increment.
 pub(crate) struct Centreline<'a> {
     pub model: &'a Model,
@@ -449,7 +482,9 @@ impl BeamDetection<'_> {
         a.e.abs_diff(b.e) > k
     }
 
-    fn zone_elements(&self, zone: &[Hit]) -> Vec<ContactElement> {
+    /// The intermediate geometry of a zone: its hits' ranges on both filaments extended by the
+    /// proximity distance, paired along the hits (or the tangents, for a single hit).
+    fn span<'s>(&'s self, zone: &[Hit]) -> Span<'s> {
         let m = self.model;
         let (fa, fb, image) = (zone[0].fa, zone[0].fb, zone[0].image);
         // Filament b, or its periodic image: b translated by `shift`.
@@ -470,8 +505,7 @@ impl BeamDetection<'_> {
             m.filaments[fa].section.radius,
             m.filaments[fb].section.radius,
         );
-        let rmin = ra.min(rb);
-        let reach = ra + rb + self.margin * rmin;
+        let reach = ra + rb + self.margin * ra.min(rb);
         let (mut a0, mut a1) = (f64::MAX, f64::MIN);
         let (mut b0, mut b1) = (f64::MAX, f64::MIN);
         for h in zone {
@@ -489,34 +523,40 @@ impl BeamDetection<'_> {
         // Extend by the proximity distance (in element units) and clamp to the filaments.
         let ext_a = reach / ca.element_length(zone[0].sa).max(1e-300);
         let ext_b = reach / cb.element_length(zone[0].sb).max(1e-300);
-        let (a0, a1) = (
-            (a0 - ext_a).max(0.0),
-            (a1 + ext_a).min(ca.n_elements() as f64),
-        );
-        let (b0, b1) = (
-            (b0 - ext_b).max(0.0),
-            (b1 + ext_b).min(cb.n_elements() as f64),
-        );
-        let sa = |z: f64| a0 + z * (a1 - a0);
-        let sb = |z: f64| {
-            if forward {
-                b0 + z * (b1 - b0)
-            } else {
-                b1 - z * (b1 - b0)
-            }
-        };
-        let x_int = |z: f64| (ca.position(sa(z)) + cb.position(sb(z)) + shift) * 0.5;
+        Span {
+            a: (
+                (a0 - ext_a).max(0.0),
+                (a1 + ext_a).min(ca.n_elements() as f64),
+            ),
+            b: (
+                (b0 - ext_b).max(0.0),
+                (b1 + ext_b).min(cb.n_elements() as f64),
+            ),
+            ca,
+            cb,
+            forward,
+            shift,
+            image,
+            radii: (ra, rb),
+        }
+    }
+
+    fn zone_elements(&self, zone: &[Hit]) -> Vec<ContactElement> {
+        let sp = self.span(zone);
+        let (ca, cb) = (&sp.ca, &sp.cb);
+        let (ra, rb) = sp.radii;
+        let rmin = ra.min(rb);
         // Length of the intermediate geometry, and the elements along it.
         let samples = 16;
         let len: f64 = (0..samples)
             .map(|i| {
-                (x_int((i + 1) as f64 / samples as f64) - x_int(i as f64 / samples as f64)).norm()
+                (sp.x((i + 1) as f64 / samples as f64) - sp.x(i as f64 / samples as f64)).norm()
             })
             .sum();
         let spacing = match self.crossing_sampling {
             Some(eps) => (self.spacing * rmin).min(crossing_spacing(
-                &ca.tangent(sa(0.5)),
-                &cb.tangent(sb(0.5)),
+                &ca.tangent(sp.sa(0.5)),
+                &cb.tangent(sp.sb(0.5)),
                 ra + rb,
                 eps * rmin,
             )),
@@ -526,76 +566,90 @@ impl BeamDetection<'_> {
         // about the closest points) pair the closest sections: the crossing point.
         let n = ((len / spacing).ceil() as usize).max(1) | 1;
         let weight = len.max(spacing) / n as f64;
-        let directors = m
-            .layout
-            .directors
-            .get(..2)
-            .map(|d| [d[0] - m.layout.position, d[1] - m.layout.position]);
-        // The element at ζ: its sections where the plane normal to the intermediate geometry
-        // cuts both centrelines, and their abscissae; none where their gap exceeds the margin.
-        let element_at = |z: f64| {
-            let x = x_int(z);
-            let h = 0.5 / n as f64;
-            let dt = x_int((z + h).min(1.0)) - x_int((z - h).max(0.0));
-            let t = if dt.norm() > 1e-300 {
-                dt.normalize()
-            } else {
-                ca.tangent(sa(z))
-            };
-            let s_a = ca.plane_crossing(&x, &t, a0, a1, sa(z));
-            let s_b = cb.plane_crossing(&(x - shift), &t, b0, b1, sb(z));
-            let geom = ContactElementGeometry {
-                centre_i: ca.position(s_a),
-                centre_j: cb.position(s_b) + shift,
-                tangent: t,
-                tangent_i: ca.tangent(s_a),
-                tangent_j: cb.tangent(s_b),
-                filament_i: fa,
-                filament_j: fb,
-                abscissa_i: s_a,
-                abscissa_j: s_b,
-                shift_j: shift,
-            };
-            let normal = self.policy.normal(&geom, m);
-            let pa = ca.particle(s_a, &normal);
-            let mut pb = cb.particle(s_b, &(-normal));
-            pb.constant += shift;
-            let rel = pb.position(self.q) - pa.position(self.q);
-            if normal.dot(&rel) > self.margin * rmin {
-                return None;
-            }
-            let pair = Pair::Filaments {
-                a: fa,
-                b: fb,
-                image,
-            };
-            let key = (s_a * ca.element_length(s_a) / spacing).round() as i64;
-            let scale = LawScale::new(self.modulus, rmin);
-            let mut el = ContactElement::new(pair, key, pa, pb, normal, weight, scale, rel);
-            if self.sliding {
-                // A sliding element stands for the sections of I between its neighbours',
-                // which the planes normal to the intermediate geometry cut h / cos apart.
-                el.weight = weight / t.dot(&ca.tangent(s_a)).abs().max(0.1);
-                el.slide = Some(Box::new(Slide::new(
-                    cb.slide_side(s_b),
-                    ca.slide_side(s_a),
-                    cb.window(s_b),
-                    directors,
-                    shift,
-                )));
-            }
-            Some((el, s_a, s_b))
-        };
+        let directors = self.model.layout.directors.get(..2).map(|d| {
+            [
+                d[0] - self.model.layout.position,
+                d[1] - self.model.layout.position,
+            ]
+        });
         let out: Vec<_> = (0..n)
-            .filter_map(|k| element_at((k as f64 + 0.5) / n as f64))
+            .filter_map(|k| {
+                let z = (k as f64 + 0.5) / n as f64;
+                self.element_at(&sp, z, 0.5 / n as f64, (spacing, weight), directors)
+            })
             .collect();
-        let crosses = ca.tangent(sa(0.5)).dot(&cb.tangent(sb(0.5))).abs() < CROSSING_COSINE;
+        let crosses = ca.tangent(sp.sa(0.5)).dot(&cb.tangent(sp.sb(0.5))).abs() < CROSSING_COSINE;
         if self.crossings && crosses {
-            if let Some(el) = self.crossing_element(&out, (&ca, &cb), directors, shift) {
+            if let Some(el) = self.crossing_element(&out, (ca, cb), directors, sp.shift) {
                 return vec![el];
             }
         }
         out.into_iter().map(|(el, ..)| el).collect()
+    }
+
+    /// The element at ζ = `z` of the span (its neighbours `h` away): its sections where the
+    /// plane normal to the intermediate geometry cuts both centrelines, and their abscissae;
+    /// none where their gap exceeds the margin. `spacing` and `weight`: the zone's.
+    fn element_at(
+        &self,
+        sp: &Span,
+        z: f64,
+        h: f64,
+        (spacing, weight): (f64, f64),
+        directors: Option<[usize; 2]>,
+    ) -> Option<(ContactElement, f64, f64)> {
+        let (ca, cb, shift) = (&sp.ca, &sp.cb, sp.shift);
+        let rmin = sp.radii.0.min(sp.radii.1);
+        let x = sp.x(z);
+        let dt = sp.x((z + h).min(1.0)) - sp.x((z - h).max(0.0));
+        let t = if dt.norm() > 1e-300 {
+            dt.normalize()
+        } else {
+            ca.tangent(sp.sa(z))
+        };
+        let s_a = ca.plane_crossing(&x, &t, sp.a.0, sp.a.1, sp.sa(z));
+        let s_b = cb.plane_crossing(&(x - shift), &t, sp.b.0, sp.b.1, sp.sb(z));
+        let geom = ContactElementGeometry {
+            centre_i: ca.position(s_a),
+            centre_j: cb.position(s_b) + shift,
+            tangent: t,
+            tangent_i: ca.tangent(s_a),
+            tangent_j: cb.tangent(s_b),
+            filament_i: ca.f,
+            filament_j: cb.f,
+            abscissa_i: s_a,
+            abscissa_j: s_b,
+            shift_j: shift,
+        };
+        let normal = self.policy.normal(&geom, self.model);
+        let pa = ca.particle(s_a, &normal);
+        let mut pb = cb.particle(s_b, &(-normal));
+        pb.constant += shift;
+        let rel = pb.position(self.q) - pa.position(self.q);
+        if normal.dot(&rel) > self.margin * rmin {
+            return None;
+        }
+        let pair = Pair::Filaments {
+            a: ca.f,
+            b: cb.f,
+            image: sp.image,
+        };
+        let key = (s_a * ca.element_length(s_a) / spacing).round() as i64;
+        let scale = LawScale::new(self.modulus, rmin);
+        let mut el = ContactElement::new(pair, key, pa, pb, normal, weight, scale, rel);
+        if self.sliding {
+            // A sliding element stands for the sections of I between its neighbours', which
+            // the planes normal to the intermediate geometry cut h / cos apart.
+            el.weight = weight / t.dot(&ca.tangent(s_a)).abs().max(0.1);
+            el.slide = Some(Box::new(Slide::new(
+                cb.slide_side(s_b),
+                ca.slide_side(s_a),
+                cb.window(s_b),
+                directors,
+                shift,
+            )));
+        }
+        Some((el, s_a, s_b))
     }
 
     /// The crossing element of a zone whose filaments cross, from its sampled elements

@@ -515,7 +515,7 @@ impl<'s> ContactEngine<'s> {
         }
         // Where the increment's elements of each pair are now, and their gaps: a fresh element
         // of the pair within a contact's reach of one of them belongs to a zone already there.
-        let mut known: HashMap<Pair, Vec<(nalgebra::Vector3<f64>, f64, usize)>> = HashMap::new();
+        let mut known: Known = HashMap::new();
         for (i, e) in kept.iter().enumerate() {
             known
                 .entry(e.pair)
@@ -523,53 +523,17 @@ impl<'s> ContactEngine<'s> {
                 .push((e.a_location(q), e.gap, i));
         }
         let margin = self.settings.margin;
-        let reach = |e: &ContactElement| (2.0 + margin) * e.scale.radius;
         let spent = self.detection_s;
         self.detect(model, q, start, target, stages);
         let mut fresh: Vec<ContactElement> = std::mem::take(&mut self.elements);
         fresh.par_iter_mut().for_each(|el| {
             el.update(q, law, gap, share);
         });
-        // Each fresh element: of a new zone (no element of its pair within reach), of a moved
-        // zone (deeper than every element of its pair within reach by more than the stale
-        // threshold: those elements are replaced), or of a zone the increment has.
-        let mut moved: std::collections::HashSet<Pair> = Default::default();
-        let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
-        let mut most_moved = None;
-        for e in &fresh {
-            let x = e.a_location(q);
-            // The deepest gap of the pair's elements within reach, if any is.
-            let deepest_kept = known.get(&e.pair).and_then(|at| {
-                at.iter()
-                    .filter(|(y, _, _)| (x - y).norm_squared() <= reach(e).powi(2))
-                    .map(|n| n.1)
-                    .reduce(f64::min)
-            });
-            let Some(deepest_kept) = deepest_kept else {
-                if e.normal_force > 0.0 {
-                    loaded.entry(e.pair).or_default().push(x);
-                }
-                continue;
-            };
-            let Some(t) = stale.filter(|_| matches!(e.pair, Pair::Filaments { .. })) else {
-                continue;
-            };
-            if e.normal_force > 0.0 && e.gap < deepest_kept - t * e.scale.radius {
-                moved.insert(e.pair);
-                let zone = MovedZone {
-                    pair: e.pair,
-                    at: x,
-                    fresh_gap: e.gap / e.scale.radius,
-                    kept_gap: deepest_kept / e.scale.radius,
-                    radius: e.scale.radius,
-                };
-                if most_moved.is_none_or(|m: MovedZone| {
-                    zone.kept_gap - zone.fresh_gap > m.kept_gap - m.fresh_gap
-                }) {
-                    most_moved = Some(zone);
-                }
-            }
-        }
+        let Sorted {
+            moved,
+            loaded,
+            most_moved,
+        } = sort_fresh(&fresh, &known, q, stale, margin);
         // A moved zone: all the increment's elements of the pair go, and all the fresh ones of
         // the pair come. Replaced only about the stale point, a long zone (macro-filaments of
         // one yarn side by side) keeps a seam where old and fresh elements meet, which the next
@@ -581,21 +545,7 @@ impl<'s> ContactEngine<'s> {
         let moved_zones = moved.len();
         // A fresh element joins if its pair's zones moved, or where no element of the
         // increment is within reach of it and it belongs to a new zone.
-        fresh.retain(|e| {
-            if moved.contains(&e.pair) {
-                return true;
-            }
-            let x = e.a_location(q);
-            let clear = known.get(&e.pair).is_none_or(|at| {
-                at.iter()
-                    .all(|&(y, ..)| (x - y).norm_squared() > reach(e).powi(2))
-            });
-            let d = 2.0 * reach(e);
-            clear
-                && loaded
-                    .get(&e.pair)
-                    .is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
-        });
+        fresh.retain(|e| joins(e, (&moved, &loaded), &known, q, margin));
         // The increment's elements and their friction states, side by side, less the replaced.
         let (mut kept, mut pending): (Vec<_>, Vec<_>) = kept
             .into_iter()
@@ -1117,4 +1067,105 @@ impl<'s> ContactEngine<'s> {
         }
         rep
     }
+}
+
+/// Where the increment's elements of each pair are (the location on side a, the gap, the index).
+type Known = HashMap<Pair, Vec<(nalgebra::Vector3<f64>, f64, usize)>>;
+
+/// A contact's reach about an element: a fresh element within it of one of its pair's
+/// elements belongs to the same zone.
+fn reach(e: &ContactElement, margin: f64) -> f64 {
+    (2.0 + margin) * e.scale.radius
+}
+
+/// What a fresh detection found against the increment's elements (`known`).
+struct Sorted {
+    /// The pairs whose zones moved: all their elements are replaced.
+    moved: std::collections::HashSet<Pair>,
+    /// The loaded points of the fresh elements of new zones, by pair.
+    loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>>,
+    /// The zone that moved most.
+    most_moved: Option<MovedZone>,
+}
+
+/// Each fresh element: of a new zone (no element of its pair within reach), of a moved zone
+/// (deeper than every element of its pair within reach by more than the stale threshold `stale`
+/// × r: those elements are replaced), or of a zone the increment has.
+fn sort_fresh(
+    fresh: &[ContactElement],
+    known: &Known,
+    q: &[f64],
+    stale: Option<f64>,
+    margin: f64,
+) -> Sorted {
+    let mut moved: std::collections::HashSet<Pair> = Default::default();
+    let mut loaded: HashMap<Pair, Vec<nalgebra::Vector3<f64>>> = HashMap::new();
+    let mut most_moved = None;
+    for e in fresh {
+        let x = e.a_location(q);
+        // The deepest gap of the pair's elements within reach, if any is.
+        let deepest_kept = known.get(&e.pair).and_then(|at| {
+            at.iter()
+                .filter(|(y, _, _)| (x - y).norm_squared() <= reach(e, margin).powi(2))
+                .map(|n| n.1)
+                .reduce(f64::min)
+        });
+        let Some(deepest_kept) = deepest_kept else {
+            if e.normal_force > 0.0 {
+                loaded.entry(e.pair).or_default().push(x);
+            }
+            continue;
+        };
+        let Some(t) = stale.filter(|_| matches!(e.pair, Pair::Filaments { .. })) else {
+            continue;
+        };
+        if e.normal_force > 0.0 && e.gap < deepest_kept - t * e.scale.radius {
+            moved.insert(e.pair);
+            let zone = MovedZone {
+                pair: e.pair,
+                at: x,
+                fresh_gap: e.gap / e.scale.radius,
+                kept_gap: deepest_kept / e.scale.radius,
+                radius: e.scale.radius,
+            };
+            if most_moved.is_none_or(|m: MovedZone| {
+                zone.kept_gap - zone.fresh_gap > m.kept_gap - m.fresh_gap
+            }) {
+                most_moved = Some(zone);
+            }
+        }
+    }
+    Sorted {
+        moved,
+        loaded,
+        most_moved,
+    }
+}
+
+/// Whether a fresh element joins the increment's: its pair's zones moved, or no element of the
+/// increment is within reach of it and it belongs to a new zone (within twice the reach of one
+/// of the new zones' loaded points).
+fn joins(
+    e: &ContactElement,
+    (moved, loaded): (
+        &std::collections::HashSet<Pair>,
+        &HashMap<Pair, Vec<nalgebra::Vector3<f64>>>,
+    ),
+    known: &Known,
+    q: &[f64],
+    margin: f64,
+) -> bool {
+    if moved.contains(&e.pair) {
+        return true;
+    }
+    let x = e.a_location(q);
+    let clear = known.get(&e.pair).is_none_or(|at| {
+        at.iter()
+            .all(|&(y, ..)| (x - y).norm_squared() > reach(e, margin).powi(2))
+    });
+    let d = 2.0 * reach(e, margin);
+    clear
+        && loaded
+            .get(&e.pair)
+            .is_some_and(|at| at.iter().any(|y| (x - y).norm_squared() <= d * d))
 }

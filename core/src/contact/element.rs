@@ -546,18 +546,25 @@ impl ContactElement {
             });
             return;
         }
-        self.for_gradient(lin, |s, d, c| {
-            if on(s) && c != 0.0 {
-                r(d, n * (-c * f_n));
-            }
-        });
-        if lin.friction.is_some() {
-            let t = self.friction_force;
-            self.for_terms(|s, d, w| {
-                if on(s) {
-                    r(d, t * (-w));
+        // One side's gradient alone where one is asked for (the assembly by filament).
+        let sides = side.map_or(0..2, |s| s..s + 1);
+        for s in sides.clone() {
+            self.for_side_gradient(lin, s, |d, c| {
+                if c != 0.0 {
+                    r(d, n * (-c * f_n));
                 }
             });
+        }
+        if lin.friction.is_some() {
+            let t = self.friction_force;
+            for s in sides {
+                let (p, w_of) = if s == 0 {
+                    (&self.b, 1.0)
+                } else {
+                    (&self.a, -1.0)
+                };
+                p.for_terms(|d, w| r(d, t * (-(w_of * w))));
+            }
         }
     }
 

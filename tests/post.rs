@@ -188,6 +188,21 @@ fn tela_post_refuses_a_step_not_kept_and_a_missing_directory() {
     let svg = read(&dir.join(format!("post/x0.200_{last:06}.svg")));
     assert_eq!(count(&svg, "polygon"), 1);
     assert_eq!(polylines(&svg).0, 0);
+    assert!(!svg.contains("nothing crosses it"));
+    // A cut beyond the filaments says so, where they are, on the picture and on stderr.
+    let (code, _, err) = tela(&["post", dir.to_str().unwrap(), "--cut", "x=1000mm"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("the cut x = 1000.0000")
+            && err.contains("nothing crosses it: the filaments span x = "),
+        "{err}"
+    );
+    let svg = read(&dir.join(format!("post/x@1000.0000_{last:06}.svg")));
+    assert_eq!(count(&svg, "polygon"), 0);
+    assert!(
+        svg.contains("nothing crosses it"),
+        "the caption says why the cut is empty"
+    );
     // A run that replaces it (`--overwrite`) takes the old run's pictures away with it.
     let (code, _, err) = tela(&[
         "run",

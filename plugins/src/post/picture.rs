@@ -116,6 +116,24 @@ pub struct CutPicture {
     /// Family names, and each filament's colour (family, shade).
     pub families: Vec<String>,
     colours: Vec<(usize, usize)>,
+    /// The nodes' extent along the cut's normal at this state (lowest, highest).
+    pub span: (f64, f64),
+}
+
+impl CutPicture {
+    /// Where no filament crosses the cut nor runs in it, what to say instead of an empty
+    /// picture: where the filaments are (a cut placed by a fraction of the reference extent
+    /// can miss yarns that have shrunk, near the free ends of a cell).
+    pub fn nothing_cut(&self, unit: &str) -> Option<String> {
+        (self.sections.is_empty() && self.paths.is_empty()).then(|| {
+            format!(
+                "nothing crosses it: the filaments span {} = {:.3}–{:.3} {unit}",
+                self.plane.axis.letter(),
+                self.span.0,
+                self.span.1
+            )
+        })
+    }
 }
 
 /// The family index and shade (rank of its yarn in the family) of every filament.
@@ -163,6 +181,13 @@ pub fn cut(
     let mut sections = Vec::new();
     let mut paths = Vec::new();
     let mut discs: std::collections::BTreeMap<usize, Vec<Disc>> = Default::default();
+    let mut span = (f64::INFINITY, f64::NEG_INFINITY);
+    for fil in &m.filaments {
+        for n in fil.first_node..fil.first_node + fil.n_nodes {
+            let x = m.position(q, n)[k];
+            span = (span.0.min(x), span.1.max(x));
+        }
+    }
     for (f, fil) in m.filaments.iter().enumerate() {
         let r = fil.section.radius;
         let mut run: Vec<(f64, f64)> = Vec::new();
@@ -246,6 +271,7 @@ pub fn cut(
         tools: Vec::new(),
         families,
         colours,
+        span,
     };
     if let Some(t) = tools {
         pic.tools = traces(t, plane, extent(&pic));
@@ -487,6 +513,15 @@ where
         )
         .map_err(|e| err(&e))?;
     legend(&mut chart, p, labels, &err)?;
+    if let Some(note) = p.nothing_cut(labels.unit) {
+        chart
+            .draw_series(std::iter::once(Text::new(
+                note,
+                (u0 + 0.05 * (u1 - u0), 0.5 * (v0 + v1)),
+                (font, 14).into_font(),
+            )))
+            .map_err(|e| err(&e))?;
+    }
     // The scale bar, bottom left, 4 pixels thick, its length above it.
     let len = round_length((u1 - u0) / 5.0);
     let (x, y) = (u0 + 0.04 * (u1 - u0), v0 + 10.0 / s);

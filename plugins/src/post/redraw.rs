@@ -409,6 +409,13 @@ pub fn post(dir: &Path, opts: &PostOptions) -> Result<Posted> {
     };
     for (plane, fraction) in cuts {
         let pic = picture::cut(&run.model, &q, plane, roller, Some(&tools))?;
+        if let Some(note) = pic.nothing_cut(&unit) {
+            eprintln!(
+                "warning: step {step}, the cut {} = {:.4} {unit}: {note}",
+                plane.axis.letter(),
+                plane.position
+            );
+        }
         let labels = Labels {
             title: title(&plane, fraction, &unit, &run.describe(step)),
             unit: &unit,

@@ -374,13 +374,18 @@ impl ContactElement {
         }
     }
 
-    /// The gradient's entries on particle `side` alone (0: b, 1: a).
-    fn for_side_gradient(&self, lin: &Linearisation, side: usize, mut f: impl FnMut(usize, f64)) {
-        let (p, sign) = if side == 0 {
+    /// Particle `side` (0: b, 1: a) and the sign of its motion in the gap g = (x_b − x_a)·N.
+    fn side(&self, side: usize) -> (&Particle, f64) {
+        if side == 0 {
             (&self.b, 1.0)
         } else {
             (&self.a, -1.0)
-        };
+        }
+    }
+
+    /// The gradient's entries on particle `side` alone (0: b, 1: a).
+    fn for_side_gradient(&self, lin: &Linearisation, side: usize, mut f: impl FnMut(usize, f64)) {
+        let (p, sign) = self.side(side);
         let Some(c) = self.extreme(p) else {
             p.for_terms(|d, w| f(d, sign * w));
             return;
@@ -408,7 +413,7 @@ impl ContactElement {
         side: usize,
         mut f: impl FnMut(usize, usize, f64),
     ) {
-        let p = if side == 0 { &self.b } else { &self.a };
+        let (p, _) = self.side(side);
         let Some(c) = self.extreme(p) else {
             return;
         };
@@ -558,12 +563,8 @@ impl ContactElement {
         if lin.friction.is_some() {
             let t = self.friction_force;
             for s in sides {
-                let (p, w_of) = if s == 0 {
-                    (&self.b, 1.0)
-                } else {
-                    (&self.a, -1.0)
-                };
-                p.for_terms(|d, w| r(d, t * (-(w_of * w))));
+                let (p, sign) = self.side(s);
+                p.for_terms(|d, w| r(d, t * (-(sign * w))));
             }
         }
     }
@@ -611,7 +612,7 @@ impl ContactElement {
 
     /// The first DOF particle `side` (0: b, 1: a) moves, if any: the node of its section.
     pub fn side_first_dof(&self, side: usize) -> Option<usize> {
-        if side == 0 { &self.b } else { &self.a }.first_dof()
+        self.side(side).0.first_dof()
     }
 
     /// The within-particle tangent of particle `side` (0: b, 1: a) when it has the form
@@ -721,7 +722,7 @@ impl ContactElement {
     /// centroid DOFs and the directors' offsets — for a section's particle; `None` for a tool
     /// point or general terms.
     pub fn structured_gradient(&self, side: usize) -> Option<([u32; 2], [u8; 2], [[f64; 3]; 2])> {
-        let p = if side == 0 { &self.b } else { &self.a };
+        let (p, _) = self.side(side);
         let Support::Section(sec) = &p.support else {
             return None;
         };

@@ -535,11 +535,16 @@ impl PairSums {
         if !self.holds(li) || !self.holds(lj) {
             return None;
         }
+        self.touch(e, 1 << (2 * usize::from(lj >= p) + usize::from(li >= p)));
+        Some((e, li, lj))
+    }
+
+    /// Marks beam element `e`'s node pairs `bits` (bit 2·(column node) + (row node)) added to.
+    fn touch(&mut self, e: usize, bits: u8) {
         if self.pairs[e] == 0 {
             self.touched.push(e as u32);
         }
-        self.pairs[e] |= 1 << (2 * usize::from(lj >= p) + usize::from(li >= p));
-        Some((e, li, lj))
+        self.pairs[e] |= bits;
     }
 
     /// K[i..i+3, j..j+3] += m, summed in the beam element of node `lo` if it holds both.
@@ -590,17 +595,16 @@ impl PairSums {
                 None => return false,
             }
         }
-        if self.pairs[e] == 0 {
-            self.touched.push(e as u32);
-        }
         // Every node pair among the particle's nodes.
+        let mut bits = 0;
         for rj in 0..2 {
             for ri in 0..2 {
                 if nodes >> rj & nodes >> ri & 1 == 1 {
-                    self.pairs[e] |= 1 << (2 * rj + ri);
+                    bits |= 1 << (2 * rj + ri);
                 }
             }
         }
+        self.touch(e, bits);
         let mut nonzero = [(0, 0.0); 3];
         let mut m = 0;
         for (c, &v) in n.iter().enumerate() {
